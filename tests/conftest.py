@@ -1,0 +1,46 @@
+"""Shared fixtures: the shipped problem files and a helper to write YAML problems."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+import tmpopt
+
+ROOT = Path(__file__).resolve().parents[1]
+PROBLEMS = ROOT / "problems"
+
+
+@pytest.fixture(scope="session")
+def nonlinear_problem():
+    return tmpopt.load_problem(PROBLEMS / "nonlinear_jumper.yaml")
+
+
+@pytest.fixture(scope="session")
+def linear_problem():
+    return tmpopt.load_problem(PROBLEMS / "linear_jumper.yaml")
+
+
+@pytest.fixture(scope="session")
+def nonlinear_result(nonlinear_problem):
+    return tmpopt.simulate(nonlinear_problem)
+
+
+@pytest.fixture
+def raw_problem():
+    """The nonlinear jumper's problem file as a mutable dict."""
+    return yaml.safe_load((PROBLEMS / "nonlinear_jumper.yaml").read_text())
+
+
+@pytest.fixture
+def write_problem(tmp_path):
+    """Write a dict (or raw text) as a problem file and return its path."""
+
+    def write(content, name="problem.yaml"):
+        path = tmp_path / name
+        path.write_text(content if isinstance(content, str) else yaml.safe_dump(content))
+        return path
+
+    return write

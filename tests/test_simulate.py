@@ -1,0 +1,125 @@
+"""The event-detecting simulator: conservation laws, free fall, event accuracy,
+the lift-off condition, and the reference values of DESIGN.md."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tmpopt
+from tmpopt import tmp
+from tmpopt.simulate import JumpModel, SimulationSettings, mechanical_energy, simulate_model
+
+REFERENCE = json.loads((Path(__file__).parent / "reference" / "design_md_values.json").read_text())
+
+
+def test_design_md_reference_jump(nonlinear_result):
+    ref = REFERENCE["nonlinear"]
+    assert nonlinear_result.success
+    for key in ("liftoff_time_s", "airtime_s", "clearance_m"):
+        assert getattr(nonlinear_result, key) == pytest.approx(
+            ref[key]["value"], abs=ref[key]["tol"]
+        )
+
+
+def test_energy_is_conserved_without_damping(nonlinear_problem, nonlinear_result):
+    model = JumpModel.from_problem(nonlinear_problem)
+    energy = mechanical_energy(model, nonlinear_result.trajectory)
+    initial = energy[0]
+    assert np.max(np.abs(energy - initial)) / initial < 1e-6
+    flight = nonlinear_result.trajectory.phase == "flight"
+    assert np.ptp(energy[flight]) / initial < 1e-6
+
+
+def test_damped_jump_conserves_energy_plus_dissipation(nonlinear_problem):
+    problem = nonlinear_problem.with_updates({"jumper.damping_Ns_m": 0.0657})
+    result = tmpopt.simulate(problem)
+    model = JumpModel.from_problem(problem)
+    energy = mechanical_energy(model, result.trajectory)
+    assert np.max(np.abs(energy - energy[0])) / energy[0] < 1e-6
+    assert result.trajectory.dissipated_J[-1] > 0.01  # the damper really takes energy out
+    assert result.airtime_s < 0.5786
+    assert abs(result.ledger.closure_error_J) < 1e-7
+
+
+def test_energy_ledger_closes(nonlinear_result):
+    ledger = nonlinear_result.ledger
+    assert abs(ledger.closure_error_J) < 1e-7 * ledger.stored_J
+    # Section 2.2: the lift-off splits the stored energy between the flight of the centre of
+    # mass and the internal oscillation; neither part is negligible for this design.
+    assert 0.3 < ledger.com_kinetic_at_liftoff_J / ledger.stored_J < 0.7
+
+
+@pytest.mark.parametrize("damping", [0.0, 0.0657])
+def test_centre_of_mass_is_in_free_fall_during_flight(nonlinear_problem, damping):
+    problem = nonlinear_problem.with_updates({"jumper.damping_Ns_m": damping})
+    result = tmpopt.simulate(problem)
+    t = result.trajectory
+    flight = t.time_s >= result.liftoff_time_s  # the lift-off instant and the flight
+    M = result.m1_kg + result.m2_kg
+    y = (result.m1_kg * t.y1_m + result.m2_kg * t.y2_m)[flight] / M
+    v = (result.m1_kg * t.v1_m_s + result.m2_kg * t.v2_m_s)[flight] / M
+    tau = t.time_s[flight] - result.liftoff_time_s
+    g = problem.jumper.g
+    ballistic = y[0] + v[0] * tau - 0.5 * g * tau**2
+    assert np.max(np.abs(y - ballistic)) < 1e-8
+    # The centre-of-mass apex is the ballistic one.
+    assert result.max_com_height_m == pytest.approx(y[0] + v[0] ** 2 / (2 * g), abs=1e-9)
+
+
+def test_liftoff_happens_when_the_bellow_pulls_with_the_lower_weight(nonlinear_problem):
+    result = tmpopt.simulate(nonlinear_problem)
+    model = JumpModel.from_problem(nonlinear_problem)
+    prejump = result.trajectory.phase == "prejump"
+    assert result.trajectory.time_s[prejump][-1] == result.liftoff_time_s
+    h = result.trajectory.y2_m[prejump][-1]
+    F = float(tmp.force(h / model.full_height, model.geometry, model.crease))
+    assert F == pytest.approx(-model.m1 * model.g, rel=1e-8)
+
+
+def test_event_times_converge_with_tolerance(nonlinear_problem):
+    model = JumpModel.from_problem(nonlinear_problem)
+    results = [
+        simulate_model(model, SimulationSettings(rtol=rtol, atol=rtol * 1e-2))
+        for rtol in (1e-8, 1e-10, 1e-12)
+    ]
+    coarse, medium, fine = results
+    for key in ("liftoff_time_s", "landing_time_s"):
+        assert abs(getattr(medium, key) - getattr(fine, key)) < 1e-9
+        assert abs(getattr(coarse, key) - getattr(fine, key)) < 1e-6
+    assert abs(medium.clearance_m - fine.clearance_m) < 1e-8
+
+
+def test_full_extension_is_a_reported_failure(linear_problem):
+    # Compressed to 0.110 m the linear TMP stores so much energy that the bellow reaches
+    # h = N d in flight, where the model stops holding; it must not take a real part.
+    problem = linear_problem.with_updates({"compression": {"displacement_m": 0.110}})
+    result = simulate_model(JumpModel.from_problem(problem))
+    assert not result.success and result.status == "full_extension"
+    with pytest.raises(tmpopt.SolveError, match="full extension"):
+        tmpopt.simulate(problem)
+
+
+def test_too_heavy_an_upper_mass_does_not_jump(nonlinear_problem):
+    problem = nonlinear_problem.with_updates({"jumper.attached_mass_kg": [0.0177, 2.0]})
+    result = simulate_model(JumpModel.from_problem(problem))
+    assert result.status == "no_jump" and "weight" in result.message
+
+
+def test_summary_frame_has_documented_columns(nonlinear_result):
+    frame = nonlinear_result.to_frame()
+    for column in (
+        "airtime_s",
+        "clearance_m",
+        "liftoff_time_s",
+        "max_com_height_m",
+        "stored_energy_J",
+    ):
+        assert column in frame.columns
+    traj = nonlinear_result.trajectory.to_frame()
+    assert list(traj.columns) == ["time_s", "y1_m", "y2_m", "v1_m_s", "v2_m_s", "force_N", "phase"]
+    assert np.all(np.diff(traj["time_s"]) > 0)
+    assert (traj["y1_m"] >= -1e-9).all()

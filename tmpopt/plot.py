@@ -1,0 +1,86 @@
+"""Figures. The only module that uses matplotlib.
+
+Each ``plot_*`` function draws into a given ``ax`` and returns it; nothing here
+calls ``show()``. :func:`new_figure` makes a figure with the non-interactive
+Agg backend, so plotting works on machines without a screen.
+"""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+
+from tmpopt.forcecurve import ForceCurve  # noqa: E402
+from tmpopt.simulate import JumpResult  # noqa: E402
+
+
+def new_figure(ncols: int = 1, width: float = 7.0, height: float = 4.5):
+    """A figure and its axes (one, or a row of ``ncols``)."""
+    fig, axes = plt.subplots(1, ncols, figsize=(width, height), constrained_layout=True)
+    return fig, axes
+
+
+def plot_jump(ax, result: JumpResult, rest_height_m: float | None = None, title: str = ""):
+    """Heights of both masses and the centre of mass against time (Figure 2.3b).
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    result : JumpResult
+    rest_height_m : float, optional
+        Resting bellow height, drawn as a dashed line [m].
+    title : str
+    """
+    t = result.trajectory
+    com = (result.m1_kg * t.y1_m + result.m2_kg * t.y2_m) / (result.m1_kg + result.m2_kg)
+    ax.plot(t.time_s, t.y1_m, color="tab:red", label="lower mass $m_1$")
+    ax.plot(t.time_s, t.y2_m, color="tab:blue", label="upper mass $m_2$")
+    ax.plot(t.time_s, com, color="black", label="centre of mass")
+    if rest_height_m is not None:
+        ax.axhline(rest_height_m, color="gray", ls="--", lw=0.8, label="resting height")
+    if result.success:
+        ax.axvline(result.liftoff_time_s, color="gray", ls=":", lw=0.8)
+        ax.axvline(result.landing_time_s, color="gray", ls=":", lw=0.8)
+        ax.plot(
+            [result.clearance_time_s],
+            [result.clearance_m],
+            "o",
+            color="tab:red",
+            label=f"clearance {result.clearance_m * 1e3:.1f} mm",
+        )
+        ax.annotate(
+            f"air-time {result.airtime_s:.4f} s",
+            xy=(0.5 * (result.liftoff_time_s + result.landing_time_s), 0.0),
+            xytext=(0, 6),
+            textcoords="offset points",
+            ha="center",
+            fontsize=8,
+        )
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel("height above ground y [m]")
+    ax.set_title(title or "TMP jump")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.grid(alpha=0.3)
+    return ax
+
+
+def plot_force_curve(ax, curve: ForceCurve, title: str = ""):
+    """Total, main-fold and sub-fold force against displacement, with and without
+    the fold-limit stiffening (Figure 2.2)."""
+    u_mm = curve.displacement_m * 1e3
+    for label, stiff, plain, color in (
+        ("total", curve.force_N, curve.force_unstiffened_N, "black"),
+        ("main-folds", curve.main_fold_N, curve.main_fold_unstiffened_N, "tab:blue"),
+        ("sub-folds", curve.sub_fold_N, curve.sub_fold_unstiffened_N, "tab:orange"),
+    ):
+        ax.plot(u_mm, stiff, color=color, label=f"{label}, with stiffening")
+        ax.plot(u_mm, plain, color=color, ls="--", lw=1.0, label=f"{label}, Eq. 2.1 alone")
+    ax.set_xlabel("displacement u [mm]")
+    ax.set_ylabel("reaction force F [N]")
+    ax.set_title(title or "TMP force-displacement")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return ax
