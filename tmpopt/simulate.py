@@ -293,6 +293,31 @@ def _as_array(value) -> np.ndarray:
     return np.asarray(value, dtype=float).ravel()
 
 
+class _FastEvaluator:
+    """Calls a CasADi function with a fixed parameter vector through its buffer API.
+
+    A plain ``fn(x, p)`` call from Python costs about 30 us in argument conversion;
+    the buffer API costs about 1 us, which makes the integrator's right-hand side
+    cheap enough for sampling-based optimisers.
+    """
+
+    def __init__(self, fn: ca.Function, p: np.ndarray):
+        self._x = np.zeros(fn.size1_in(0))
+        self._p = np.array(p, dtype=float)
+        self._out = [np.zeros(fn.size1_out(i) * fn.size2_out(i)) for i in range(fn.n_out())]
+        self._buffer, self._eval = fn.buffer()
+        self._buffer.set_arg(0, memoryview(self._x))
+        self._buffer.set_arg(1, memoryview(self._p))
+        for i, out in enumerate(self._out):
+            self._buffer.set_res(i, memoryview(out))
+
+    def __call__(self, x) -> list[np.ndarray]:
+        """All outputs at state ``x`` (views into reused buffers: copy what you keep)."""
+        self._x[:] = x
+        self._eval()
+        return self._out
+
+
 def _domain_events(fold_state_of):
     def full_extension(t, x):
         return FULL_EXTENSION_S - fold_state_of(x)
@@ -365,11 +390,13 @@ def simulate_model(model: JumpModel, settings: SimulationSettings | None = None)
         )
 
     # --- phase 1: pre-jump ---------------------------------------------------------------
+    pre_eval = _FastEvaluator(pre_fn, p)
+
     def rhs_pre(t, x):
-        return _as_array(pre_fn(x, p)[0])
+        return pre_eval(x)[0].copy()
 
     def liftoff(t, x):
-        return float(pre_fn(x, p)[4])
+        return float(pre_eval(x)[4][0])
 
     liftoff.terminal = True
     liftoff.direction = -1
@@ -416,8 +443,10 @@ def simulate_model(model: JumpModel, settings: SimulationSettings | None = None)
     )
 
     # --- phase 2: flight -----------------------------------------------------------------
+    flight_eval = _FastEvaluator(flight_fn, p)
+
     def rhs_flight(t, x):
-        return _as_array(flight_fn(x, p)[0])
+        return flight_eval(x)[0].copy()
 
     def landing(t, x):
         return x[0] + _LANDING_OFFSET_M
