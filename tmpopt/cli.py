@@ -99,6 +99,154 @@ def cmd_force(args) -> int:
     return 0
 
 
+def _bar(description: str):
+    from tqdm import tqdm
+
+    def wrap(iterable=None, total=None):
+        if iterable is None:
+            return tqdm(total=total, desc=description, leave=False)
+        return tqdm(iterable, total=total, desc=description, leave=False)
+
+    return wrap
+
+
+def _write_selected_jump(out: Path, problem, N: int, design, simulation) -> None:
+    from tmpopt import io, plot
+    from tmpopt.design import jump_model
+
+    fig, ax = plot.new_figure()
+    model = jump_model(problem, N, design)
+    plot.plot_jump(
+        ax, simulation, rest_height_m=model.rest_height, title=f"{problem.name}: N = {N}"
+    )
+    io.write_csv(out / "trajectory.csv", simulation.trajectory.to_frame())
+    io.write_figure(out / "jump.png", fig)
+
+
+def cmd_solve(args) -> int:
+    from tmpopt import io
+    from tmpopt.errors import SolveError
+
+    problem = _load(args)
+    objective = args.objective or problem.objective
+    out = _default_out(problem, args.out)
+    if args.method == "nsga2":
+        return _solve_nsga2(args, problem, objective, out)
+    from tmpopt.design import solve_design
+
+    result = solve_design(
+        problem,
+        objective,
+        starts=args.starts,
+        seed=args.seed,
+        workers=args.workers,
+        progress=_bar("solves"),
+    )
+    frame = result.to_frame()
+    print(
+        f"{problem.name}: maximise {objective} by collocation + IPOPT "
+        f"({len(result.points)} solves, {result.wall_time_s:.2f} s wall)"
+    )
+    for N, point in sorted(result.best_per_N().items()):
+        mark = "*" if point is result.selected else " "
+        print(
+            f" {mark} N={N:<3d} air-time {point.airtime_s:.5f} s  clearance "
+            f"{point.clearance_m * 1e3:7.2f} mm  grazing margin "
+            f"{point.grazing_margin_m * 1e3:6.2f} mm  ({point.iterations} iterations, "
+            f"{point.solve_time_s:.2f} s)"
+        )
+    failed = [p for p in result.points if not p.success]
+    for point in failed:
+        print(f"   N={point.N:<3d} start {point.start_index}: {point.message}")
+    io.write_csv(out / "design.csv", frame)
+    record = io.run_record(
+        args.argv,
+        problem,
+        objective=objective,
+        seed=args.seed,
+        statuses=[p.ipopt_status for p in result.points],
+    )
+    if result.selected is None:
+        io.write_json(out / "run.json", {**record, "status": "no verified design"})
+        raise SolveError(
+            f"{problem.name}: no solve converged to a verified design (see {out}/design.csv)"
+        )
+    best = result.selected
+    _write_selected_jump(out, problem, best.N, best.design, best.simulation)
+    io.write_json(out / "run.json", {**record, "status": "ok"})
+    d = best.design
+    print(
+        f"selected: N={best.N}, c={d.c * 1e3:.2f} mm, d={d.d * 1e3:.2f} mm, l={d.l * 1e3:.2f} mm, "
+        f"m={d.m * 1e3:.2f} mm, alpha={d.alpha_deg:.2f} deg: air-time {best.airtime_s:.5f} s, "
+        f"clearance {best.clearance_m * 1e3:.2f} mm (verified by simulation)"
+    )
+    print(f"wrote {out}/design.csv, trajectory.csv, jump.png, run.json")
+    return 0
+
+
+def _solve_nsga2(args, problem, objective, out: Path) -> int:
+    import pandas as pd
+
+    from tmpopt import io
+    from tmpopt.design import simulate_design
+    from tmpopt.errors import SolveError
+    from tmpopt.pareto import run_nsga2
+
+    result = run_nsga2(
+        problem,
+        population=args.population,
+        evaluations=args.evaluations,
+        seed=args.seed,
+        progress=_bar("evaluations"),
+    )
+    rows, best_rows = [], {}
+    for e in result.evaluations:
+        if e.feasible:
+            value = e.airtime_s if objective == "airtime" else e.clearance_m
+            if e.N not in best_rows or value > best_rows[e.N][0]:
+                best_rows[e.N] = (value, e)
+    selected_N = max(best_rows, key=lambda n: best_rows[n][0]) if best_rows else None
+    simulations = {}
+    for N, (_, e) in sorted(best_rows.items()):
+        sim = simulate_design(problem, N, e.design)  # reference tolerances
+        simulations[N] = sim
+        rows.append(
+            {
+                "N": N,
+                **e.design.as_dict(),
+                "objective": objective,
+                "airtime_s": sim.airtime_s,
+                "clearance_m": sim.clearance_m,
+                "verified": sim.success,
+                "ipopt_status": "nsga2",
+                "iterations": len(result.evaluations),
+                "solve_time_s": result.wall_time_s,
+                "selected": N == selected_N,
+            }
+        )
+    io.write_csv(out / "design.csv", pd.DataFrame(rows))
+    io.write_csv(out / "nsga2_evaluations.csv", result.to_frame())
+    print(
+        f"{problem.name}: NSGA-II over the simulator, {len(result.evaluations)} evaluations, "
+        f"seed {args.seed}, {result.wall_time_s:.1f} s"
+    )
+    if selected_N is None:
+        raise SolveError(f"{problem.name}: NSGA-II found no feasible design")
+    e = best_rows[selected_N][1]
+    _write_selected_jump(out, problem, selected_N, e.design, simulations[selected_N])
+    io.write_json(
+        out / "run.json",
+        io.run_record(args.argv, problem, method="nsga2", seed=args.seed, objective=objective),
+    )
+    sim = simulations[selected_N]
+    print(
+        f"best: N={selected_N}, air-time {sim.airtime_s:.5f} s, clearance "
+        f"{sim.clearance_m * 1e3:.2f} mm"
+    )
+    print(f"wrote {out}/design.csv, nsga2_evaluations.csv, trajectory.csv, jump.png, run.json")
+    return 0
+
+
 def cmd_reproduce(args) -> int:
     from tqdm import tqdm
 
@@ -139,6 +287,20 @@ def build_parser() -> argparse.ArgumentParser:
     p = with_problem(sub.add_parser("force", help="force-displacement curve (Figure 2.2)"))
     p.add_argument("--samples", type=int, default=2000, help="number of displacements")
     p.set_defaults(func=cmd_force)
+    p = with_problem(sub.add_parser("solve", help="optimise the design (collocation + IPOPT)"))
+    p.add_argument("--objective", choices=("airtime", "clearance"), help="default: the problem's")
+    p.add_argument(
+        "--method",
+        choices=("collocation", "nsga2"),
+        default="collocation",
+        help="collocation NLP (default) or the thesis's NSGA-II over the simulator",
+    )
+    p.add_argument("--starts", type=int, default=3, help="start designs per N (default 3)")
+    p.add_argument("--seed", type=int, default=0, help="seed of start designs / NSGA-II")
+    p.add_argument("--workers", type=int, default=None, help="worker processes (default: cores)")
+    p.add_argument("--population", type=int, default=100, help="NSGA-II population")
+    p.add_argument("--evaluations", type=int, default=2500, help="NSGA-II evaluations")
+    p.set_defaults(func=cmd_solve)
     p = sub.add_parser("reproduce", help="thesis numbers beside tmpopt's")
     p.add_argument("--problems", default="problems", help="folder of the shipped problem files")
     p.add_argument("--out", default="results", help="output folder (default results/)")

@@ -171,6 +171,49 @@ class SimulationSpec(_Spec):
     sample_dt_s: Positive = 0.0005
 
 
+def _degree(value: int) -> int:
+    if not 1 <= value <= 9:
+        raise ValueError(f"must be a collocation degree from 1 to 9, got {value!r}")
+    return value
+
+
+def _interval_count(value: int) -> int:
+    if not 1 <= value <= 100_000:
+        raise ValueError(f"must be a number of intervals from 1 to 100000, got {value!r}")
+    return value
+
+
+class SolverSpec(_Spec):
+    """Settings of the collocation design NLP (``tmpopt solve``).
+
+    ``intervals_flight`` is split evenly between the rise to the apex and the
+    descent. The flight rings at a period of about 0.08 s, so the default 200
+    degree-3 intervals give about 25 intervals per period.
+    """
+
+    degree: Annotated[int, AfterValidator(_degree)] = 3
+    intervals_prejump: Annotated[int, AfterValidator(_interval_count)] = 20
+    intervals_flight: Annotated[int, AfterValidator(_interval_count)] = 200
+    max_fold_state: UnitInterval = 0.999
+    min_ground_margin_m: NonNegative = 0.001
+    ground_margin_ramp_s: Positive = 0.02
+    tol: Positive = 1e-8
+    max_iter: Annotated[int, AfterValidator(_interval_count)] = 1000
+    max_refinements: Annotated[int, AfterValidator(_non_negative)] = 2
+    verify_airtime_s: Positive = 1e-4
+    verify_clearance_m: Positive = 1e-4
+
+
+class StartSpec(_Spec):
+    """A start design for the NLP (N comes from the enumeration)."""
+
+    c: Length
+    d: Length
+    l: Length  # noqa: E741
+    m: Length
+    alpha_deg: AcuteAngleDeg
+
+
 class Problem(_Spec):
     """A validated, frozen TMP jumper problem.
 
@@ -187,6 +230,8 @@ class Problem(_Spec):
     design: DesignBounds = DesignBounds()
     objective: Literal["airtime", "clearance"] = "airtime"
     simulation: SimulationSpec = SimulationSpec()
+    solver: SolverSpec = SolverSpec()
+    start: StartSpec | None = None
 
     # --- model objects ---------------------------------------------------------------------
 

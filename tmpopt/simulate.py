@@ -221,6 +221,35 @@ class JumpResult:
     m1_kg: float
     m2_kg: float
     trajectory: Trajectory = field(repr=False)
+    dense: tuple = field(default=(), repr=False, compare=False)
+
+    def states_at(self, times) -> dict[str, np.ndarray]:
+        """The exact (dense-output) states at arbitrary times within the jump.
+
+        Parameters
+        ----------
+        times : array_like
+            Times from release [s], between 0 and the landing.
+
+        Returns
+        -------
+        dict
+            ``y1_m, v1_m_s, y2_m, v2_m_s`` arrays at ``times``.
+        """
+        if len(self.dense) != 2:
+            raise SolveError("this result has no dense output (the jump did not complete)")
+        times = np.asarray(times, dtype=float)
+        pre, flight = self.dense
+        before = times <= self.liftoff_time_s
+        out = {k: np.zeros(times.shape) for k in ("y1_m", "v1_m_s", "y2_m", "v2_m_s")}
+        if before.any():
+            x = pre(times[before])
+            out["y2_m"][before], out["v2_m_s"][before] = x[0], x[1]
+        if (~before).any():
+            x = flight(times[~before])
+            for i, key in enumerate(("y1_m", "v1_m_s", "y2_m", "v2_m_s")):
+                out[key][~before] = x[i]
+        return out
 
     def to_frame(self) -> pd.DataFrame:
         """A one-row summary table (the CLI's ``summary.csv``)."""
@@ -263,11 +292,12 @@ def _dynamics_functions(stiffening: bool = True) -> tuple[ca.Function, ca.Functi
     m1, m2, C, g = (p[len(tmp.PARAMETER_NAMES) + i] for i in range(4))
     full = geo.full_extension_height(geometry)
 
+    law = tmp.ForceLaw(geometry, crease)
     x_pre = ca.SX.sym("x_pre", 3)
     y2, v2 = x_pre[0], x_pre[1]
     s = y2 / full
-    F = tmp.force(s, geometry, crease)
-    V = tmp.stored_energy(s, geometry, crease)
+    F = law.force(s)
+    V = law.energy(s)
     reaction = m1 * g + F - C * v2
     dx_pre = ca.vertcat(v2, (F - m2 * g - C * v2) / m2, C * v2**2)
     pre = ca.Function("prejump", [x_pre, p], [dx_pre, F, s, V, reaction])
@@ -275,8 +305,8 @@ def _dynamics_functions(stiffening: bool = True) -> tuple[ca.Function, ca.Functi
     x_fl = ca.SX.sym("x_flight", 5)
     y1, v1, y2, v2 = x_fl[0], x_fl[1], x_fl[2], x_fl[3]
     s = (y2 - y1) / full
-    F = tmp.force(s, geometry, crease)
-    V = tmp.stored_energy(s, geometry, crease)
+    F = law.force(s)
+    V = law.energy(s)
     v_rel = v2 - v1
     dx_fl = ca.vertcat(
         v1,
@@ -525,6 +555,7 @@ def simulate_model(model: JumpModel, settings: SimulationSettings | None = None)
         m1_kg=model.m1,
         m2_kg=model.m2,
         trajectory=traj,
+        dense=(sol1.sol, sol2.sol),
         **known,
     )
 

@@ -130,8 +130,15 @@ def fold_angles(s, alpha) -> FoldAngles:
     FoldAngles
         theta_M, theta_G, theta_S [rad].
     """
-    theta_M = ca.asin(s)
-    cos_theta_M = ca.sqrt(1 - s**2)
+    return _angles(ca.asin(s), ca.sqrt(1 - s**2), alpha)
+
+
+def fold_angles_at(theta_M, alpha) -> FoldAngles:
+    """Fold angles at main-fold angle ``theta_M`` [rad] (Eq. 2.3, 2.4)."""
+    return _angles(theta_M, ca.cos(theta_M), alpha)
+
+
+def _angles(theta_M, cos_theta_M, alpha) -> FoldAngles:
     theta_G = 2 * ca.atan(ca.tan(alpha) * cos_theta_M)
     theta_S = ca.acos(ca.sin(theta_G / 2) / ca.sin(alpha))
     return FoldAngles(theta_M=theta_M, theta_G=theta_G, theta_S=theta_S)
@@ -201,6 +208,92 @@ def rest_angles(geometry: Geometry, crease: Crease) -> FoldAngles:
     return fold_angles(ca.sin(crease.theta_M0), geometry.alpha)
 
 
+class ForceLaw:
+    """The force law of one design, with its design-dependent parts computed once.
+
+    Evaluating the law at many fold states (a trajectory, a collocation grid)
+    through one ``ForceLaw`` shares the rest angles and crease stiffnesses
+    between all states; in a CasADi graph this keeps the expression (and its
+    derivatives) small.
+
+    Parameters
+    ----------
+    geometry : Geometry
+    crease : Crease
+    """
+
+    def __init__(self, geometry: Geometry, crease: Crease):
+        self.geometry = geometry
+        self.crease = crease
+        self.rest = rest_angles(geometry, crease)
+        self.kM0, self.kS0 = crease_stiffness(geometry, crease)
+
+    def _reduced_components(self, theta_M, s, cos_theta_M):
+        # Eq. 2.1 without its 1 / cos(theta_M) factor: regular up to full extension.
+        g, crease = self.geometry, self.crease
+        angles = _angles(theta_M, cos_theta_M, g.alpha)
+        kM = self.kM0 * _stiffening(angles.theta_M, crease)
+        kS = self.kS0 * _stiffening(angles.theta_S, crease)
+        lead = -_VIRTUAL_WORK_FACTOR / g.d
+        main = lead * crease.main_fold_factor * kM * (g.N - 1) / g.N * (theta_M - self.rest.theta_M)
+        sub = (
+            lead
+            * kS
+            * ca.cos(angles.theta_G / 2) ** 3
+            * s
+            / (ca.cos(g.alpha) * ca.sin(angles.theta_S))
+            * (angles.theta_S - self.rest.theta_S)
+        )
+        return main, sub
+
+    def components(self, s):
+        """Main-fold and sub-fold terms of Eq. 2.1 at fold state ``s`` [N]."""
+        cos_theta_M = ca.sqrt(1 - s**2)
+        main, sub = self._reduced_components(ca.asin(s), s, cos_theta_M)
+        return main / cos_theta_M, sub / cos_theta_M
+
+    def force_times_cos_at(self, theta_M):
+        """``F cos(theta_M)`` at main-fold angle ``theta_M`` [N].
+
+        The force of Eq. 2.1 grows like 1 / cos(theta_M) towards full extension;
+        this product is regular there, which is what a time transformation
+        ``dt = cos(theta_M) dtau`` of the dynamics needs.
+        """
+        main, sub = self._reduced_components(theta_M, ca.sin(theta_M), ca.cos(theta_M))
+        return main + sub
+
+    def force(self, s):
+        """Bellow force at fold state ``s`` [N]; positive pushes the end masses apart."""
+        F_main, F_sub = self.components(s)
+        return F_main + F_sub
+
+    def energy(self, s):
+        """Elastic energy stored at fold state ``s`` [J], zero at rest.
+
+        Closed form of ``integral_0^u F du`` (see :func:`_stiffened_antiderivative`);
+        positive for every state other than rest, in compression and in extension.
+        """
+        g, crease = self.geometry, self.crease
+        angles = fold_angles(s, g.alpha)
+
+        def crease_energy(theta, theta_ref):
+            return _stiffened_antiderivative(theta, theta_ref, crease) - _stiffened_antiderivative(
+                theta_ref, theta_ref, crease
+            )
+
+        main = (
+            _VIRTUAL_WORK_FACTOR
+            * crease.main_fold_factor
+            * self.kM0
+            * (g.N - 1)
+            * crease_energy(angles.theta_M, self.rest.theta_M)
+        )
+        sub = (
+            _VIRTUAL_WORK_FACTOR * self.kS0 * g.N * crease_energy(angles.theta_S, self.rest.theta_S)
+        )
+        return main + sub
+
+
 def force_components(s, geometry: Geometry, crease: Crease):
     """Main-fold and sub-fold parts of the bellow force at fold state ``s`` (Eq. 2.1).
 
@@ -217,24 +310,7 @@ def force_components(s, geometry: Geometry, crease: Crease):
         The two terms of Eq. 2.1 [N]; their sum is the bellow force. The
         main-fold term carries ``crease.main_fold_factor``.
     """
-    g = geometry
-    angles = fold_angles(s, g.alpha)
-    rest = rest_angles(g, crease)
-    kM0, kS0 = crease_stiffness(g, crease)
-    kM = kM0 * _stiffening(angles.theta_M, crease)
-    kS = kS0 * _stiffening(angles.theta_S, crease)
-    cos_theta_M = ca.sqrt(1 - s**2)
-    lead = -_VIRTUAL_WORK_FACTOR / (g.d * cos_theta_M)
-    F_main = lead * crease.main_fold_factor * kM * (g.N - 1) / g.N * (angles.theta_M - rest.theta_M)
-    F_sub = (
-        lead
-        * kS
-        * ca.cos(angles.theta_G / 2) ** 3
-        * s
-        / (ca.cos(g.alpha) * ca.sin(angles.theta_S))
-        * (angles.theta_S - rest.theta_S)
-    )
-    return F_main, F_sub
+    return ForceLaw(geometry, crease).components(s)
 
 
 def force(s, geometry: Geometry, crease: Crease):
@@ -242,8 +318,7 @@ def force(s, geometry: Geometry, crease: Crease):
 
     See :func:`force_components`; positive pushes the end masses apart.
     """
-    F_main, F_sub = force_components(s, geometry, crease)
-    return F_main + F_sub
+    return ForceLaw(geometry, crease).force(s)
 
 
 def _stiffened_antiderivative(theta, theta_ref, crease: Crease):
@@ -275,29 +350,9 @@ def _stiffened_antiderivative(theta, theta_ref, crease: Crease):
 def stored_energy(s, geometry: Geometry, crease: Crease):
     """Elastic energy stored in the bellow at fold state ``s`` [J], zero at rest.
 
-    Closed form of ``integral_0^u F du`` (see :func:`_stiffened_antiderivative`);
-    positive for every ``s`` other than the rest state, both in compression and
-    in extension. Used for energy ledgers and conservation checks.
+    See :meth:`ForceLaw.energy`. Used for energy ledgers and conservation checks.
     """
-    g = geometry
-    angles = fold_angles(s, g.alpha)
-    rest = rest_angles(g, crease)
-    kM0, kS0 = crease_stiffness(g, crease)
-
-    def crease_energy(theta, theta_ref):
-        return _stiffened_antiderivative(theta, theta_ref, crease) - _stiffened_antiderivative(
-            theta_ref, theta_ref, crease
-        )
-
-    main = (
-        _VIRTUAL_WORK_FACTOR
-        * crease.main_fold_factor
-        * kM0
-        * (g.N - 1)
-        * crease_energy(angles.theta_M, rest.theta_M)
-    )
-    sub = _VIRTUAL_WORK_FACTOR * kS0 * g.N * crease_energy(angles.theta_S, rest.theta_S)
-    return main + sub
+    return ForceLaw(geometry, crease).energy(s)
 
 
 # --- numeric access -----------------------------------------------------------------------
@@ -367,9 +422,9 @@ def force_function(stiffening: bool = True) -> ca.Function:
     """
     s = ca.SX.sym("s")
     p = ca.SX.sym("p", len(PARAMETER_NAMES))
-    geometry, crease = unpack_parameters(p, stiffening=stiffening)
-    F_main, F_sub = force_components(s, geometry, crease)
-    energy = stored_energy(s, geometry, crease)
+    law = ForceLaw(*unpack_parameters(p, stiffening=stiffening))
+    F_main, F_sub = law.components(s)
+    energy = law.energy(s)
     return ca.Function(
         "tmp_force" if stiffening else "tmp_force_unstiffened",
         [s, p],
