@@ -138,6 +138,7 @@ def cmd_solve(args) -> int:
         problem,
         objective,
         starts=args.starts,
+        screen=args.screen,
         seed=args.seed,
         workers=args.workers,
         progress=_bar("solves"),
@@ -295,7 +296,13 @@ def build_parser() -> argparse.ArgumentParser:
         default="collocation",
         help="collocation NLP (default) or the thesis's NSGA-II over the simulator",
     )
-    p.add_argument("--starts", type=int, default=3, help="start designs per N (default 3)")
+    p.add_argument("--starts", type=int, default=3, help="NLP start designs per N (default 3)")
+    p.add_argument(
+        "--screen",
+        type=int,
+        default=300,
+        help="designs screened per N to choose the starts (default 300; 0: no screen)",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of start designs / NSGA-II")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: cores)")
     p.add_argument("--population", type=int, default=100, help="NSGA-II population")

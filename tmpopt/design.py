@@ -36,7 +36,13 @@ from tmpopt.jump_nlp import (
     segments,
 )
 from tmpopt.problem import Problem
-from tmpopt.simulate import JumpModel, JumpResult, SimulationSettings, simulate_model
+from tmpopt.simulate import (
+    JumpModel,
+    JumpResult,
+    SimulationSettings,
+    ballistic_scores,
+    simulate_model,
+)
 from tmpopt.tmp import Geometry
 
 #: IPOPT statuses whose point is a (local) optimum.
@@ -189,8 +195,13 @@ def nlp_parameters(
     objective: str,
     epsilon: float = NO_EPSILON,
     ground_margin_m: float | None = None,
+    surrogate: bool = False,
 ) -> np.ndarray:
-    """The numeric parameter vector of the design NLP for one N and objective."""
+    """The numeric parameter vector of the design NLP for one N and objective.
+
+    ``surrogate`` replaces the air-time objective by the smooth ballistic flight time
+    of the centre of mass (see :mod:`tmpopt.jump_nlp`).
+    """
     crease = problem.crease_model()
     jumper = problem.jumper
     margin = problem.solver.min_ground_margin_m if ground_margin_m is None else ground_margin_m
@@ -216,6 +227,7 @@ def nlp_parameters(
         "epsilon": epsilon,
         "ground_margin": margin,
         "ground_margin_ramp": problem.solver.ground_margin_ramp_s,
+        "surrogate": 1.0 if surrogate else 0.0,
     }
     return nlp.parameters.pack(values)
 
@@ -427,7 +439,11 @@ def _failed_point(N, objective, start_index, epsilon, grid, design, message) -> 
 def _evaluate(
     problem, nlp, N, objective, start_index, epsilon, solution, stats, elapsed
 ) -> DesignPoint:
-    x = np.asarray(solution["x"]).ravel()
+    # IPOPT relaxes bounds by 1e-8 relative while it iterates; project the answer back so a
+    # reported design never sits outside its bounds (the shift is below a nanometre, and the
+    # simulator verifies the projected design).
+    lbx, ubx = _design_bounds(problem, nlp)
+    x = np.clip(np.asarray(solution["x"]).ravel(), lbx, ubx)
     p = nlp_parameters(nlp, problem, N, objective, epsilon)
     blocks = nlp.variables.unpack(x)
     lengths = blocks["lengths_mm"].ravel() / MM
@@ -573,32 +589,59 @@ def check_bounds_feasible(problem: Problem) -> Design:
     return design
 
 
+def _sample_feasible(problem: Problem, count: int, seed: int) -> list[Design]:
+    """``count`` designs of a seeded Latin hypercube over the bounds meeting 2.13/2.14."""
+    from scipy.stats import qmc
+
+    lower, upper = _bounds_array(problem)
+    sampler = qmc.LatinHypercube(d=5, seed=seed)
+    designs: list[Design] = []
+    for _ in range(50):
+        for row in qmc.scale(sampler.random(max(4 * count, 16)), lower, upper):
+            candidate = Design(*(float(v) for v in row))
+            if not _violations(candidate):
+                designs.append(candidate)
+                if len(designs) == count:
+                    return designs
+    return designs
+
+
 def start_designs(problem: Problem, count: int, seed: int = 0) -> list[Design]:
     """``count`` feasible start designs: the YAML ``start:`` (or the middle of the
     bounds, or the most feasible design) first, then a seeded Latin hypercube sample.
     """
-    from scipy.stats import qmc
-
     safe = check_bounds_feasible(problem)
     lower, upper = _bounds_array(problem)
     if problem.start is not None:
         first = Design(**problem.start.model_dump())
     else:
-        first = Design(*(0.5 * (lower + upper)))
+        first = Design(*(float(v) for v in 0.5 * (lower + upper)))
         if _violations(first):
             first = safe
-    designs = [first]
-    sampler = qmc.LatinHypercube(d=5, seed=seed)
-    attempts = 0
-    while len(designs) < count and attempts < 50:
-        attempts += 1
-        for row in qmc.scale(sampler.random(4 * count), lower, upper):
-            candidate = Design(*row)
-            if not _violations(candidate):
-                designs.append(candidate)
-                if len(designs) == count:
-                    break
-    return designs
+    return [first, *_sample_feasible(problem, count - 1, seed)] if count > 1 else [first]
+
+
+def screened_starts(
+    problem: Problem, N: int, objective: str, count: int, samples: int, seed: int = 0
+) -> list[Design]:
+    """The ``count`` most promising starts for one N by a cheap screening.
+
+    ``samples`` Latin-hypercube designs are ranked by the ballistic stand-in of the
+    objective (:func:`tmpopt.simulate.ballistic_scores`, the pre-jump phase only, about
+    1 ms a design), and the best ones start the NLP. The YAML ``start:``, when given,
+    is always the first.
+    """
+    settings = SimulationSettings(rtol=1e-8, atol=1e-10)
+    column = 0 if objective == "airtime" else 1
+    scored = []
+    for design in _sample_feasible(problem, samples, seed):
+        score = ballistic_scores(jump_model(problem, N, design), settings)[column]
+        if score == score:
+            scored.append((score, design))
+    scored.sort(key=lambda item: -item[0])
+    chosen = [Design(**problem.start.model_dump())] if problem.start is not None else []
+    chosen += [design for _, design in scored[: count - len(chosen)]]
+    return chosen or start_designs(problem, count, seed)
 
 
 # --- enumeration over N and starts ------------------------------------------------------------
@@ -607,6 +650,11 @@ def start_designs(problem: Problem, count: int, seed: int = 0) -> list[Design]:
 def _solve_task(task) -> DesignPoint:
     problem, N, objective, index, start = task
     return solve_point(problem, N, objective, start, start_index=index)
+
+
+def _screen_task(task) -> list[Design]:
+    problem, N, objective, count, samples, seed = task
+    return screened_starts(problem, N, objective, count, samples, seed)
 
 
 def run_tasks(function: Callable, tasks: Sequence, workers: int = 1, progress=None) -> list:
@@ -635,7 +683,8 @@ def solve_design(
     problem: Problem,
     objective: str | None = None,
     *,
-    starts: int = 1,
+    starts: int = 3,
+    screen: int = 300,
     seed: int = 0,
     workers: int | None = None,
     N_values: Iterable[int] | None = None,
@@ -649,10 +698,13 @@ def solve_design(
     objective : {"airtime", "clearance"}, optional
         Defaults to the problem's ``objective``.
     starts : int
-        Start designs per N (the first is ``start:`` or the middle of the bounds,
-        the others a seeded Latin hypercube sample).
+        NLP start designs per N.
+    screen : int
+        Latin-hypercube designs screened per N by the cheap ballistic stand-in of the
+        objective; the ``starts`` best start the NLP (:func:`screened_starts`). With 0,
+        the starts are the middle of the bounds and a plain Latin hypercube sample.
     seed : int
-        Seed of the start sample.
+        Seed of the samples.
     workers : int, optional
         Worker processes (default: the available cores).
     N_values : iterable of int, optional
@@ -673,11 +725,21 @@ def solve_design(
         raise ProblemError(f"--starts must be at least 1, got {starts}")
     low, high = problem.design.N
     N_list = list(range(low, high + 1)) if N_values is None else list(N_values)
-    designs = start_designs(problem, starts, seed)
+    check_bounds_feasible(problem)
+    workers = default_workers() if workers is None else workers
+    if screen > 0:
+        per_N = run_tasks(
+            _screen_task, [(problem, N, objective, starts, screen, seed) for N in N_list], workers
+        )
+    else:
+        per_N = [start_designs(problem, starts, seed)] * len(N_list)
     grid = Grid.from_problem(problem)
     cached_jump_nlp(grid, problem.solver.tol, problem.solver.max_iter)  # build before forking
-    tasks = [(problem, N, objective, k, d) for N in N_list for k, d in enumerate(designs)]
-    workers = default_workers() if workers is None else workers
+    tasks = [
+        (problem, N, objective, k, d)
+        for N, designs in zip(N_list, per_N, strict=True)
+        for k, d in enumerate(designs)
+    ]
     points = run_tasks(_solve_task, tasks, workers, progress)
     verified = [p for p in points if p.success]
     selected = max(verified, key=lambda p: p.value(objective)) if verified else None

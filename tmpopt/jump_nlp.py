@@ -310,7 +310,15 @@ def build_jump_nlp(
     G.expression("eq_2_13", MM * geo.crease_conflict_margin(geometry), GEOMETRY_SLACK_MM, np.inf)
     G.expression("eq_2_14", MM * geo.main_fold_margin(geometry), GEOMETRY_SLACK_MM, np.inf)
 
-    objective = -(maximize_airtime * airtime + (1 - maximize_airtime) * clearance)
+    # A smooth surrogate of the air-time for a first, global-ish stage: the ballistic flight
+    # time of the centre of mass from lift-off until it is back at its resting height
+    # m2 h0 / M. The true air-time differs from it by where the ringing bellow is at the
+    # landing, the source of the many local optima of the air-time.
+    y_com_rest = m2 * geo.rest_height(geometry, crease.theta_M0) / M
+    com_flight_time = (v_com0 + ca.sqrt(v_com0**2 + 2 * g * ca.fmax(y_com0 - y_com_rest, 0))) / g
+    surrogate = P.symbol("surrogate")  # 1: maximise com_flight_time instead
+    exact = maximize_airtime * airtime + (1 - maximize_airtime) * clearance
+    objective = -((1 - surrogate) * exact + surrogate * com_flight_time)
     x, p, gvec = V.vector(), P.vector(), G.vector()
     solver = ca.nlpsol(
         "tmp_jump_design",

@@ -420,27 +420,7 @@ def simulate_model(model: JumpModel, settings: SimulationSettings | None = None)
         )
 
     # --- phase 1: pre-jump ---------------------------------------------------------------
-    pre_eval = _FastEvaluator(pre_fn, p)
-
-    def rhs_pre(t, x):
-        return pre_eval(x)[0].copy()
-
-    def liftoff(t, x):
-        return float(pre_eval(x)[4][0])
-
-    liftoff.terminal = True
-    liftoff.direction = -1
-    pre_domain = _domain_events(lambda x: x[0] / full)
-    sol1 = solve_ivp(
-        rhs_pre,
-        (0.0, settings.max_time_s),
-        x0,
-        method="DOP853",
-        rtol=settings.rtol,
-        atol=settings.atol,
-        events=(liftoff, *pre_domain),
-        dense_output=True,
-    )
+    sol1 = _integrate_prejump(pre_fn, p, x0, full, settings, dense=True)
     t_lo = float(sol1.t[-1])
     traj_pre = _sample_prejump(sol1, 0.0, t_lo, settings.sample_dt_s, pre_fn, p)
     if sol1.t_events[1].size:
@@ -558,6 +538,65 @@ def simulate_model(model: JumpModel, settings: SimulationSettings | None = None)
         dense=(sol1.sol, sol2.sol),
         **known,
     )
+
+
+def _integrate_prejump(pre_fn, p, x0, full, settings: SimulationSettings, dense: bool):
+    """Integrate the pre-jump phase until lift-off, full extension or folding flat.
+
+    Returns scipy's solution; ``t_events`` are (lift-off, full extension, folded flat).
+    """
+    pre_eval = _FastEvaluator(pre_fn, p)
+
+    def rhs_pre(t, x):
+        return pre_eval(x)[0].copy()
+
+    def liftoff(t, x):
+        return float(pre_eval(x)[4][0])
+
+    liftoff.terminal = True
+    liftoff.direction = -1
+    return solve_ivp(
+        rhs_pre,
+        (0.0, settings.max_time_s),
+        x0,
+        method="DOP853",
+        rtol=settings.rtol,
+        atol=settings.atol,
+        events=(liftoff, *_domain_events(lambda x: x[0] / full)),
+        dense_output=dense,
+    )
+
+
+def ballistic_scores(model: JumpModel, settings: SimulationSettings | None = None):
+    """Cheap, smooth stand-ins for air-time and clearance: the pre-jump phase only.
+
+    The centre of mass flies ballistically from lift-off. Its flight time back to its
+    resting height ``m2 h0 / (m1 + m2)`` stands in for the air-time, and its apex height
+    for the clearance. The real values differ by where the ringing bellow is at the
+    landing and at the apex, which is what makes them rugged; these scores rank designs
+    for start-point screening without those ripples.
+
+    Returns
+    -------
+    flight_time_s, apex_height_m : float
+        NaN when the jumper does not lift off.
+    """
+    settings = settings or SimulationSettings()
+    pre_fn, _ = _dynamics_functions(bool(model.crease.stiffening))
+    p = model.parameters()
+    y2_0 = model.rest_height - model.compression
+    sol = _integrate_prejump(
+        pre_fn, p, np.array([y2_0, 0.0, 0.0]), model.full_height, settings, dense=False
+    )
+    if not sol.t_events[0].size:
+        return math.nan, math.nan
+    y2, v2, _ = sol.y_events[0][0]
+    total = model.m1 + model.m2
+    v_com = model.m2 * v2 / total
+    y_com = model.m2 * y2 / total
+    drop = y_com - model.m2 * model.rest_height / total
+    flight = (v_com + math.sqrt(v_com**2 + 2 * model.g * max(drop, 0.0))) / model.g
+    return flight, y_com + v_com**2 / (2 * model.g)
 
 
 def simulate(problem: Problem, settings: SimulationSettings | None = None) -> JumpResult:

@@ -1,0 +1,151 @@
+"""Benchmark of the design NLP against the thesis's NSGA-II approach (issue: Design NLP).
+
+Run from the repository root:
+
+    python benchmarks/bench_solve.py [--quick]
+
+Prints tables and writes results/benchmarks/solve.csv (one row per measurement:
+section, name, value, unit). Timings are wall-clock on this machine; nothing here
+is a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+import tmpopt
+from tmpopt import io
+from tmpopt.design import Design, solve_point, start_designs
+from tmpopt.jump_nlp import Grid, build_jump_nlp, cached_jump_nlp
+from tmpopt.pareto import run_nsga2
+
+ROOT = Path(__file__).resolve().parents[1]
+PROBLEM = ROOT / "problems" / "thesis_optimum.yaml"
+rows: list[dict] = []
+
+
+def record(section: str, name: str, value: float, unit: str) -> None:
+    rows.append({"section": section, "name": name, "value": value, "unit": unit})
+    print(f"  {section:<14} {name:<46} {value:>12.6g} {unit}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--quick", action="store_true", help="small NSGA-II budget, fewer starts")
+    args = parser.parse_args()
+    problem = tmpopt.load_problem(PROBLEM)
+    grid = Grid.from_problem(problem)
+    start = Design(0.03, 0.03, 0.03, 0.03, 50.0)  # the middle of the Table 2.2 bounds
+
+    print("build and per-N solve (default grid, start = middle of the bounds)")
+    began = time.perf_counter()
+    nlp = build_jump_nlp(grid)
+    record("build", f"grid {grid.degree}x{grid.intervals_flight}", time.perf_counter() - began, "s")
+    cached_jump_nlp(grid, problem.solver.tol, problem.solver.max_iter)
+    best = {}
+    for N in range(6, 11):
+        times, iterations = [], []
+        for _ in range(5):
+            point = solve_point(problem, N, "airtime", start)
+            times.append(point.solve_time_s)
+            iterations.append(point.iterations)
+        best[N] = point
+        record("solve_per_N", f"N={N} median solve time", statistics.median(times), "s")
+        record("solve_per_N", f"N={N} iterations", iterations[0], "-")
+        record("solve_per_N", f"N={N} verified", float(point.success), "bool")
+        record("solve_per_N", f"N={N} air-time", point.airtime_s, "s")
+    del nlp
+
+    print("scaling with the number of flight intervals (N = 10, thesis start)")
+    thesis_start = Design(0.0211, 0.0342, 0.0399, 0.0232, 30.0)
+    base_time = None
+    for factor in (1, 2, 4, 8):
+        g = Grid(
+            degree=grid.degree,
+            intervals_prejump=grid.intervals_prejump * factor,
+            intervals_rise=grid.intervals_rise * factor,
+            intervals_descent=grid.intervals_descent * factor,
+        )
+        began = time.perf_counter()
+        cached_jump_nlp(g, problem.solver.tol, problem.solver.max_iter)
+        build = time.perf_counter() - began
+        times = [solve_point(problem, 10, "airtime", thesis_start, grid=g) for _ in range(3)]
+        solve = statistics.median(p.solve_time_s for p in times)
+        per_iteration = solve / max(times[0].iterations, 1)
+        base_time = base_time or per_iteration
+        record("scaling", f"x{factor} ({g.intervals_flight} intervals) build", build, "s")
+        record("scaling", f"x{factor} solve time", solve, "s")
+        record("scaling", f"x{factor} iterations", times[0].iterations, "-")
+        record("scaling", f"x{factor} time per iteration / x1", per_iteration / base_time, "-")
+        record(
+            "scaling",
+            f"x{factor} air-time error vs simulator",
+            abs(times[0].nlp_airtime_s - times[0].airtime_s),
+            "s",
+        )
+
+    print("whole command: tmpopt solve problems/thesis_optimum.yaml (starts 1 and 3)")
+    for starts in (1, 3):
+        out = Path(tempfile.mkdtemp(prefix="tmpopt_bench_"))
+        began = time.perf_counter()
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "tmpopt.cli",
+                "solve",
+                str(PROBLEM),
+                "--starts",
+                str(starts),
+                "--out",
+                str(out),
+            ],
+            check=True,
+            capture_output=True,
+        )
+        record("command", f"solve --starts {starts} wall time", time.perf_counter() - began, "s")
+        frame = pd.read_csv(out / "design.csv")
+        best_airtime = frame.loc[frame["selected"], "airtime_s"].iloc[0]
+        record("command", f"solve --starts {starts} best air-time", best_airtime, "s")
+
+    print("robustness: 50 random feasible start designs (N = 8)")
+    designs = start_designs(problem, 51, seed=11)[1:]
+    points = [solve_point(problem, 8, "airtime", d, start_index=i) for i, d in enumerate(designs)]
+    record("robustness", "starts", len(points), "-")
+    record("robustness", "converged and verified", sum(p.success for p in points), "-")
+    record("robustness", "fraction verified", np.mean([p.success for p in points]), "-")
+    record("robustness", "best air-time", max(p.airtime_s for p in points if p.success), "s")
+
+    print("thesis design under the same model")
+    record("reference", "Table 2.4 design air-time", tmpopt.simulate(problem).airtime_s, "s")
+
+    evaluations = 300 if args.quick else 2500
+    population = 40 if args.quick else 100
+    print(f"NSGA-II over the simulator ({evaluations} evaluations, population {population})")
+    nsga = run_nsga2(problem, population=population, evaluations=evaluations, seed=0)
+    nsga_best = nsga.best("airtime")
+    record("nsga2", "wall time", nsga.wall_time_s, "s")
+    record("nsga2", "best air-time", nsga_best.airtime_s, "s")
+    record("nsga2", "best N", nsga_best.N, "-")
+    # The collocation's time to an optimum at least as good as NSGA-II's best.
+    collocation_best = max(p.airtime_s for p in best.values() if p.success)
+    whole = [r for r in rows if r["name"] == "solve --starts 3 wall time"][0]["value"]
+    record("headline", "collocation best air-time (5 N, 1 start)", collocation_best, "s")
+    record("headline", "NSGA-II time / tmpopt solve --starts 3 time", nsga.wall_time_s / whole, "x")
+
+    out = ROOT / "results" / "benchmarks" / "solve.csv"
+    io.write_csv(out, pd.DataFrame(rows))
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()

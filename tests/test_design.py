@@ -1,0 +1,300 @@
+"""The design NLP: a closed-form linear-spring jump through the same transcription,
+degree 3 against degree 5, grid refinement, constraints, failures."""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.optimize import brentq
+
+import tmpopt
+from tmpopt import geometry as geo
+from tmpopt.cli import main
+from tmpopt.design import (
+    NO_EPSILON,
+    Design,
+    guess_from_simulation,
+    nlp_parameters,
+    solve_design,
+    solve_point,
+)
+from tmpopt.jump_nlp import MM, Grid, build_jump_nlp
+
+from .conftest import PROBLEMS
+
+THESIS_START = Design(c=0.0211, d=0.0342, l=0.0399, m=0.0232, alpha_deg=30.0)
+
+
+class LinearSpring:
+    """F = k (h0 - h): the ideal linear spring, as a force law for the transcription."""
+
+    stiffness = 40.0
+
+    def __init__(self, geometry, crease):
+        self.full = geometry.N * geometry.d
+        self.rest = self.full * ca.sin(crease.theta_M0)
+
+    def force_times_cos_at(self, theta):
+        return self.stiffness * (self.rest - self.full * ca.sin(theta)) * ca.cos(theta)
+
+
+class ClosedFormJump:
+    """The two-phase jump of masses m1, m2 on a linear spring, written out by hand.
+
+    Pre-jump: y2 = y2_eq - (u0 - m2 g / k) cos(w2 t). Lift-off where k (h0 - y2) = -m1 g.
+    Flight: the centre of mass is ballistic, h = h0 + A cos(w t) + B sin(w t) with
+    w^2 = k / mu, and landing is the first root of y1 = y_com - m2 h / M after lift-off.
+    """
+
+    def __init__(self, k, m1, m2, g, h0, u0):
+        self.k, self.m1, self.m2, self.g, self.h0, self.u0 = k, m1, m2, g, h0, u0
+        M = m1 + m2
+        self.w2 = math.sqrt(k / m2)
+        amplitude = u0 - m2 * g / k
+        self.y2_eq = h0 - m2 * g / k
+        self.amplitude = amplitude
+        self.t_lo = math.acos(-(m1 + m2) * g / k / amplitude) / self.w2
+        self.v2_lo = amplitude * self.w2 * math.sin(self.w2 * self.t_lo)
+        self.h_lo = h0 + m1 * g / k
+        self.w = math.sqrt(k * M / (m1 * m2))
+        self.A, self.B = m1 * g / k, self.v2_lo / self.w
+        self.M = M
+        tau = np.linspace(1e-4, 3.0, 300_001)
+        y1 = self.y1(tau)
+        first = np.argmax(y1 < 0)
+        self.airtime = brentq(self.y1, tau[first - 1], tau[first], xtol=1e-15)
+        apex = np.argmax(y1[:first])
+        self.apex = tau[apex]
+
+    def h(self, tau):
+        return self.h0 + self.A * np.cos(self.w * tau) + self.B * np.sin(self.w * tau)
+
+    def hdot(self, tau):
+        return self.w * (-self.A * np.sin(self.w * tau) + self.B * np.cos(self.w * tau))
+
+    def y1(self, tau):
+        com = self.m2 * self.h_lo / self.M + self.m2 * self.v2_lo / self.M * tau
+        return com - 0.5 * self.g * tau**2 - self.m2 * self.h(tau) / self.M
+
+    # The interface of JumpResult that guess_from_simulation uses:
+    @property
+    def liftoff_time_s(self):
+        return self.t_lo
+
+    @property
+    def clearance_time_s(self):
+        return self.t_lo + self.apex
+
+    @property
+    def landing_time_s(self):
+        return self.t_lo + self.airtime
+
+    def states_at(self, times):
+        times = np.asarray(times, dtype=float)
+        pre = times <= self.t_lo
+        tau = np.where(pre, 0.0, times - self.t_lo)
+        y2_pre = self.y2_eq - self.amplitude * np.cos(self.w2 * times)
+        v2_pre = self.amplitude * self.w2 * np.sin(self.w2 * times)
+        y1_fl = self.y1(tau)
+        v_com = self.m2 * self.v2_lo / self.M - self.g * tau
+        v1_fl = v_com - self.m2 * self.hdot(tau) / self.M
+        return {
+            "y1_m": np.where(pre, 0.0, y1_fl),
+            "v1_m_s": np.where(pre, 0.0, v1_fl),
+            "y2_m": np.where(pre, y2_pre, y1_fl + self.h(tau)),
+            "v2_m_s": np.where(pre, v2_pre, v1_fl + self.hdot(tau)),
+        }
+
+
+@pytest.fixture(scope="module")
+def spring_problem():
+    problem = tmpopt.load_problem(PROBLEMS / "nonlinear_jumper.yaml")
+    return problem.with_updates(
+        {"crease.theta_M0_deg": 45.0, "compression": {"displacement_m": 0.06}}
+    )
+
+
+def test_linear_spring_jump_matches_closed_form(spring_problem):
+    problem = spring_problem
+    N, design = 8, THESIS_START
+    geometry = design.geometry(N)
+    m1, m2 = (
+        float(v)
+        for v in geo.end_masses(geometry, problem.jumper.attached_mass_kg, 0.000127, 1383.9952, 1.0)
+    )
+    full = N * design.d
+    h0 = full * math.sin(math.radians(45))
+    exact = ClosedFormJump(LinearSpring.stiffness, m1, m2, 9.81, h0, 0.06)
+    assert max(exact.h(np.linspace(0, exact.airtime, 2000))) < 0.99 * full  # inside the domain
+
+    grid = Grid(degree=3, intervals_prejump=20, intervals_rise=60, intervals_descent=60)
+    nlp = build_jump_nlp(grid, force_law=LinearSpring)
+    x0 = guess_from_simulation(nlp, exact, N, design)
+    lbx, ubx = nlp.variables.bounds()
+    for name in ("lengths_mm", "alpha"):  # the design is fixed: only the trajectory is solved
+        index = nlp.variables.index(name)
+        lbx[index] = ubx[index] = x0[index]
+    lbg, ubg = nlp.constraints.bounds()
+    p = nlp_parameters(nlp, problem, N, "airtime", NO_EPSILON, ground_margin_m=0.0)
+    solution = nlp.solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    assert nlp.solver.stats()["return_status"] == "Solve_Succeeded"
+    airtime = float(nlp.outputs(solution["x"], p)[0])
+    blocks = nlp.variables.unpack(solution["x"])
+    assert blocks["x_prejump"][2, -1] == pytest.approx(exact.t_lo, abs=1e-6)
+    assert airtime == pytest.approx(exact.airtime, abs=1e-6)
+
+
+@pytest.fixture(scope="module")
+def thesis_problem():
+    return tmpopt.load_problem(PROBLEMS / "thesis_optimum.yaml")
+
+
+@pytest.fixture(scope="module")
+def degree3_point(thesis_problem):
+    return solve_point(thesis_problem, 10, "airtime", THESIS_START)
+
+
+def test_solution_is_verified_and_feasible(thesis_problem, degree3_point):
+    point = degree3_point
+    assert point.success, point.message
+    # The simulator confirms the NLP's air-time to the verification tolerance.
+    assert abs(point.nlp_airtime_s - point.airtime_s) <= 1e-4
+    geometry = point.design.geometry(point.N)
+    assert float(geo.crease_conflict_margin(geometry)) >= 0
+    assert float(geo.main_fold_margin(geometry)) >= 0
+    bounds = thesis_problem.design
+    for key in ("c", "d", "l", "m", "alpha_deg"):
+        low, high = getattr(bounds, key)
+        assert low <= getattr(point.design, key) <= high
+    # Optimising improves on the thesis's own design under the same model.
+    assert point.airtime_s > tmpopt.simulate(thesis_problem).airtime_s
+
+
+def test_degree_5_agrees_with_degree_3(thesis_problem, degree3_point):
+    grid5 = Grid(degree=5, intervals_prejump=12, intervals_rise=60, intervals_descent=60)
+    point5 = solve_point(thesis_problem, 10, "airtime", THESIS_START, grid=grid5)
+    assert point5.success
+    assert point5.airtime_s == pytest.approx(degree3_point.airtime_s, abs=1e-4)
+    assert point5.design.d == pytest.approx(degree3_point.design.d, abs=1e-4)
+    assert point5.design.alpha_deg == pytest.approx(degree3_point.design.alpha_deg, abs=0.05)
+
+
+def test_refining_the_grid_changes_airtime_less_than_the_error_estimate(thesis_problem):
+    coarse = Grid(degree=3, intervals_prejump=10, intervals_rise=50, intervals_descent=50)
+    problem = thesis_problem.with_updates({"solver.max_refinements": 0})
+    a = solve_point(problem, 10, "airtime", THESIS_START, grid=coarse)
+    b = solve_point(problem, 10, "airtime", THESIS_START, grid=coarse.refined())
+    assert a.converged and b.converged
+    # The reported air-time is the simulator's at the NLP's design; the error estimate is
+    # how far the NLP's own air-time is from it.
+    error_estimate = abs(a.nlp_airtime_s - a.airtime_s)
+    assert 0 < abs(b.airtime_s - a.airtime_s) <= error_estimate
+    assert abs(b.nlp_airtime_s - b.airtime_s) < error_estimate  # and the finer grid is better
+
+
+def test_clearance_objective_is_the_true_maximum(thesis_problem):
+    point = solve_point(thesis_problem, 10, "clearance", THESIS_START)
+    assert point.success, point.message
+    assert point.nlp_clearance_m == pytest.approx(point.clearance_m, abs=1e-4)
+
+
+def test_bounds_without_a_feasible_design_name_the_constraint(thesis_problem):
+    # l <= 21 mm with d >= 38 mm and alpha <= 32 deg cannot give l - d/(2 tan alpha) >= 10 mm.
+    problem = thesis_problem.with_updates(
+        {"design.l": [0.020, 0.021], "design.d": [0.038, 0.040], "design.alpha_deg": [30, 32]}
+    )
+    with pytest.raises(tmpopt.ProblemError, match=r"Eq\. 2\.14"):
+        solve_design(problem, N_values=[8], workers=1)
+
+
+def test_ipopt_failure_is_reported_not_written_as_a_result(tmp_path, capsys):
+    code = main(
+        [
+            "solve",
+            str(PROBLEMS / "thesis_optimum.yaml"),
+            "--out",
+            str(tmp_path),
+            "--starts",
+            "1",
+            "--workers",
+            "1",
+            "--set",
+            "solver.max_iter=2",
+            "--set",
+            "design.N=[8, 8]",
+        ]
+    )
+    assert code == 3
+    assert "no solve converged" in capsys.readouterr().err
+    frame = pd.read_csv(tmp_path / "design.csv")
+    assert list(frame["ipopt_status"]) == ["Maximum_Iterations_Exceeded"]
+    assert not frame["selected"].any()
+    assert not (tmp_path / "trajectory.csv").exists()
+
+
+def test_solve_command_writes_design_table(tmp_path):
+    code = main(
+        [
+            "solve",
+            str(PROBLEMS / "thesis_optimum.yaml"),
+            "--out",
+            str(tmp_path),
+            "--starts",
+            "1",
+            "--workers",
+            "1",
+            "--set",
+            "design.N=[9, 10]",
+        ]
+    )
+    assert code == 0
+    frame = pd.read_csv(tmp_path / "design.csv")
+    assert sorted(frame["N"]) == [9, 10]
+    assert frame["selected"].sum() == 1
+    for column in (
+        "c",
+        "d",
+        "l",
+        "m",
+        "alpha_deg",
+        "airtime_s",
+        "clearance_m",
+        "verified",
+        "ipopt_status",
+        "iterations",
+        "solve_time_s",
+    ):
+        assert column in frame.columns
+    selected = frame[frame["selected"]].iloc[0]
+    assert selected["airtime_s"] == frame["airtime_s"].max()
+    trajectory = pd.read_csv(tmp_path / "trajectory.csv")
+    assert trajectory["y1_m"].iloc[-1] == pytest.approx(0.0, abs=1e-9)
+    assert MM == 1e3
+
+
+def test_nsga2_baseline_is_seeded_and_respects_constraints(thesis_problem):
+    from tmpopt.pareto import run_nsga2
+
+    first = run_nsga2(thesis_problem, population=10, evaluations=30, seed=3)
+    again = run_nsga2(thesis_problem, population=10, evaluations=30, seed=3)
+    frame = first.to_frame()
+    assert len(frame) == 30
+    pd.testing.assert_frame_equal(frame, again.to_frame())
+    assert set(frame["N"]) <= set(range(6, 11))
+    for _, row in frame[frame["feasible"]].iterrows():
+        design = Design(row["c"], row["d"], row["l"], row["m"], row["alpha_deg"])
+        assert geo.check_design(design.geometry(int(row["N"]))) == []
+    best = first.best("airtime")
+    assert best.airtime_s == frame.loc[frame["feasible"], "airtime_s"].max()
+
+
+def test_multistart_reports_every_local_optimum(thesis_problem):
+    result = solve_design(thesis_problem, starts=2, N_values=[10], workers=1)
+    frame = result.to_frame()
+    assert list(frame["start"]) == [0, 1]
+    assert frame["best_for_N"].sum() == 1 and frame["selected"].sum() == 1
+    assert result.selected.airtime_s == frame.loc[frame["success"], "airtime_s"].max()
