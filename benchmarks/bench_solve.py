@@ -24,7 +24,7 @@ import pandas as pd
 
 import tmpopt
 from tmpopt import io
-from tmpopt.design import Design, solve_point, start_designs
+from tmpopt.design import Design, solve_design, solve_point, start_designs
 from tmpopt.jump_nlp import Grid, build_jump_nlp, cached_jump_nlp
 from tmpopt.pareto import run_nsga2
 
@@ -117,6 +117,17 @@ def main() -> None:
         best_airtime = frame.loc[frame["selected"], "airtime_s"].iloc[0]
         record("command", f"solve --starts {starts} best air-time", best_airtime, "s")
 
+    print("in-process solve_design (no interpreter start-up, solver already built)")
+    for starts in (1, 3):
+        result = solve_design(problem, starts=starts)
+        record("in_process", f"solve_design starts={starts} wall time", result.wall_time_s, "s")
+        record(
+            "in_process",
+            f"solve_design starts={starts} best air-time",
+            result.selected.airtime_s,
+            "s",
+        )
+
     print("robustness: 50 random feasible start designs (N = 8)")
     designs = start_designs(problem, 51, seed=11)[1:]
     points = [solve_point(problem, 8, "airtime", d, start_index=i) for i, d in enumerate(designs)]
@@ -138,9 +149,17 @@ def main() -> None:
     record("nsga2", "best N", nsga_best.N, "-")
     # The collocation's time to an optimum at least as good as NSGA-II's best.
     collocation_best = max(p.airtime_s for p in best.values() if p.success)
-    whole = [r for r in rows if r["name"] == "solve --starts 3 wall time"][0]["value"]
-    record("headline", "collocation best air-time (5 N, 1 start)", collocation_best, "s")
-    record("headline", "NSGA-II time / tmpopt solve --starts 3 time", nsga.wall_time_s / whole, "x")
+
+    def measured(name):
+        return [r for r in rows if r["name"] == name][0]["value"]
+
+    record("headline", "collocation best air-time (5 N, middle start)", collocation_best, "s")
+    for name in (
+        "solve --starts 1 wall time",
+        "solve --starts 3 wall time",
+        "solve_design starts=1 wall time",
+    ):
+        record("headline", f"NSGA-II time / {name}", nsga.wall_time_s / measured(name), "x")
 
     out = ROOT / "results" / "benchmarks" / "solve.csv"
     io.write_csv(out, pd.DataFrame(rows))
