@@ -163,10 +163,15 @@ class DesignBounds(_Spec):
 
 
 class SimulationSpec(_Spec):
-    """Settings of the event-detecting simulator."""
+    """Settings of the event-detecting simulator.
 
-    rtol: Annotated[float, AfterValidator(_unit_interval)] = 1e-10
-    atol: Positive = 1e-12
+    At rtol 1e-10 a property test found a design (N = 9, alpha = 30 deg) whose energy
+    drifted by 1.1e-6 relative over one bounce near full extension; rtol 1e-11 holds it
+    to 3e-8 at about 15 % more time.
+    """
+
+    rtol: Annotated[float, AfterValidator(_unit_interval)] = 1e-11
+    atol: Positive = 1e-13
     max_time_s: Positive = 5.0
     sample_dt_s: Positive = 0.0005
 

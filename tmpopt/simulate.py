@@ -108,8 +108,8 @@ class JumpModel:
 class SimulationSettings:
     """Integrator settings: relative/absolute tolerance, time limit [s], output step [s]."""
 
-    rtol: float = 1e-10
-    atol: float = 1e-12
+    rtol: float = 1e-11
+    atol: float = 1e-13
     max_time_s: float = 5.0
     sample_dt_s: float = 0.0005
 
