@@ -234,33 +234,7 @@ def nlp_parameters(
 
 def jump_model(problem: Problem, N: int, design: Design) -> JumpModel:
     """The simulator's model of a design at N under a problem's crease model and masses."""
-    # Built directly, not through problem validation: an NLP optimum may touch Eq. 2.13/2.14
-    # within IPOPT's tolerance, and the simulator must still be able to check it.
-    geometry = design.geometry(N)
-    crease = problem.crease_model()
-    jumper = problem.jumper
-    m1, m2 = geo.end_masses(
-        geometry,
-        jumper.attached_mass_kg,
-        jumper.sheet.thickness_m,
-        jumper.sheet.density_kg_m3,
-        jumper.sheet.mass_share,
-    )
-    if problem.compression.displacement_m is not None:
-        compression = problem.compression.displacement_m
-    else:
-        compression = geo.compression_from_folding_ratio(
-            geometry, crease.theta_M0, problem.compression.folding_ratio
-        )
-    return JumpModel(
-        geometry=geometry,
-        crease=crease,
-        m1=float(m1),
-        m2=float(m2),
-        damping=jumper.damping_Ns_m,
-        g=jumper.g,
-        compression=float(compression),
-    )
+    return JumpModel.from_problem(problem, design.geometry(N))
 
 
 def simulate_design(problem: Problem, N: int, design: Design) -> JumpResult:
@@ -307,14 +281,12 @@ def guess_from_simulation(nlp: JumpNLP, result: JumpResult, N: int, design: Desi
 
 
 def _design_bounds(problem: Problem, nlp: JumpNLP) -> tuple[np.ndarray, np.ndarray]:
+    """The NLP's variable bounds with the problem's design bounds (mm and radians) filled in."""
     lbx, ubx = nlp.variables.bounds()
-    index = nlp.variables.index("lengths_mm")
-    bounds = problem.design
-    lbx[index] = [getattr(bounds, k)[0] * MM for k in LENGTHS]
-    ubx[index] = [getattr(bounds, k)[1] * MM for k in LENGTHS]
-    a = nlp.variables.index("alpha")
-    lbx[a] = math.radians(bounds.alpha_deg[0])
-    ubx[a] = math.radians(bounds.alpha_deg[1])
+    lower, upper = _bounds_array(problem)  # c, d, l, m [m], alpha [deg]
+    for target, source in ((lbx, lower), (ubx, upper)):
+        target[nlp.variables.index("lengths_mm")] = source[:4] * MM
+        target[nlp.variables.index("alpha")] = math.radians(source[4])
     return lbx, ubx
 
 

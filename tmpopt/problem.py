@@ -258,11 +258,14 @@ class Problem(_Spec):
             stiffening=c.stiffening,
         )
 
-    def masses(self) -> tuple[float, float]:
-        """Lumped end masses ``(m1, m2)`` [kg] (Appendix C)."""
+    def masses(self, geometry: Geometry | None = None) -> tuple[float, float]:
+        """Lumped end masses ``(m1, m2)`` [kg] (Appendix C).
+
+        ``geometry`` replaces the problem's own design (e.g. an optimiser's candidate).
+        """
         j = self.jumper
         m1, m2 = geo.end_masses(
-            self.geometry(),
+            geometry or self.geometry(),
             j.attached_mass_kg,
             j.sheet.thickness_m,
             j.sheet.density_kg_m3,
@@ -270,13 +273,18 @@ class Problem(_Spec):
         )
         return float(m1), float(m2)
 
-    def compression_m(self) -> float:
-        """Compression from the resting height at release [m]."""
+    def compression_m(self, geometry: Geometry | None = None) -> float:
+        """Compression from the resting height at release [m].
+
+        ``geometry`` replaces the problem's own design, as in :meth:`masses`.
+        """
         if self.compression.displacement_m is not None:
             return self.compression.displacement_m
         return float(
             geo.compression_from_folding_ratio(
-                self.geometry(), self.crease_model().theta_M0, self.compression.folding_ratio
+                geometry or self.geometry(),
+                self.crease_model().theta_M0,
+                self.compression.folding_ratio,
             )
         )
 

@@ -75,17 +75,27 @@ class JumpModel:
     compression: float
 
     @classmethod
-    def from_problem(cls, problem: Problem) -> JumpModel:
-        """The jump model of a validated problem."""
-        m1, m2 = problem.masses()
+    def from_problem(cls, problem: Problem, geometry: tmp.Geometry | None = None) -> JumpModel:
+        """The jump model of a validated problem.
+
+        Parameters
+        ----------
+        problem : Problem
+        geometry : tmp.Geometry, optional
+            Replaces the problem's ``tmp`` design. It is not validated against
+            Eq. 2.13/2.14, so that an optimum touching them within the solver's
+            tolerance can still be simulated.
+        """
+        geometry = geometry or problem.geometry()
+        m1, m2 = problem.masses(geometry)
         return cls(
-            geometry=problem.geometry(),
+            geometry=geometry,
             crease=problem.crease_model(),
             m1=m1,
             m2=m2,
             damping=problem.jumper.damping_Ns_m,
             g=problem.jumper.g,
-            compression=problem.compression_m(),
+            compression=problem.compression_m(geometry),
         )
 
     def parameters(self) -> np.ndarray:
