@@ -4,12 +4,14 @@ the lift-off condition, and the reference values of DESIGN.md."""
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import tmpopt
+from tmpopt import geometry as geo
 from tmpopt import tmp
 from tmpopt.simulate import JumpModel, SimulationSettings, mechanical_energy, simulate_model
 
@@ -84,7 +86,7 @@ def test_event_times_converge_with_tolerance(nonlinear_problem):
     model = JumpModel.from_problem(nonlinear_problem)
     results = [
         simulate_model(model, SimulationSettings(rtol=rtol, atol=rtol * 1e-2))
-        for rtol in (1e-8, 1e-10, 1e-12)
+        for rtol in (1e-8, 1e-11, 1e-13)  # 1e-11: the default
     ]
     coarse, medium, fine = results
     for key in ("liftoff_time_s", "landing_time_s"):
@@ -123,3 +125,28 @@ def test_summary_frame_has_documented_columns(nonlinear_result):
     assert list(traj.columns) == ["time_s", "y1_m", "y2_m", "v1_m_s", "v2_m_s", "force_N", "phase"]
     assert np.all(np.diff(traj["time_s"]) > 0)
     assert (traj["y1_m"] >= -1e-9).all()
+
+
+def test_energy_is_conserved_where_the_jump_crosses_the_fold_limits_many_times():
+    # Found by the property test before the simulator restarted at the fold-limit kinks of
+    # the force law: one DOP853 step across theta_M = 70 deg lost 1.8e-6 of the energy.
+    geometry = tmp.Geometry(
+        9, 0.02361444305387889, 0.03007426706145723, 0.02361444305387889, 0.02, 0.6343130981293016
+    )
+    crease = tmp.Crease(0.0186, 0.0946, math.radians(60), math.radians(38), math.radians(70))
+    m1, m2 = geo.end_masses(geometry, (0.017713, 0.017615), 0.000127, 1383.9952, 1.0)
+    model = JumpModel(
+        geometry=geometry,
+        crease=crease,
+        m1=float(m1),
+        m2=float(m2),
+        damping=0.0,
+        g=9.81,
+        compression=float(geo.compression_from_folding_ratio(geometry, crease.theta_M0, 0.75)),
+    )
+    for atol in (1e-13, 2e-13, 5e-14):  # the error used to depend on such details
+        result = simulate_model(model, SimulationSettings(atol=atol))
+        assert result.success
+        energy = mechanical_energy(model, result.trajectory)
+        # The property test's bound; this design broke it (1.8e-6) before the restarts.
+        assert np.max(np.abs(energy - energy[0])) / energy[0] < 1e-6

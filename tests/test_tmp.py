@@ -212,3 +212,23 @@ def test_main_fold_factor_scales_only_the_main_fold_term():
     scaled = tmp.force_components(s, NONLINEAR, crease)
     assert float(scaled[0]) == pytest.approx(0.4 * float(full[0]), rel=1e-14)
     assert float(scaled[1]) == pytest.approx(float(full[1]), rel=1e-14)
+
+
+def test_kink_fold_states_are_where_a_fold_angle_meets_a_limit():
+    geometry = tmp.Geometry(9, 0.0236, 0.0300, 0.0236, 0.020, 0.6343)
+    crease = tmp.Crease(0.0186, 0.0946, math.radians(60), math.radians(38), math.radians(70))
+    kinks = tmp.kink_fold_states(geometry, crease)
+    angles = [tmp.fold_angles(s, geometry.alpha) for s in kinks]
+    hits = sorted(
+        round(math.degrees(float(getattr(a, name))), 9)
+        for a in angles
+        for name in ("theta_M", "theta_S")
+        if abs(math.degrees(float(getattr(a, name))) - 38) < 1e-9
+        or abs(math.degrees(float(getattr(a, name))) - 70) < 1e-9
+    )
+    assert hits == [38.0, 38.0, 70.0, 70.0]  # each fold meets each limit once
+    assert np.all(np.diff(kinks) > 0)
+    unstiffened = tmp.Crease(
+        0.0186, 0.0946, math.radians(60), math.radians(38), math.radians(70), stiffening=False
+    )
+    assert tmp.kink_fold_states(geometry, unstiffened).size == 0

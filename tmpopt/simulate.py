@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 import pandas as pd
-from scipy.integrate import solve_ivp
+from scipy.integrate import OdeSolution, solve_ivp
 
 from tmpopt import geometry as geo
 from tmpopt import tmp
@@ -358,6 +358,104 @@ class _FastEvaluator:
         return self._out
 
 
+@dataclass
+class _PiecewiseSolution:
+    """What the simulator reads from ``solve_ivp``, for a run restarted at kinks."""
+
+    t: np.ndarray
+    t_events: list[np.ndarray]
+    y_events: list[np.ndarray]
+    sol: OdeSolution | None
+
+
+def _integrate_across_kinks(
+    fun, t_span, x0, events, kinks, fold_state_of, settings, dense: bool
+) -> _PiecewiseSolution:
+    """``solve_ivp(DOP853)`` that stops and restarts where the force law has a kink.
+
+    Parameters
+    ----------
+    fun, t_span, x0, events
+        As for :func:`scipy.integrate.solve_ivp`; a terminal event ends the run.
+    kinks : numpy.ndarray
+        Fold states where the right-hand side is C1 but not C2
+        (:func:`tmpopt.tmp.kink_fold_states`).
+    fold_state_of : callable
+        ``s = fold_state_of(x)`` [-].
+    settings : SimulationSettings
+    dense : bool
+        Whether to return the dense output (stitched across the restarts).
+
+    Returns
+    -------
+    _PiecewiseSolution
+        Events in time order over all pieces, the final time, the dense output.
+    """
+    # After crossing a kink in one direction, the same kink can only be crossed next in
+    # the other; arming each kink event for that direction keeps the restart, which
+    # starts exactly on the kink, from detecting it again.
+    kink_directions = [0.0] * len(kinks)
+
+    def kink_event(k):
+        def crossing(t, x):
+            return fold_state_of(x) - kinks[k]
+
+        crossing.terminal = True
+        crossing.direction = kink_directions[k]
+        return crossing
+
+    t0, t_end = t_span
+    x = np.asarray(x0, dtype=float)
+    t_events = [[] for _ in events]
+    y_events = [[] for _ in events]
+    ts, interpolants = [], []
+    first_step = None
+    while True:
+        kink_events = [kink_event(k) for k in range(len(kinks))]
+        sol = solve_ivp(
+            fun,
+            (t0, t_end),
+            x,
+            method="DOP853",
+            rtol=settings.rtol,
+            atol=settings.atol,
+            events=(*events, *kink_events),
+            dense_output=dense,
+            first_step=first_step,
+        )
+        n = len(events)
+        for i in range(n):
+            t_events[i].extend(sol.t_events[i])
+            y_events[i].extend(sol.y_events[i])
+        if dense:
+            ts.extend(sol.sol.ts if not ts else sol.sol.ts[1:])
+            interpolants.extend(sol.sol.interpolants)
+        hit = [k for k in range(len(kinks)) if sol.t_events[n + k].size]
+        stopped_by_own_event = any(
+            getattr(e, "terminal", False) and sol.t_events[i].size for i, e in enumerate(events)
+        )
+        if sol.status != 1 or not hit or stopped_by_own_event:
+            break
+        k = min(hit, key=lambda j: sol.t_events[n + j][0])
+        t0, x = float(sol.t_events[n + k][0]), np.array(sol.y_events[n + k][0])
+        rising = fold_state_of(x + 1e-6 * fun(t0, x)) > fold_state_of(x)  # the sign of ds/dt
+        kink_directions[k] = -1.0 if rising else 1.0
+        # Continue with the step size the integrator had reached: solve_ivp's own first
+        # step guess after a restart is far too bold here (one step from one kink to the
+        # next, with 5e-7 relative energy error in its dense output).
+        first_step = float(sol.t[-2] - sol.t[-3]) if sol.t.size >= 3 else None
+
+    def stack(values, width):
+        return np.array(values) if values else np.zeros((0, width))
+
+    return _PiecewiseSolution(
+        t=sol.t,
+        t_events=[np.array(v) for v in t_events],
+        y_events=[stack(v, x.size) for v in y_events],
+        sol=OdeSolution(np.array(ts), interpolants) if dense else None,
+    )
+
+
 def _domain_events(fold_state_of):
     def full_extension(t, x):
         return FULL_EXTENSION_S - fold_state_of(x)
@@ -430,7 +528,8 @@ def simulate_model(model: JumpModel, settings: SimulationSettings | None = None)
         )
 
     # --- phase 1: pre-jump ---------------------------------------------------------------
-    sol1 = _integrate_prejump(pre_fn, p, x0, full, settings, dense=True)
+    kinks = tmp.kink_fold_states(model.geometry, model.crease)
+    sol1 = _integrate_prejump(pre_fn, p, x0, full, kinks, settings, dense=True)
     t_lo = float(sol1.t[-1])
     traj_pre = _sample_prejump(sol1, 0.0, t_lo, settings.sample_dt_s, pre_fn, p)
     if sol1.t_events[1].size:
@@ -487,15 +586,15 @@ def simulate_model(model: JumpModel, settings: SimulationSettings | None = None)
     flight_domain = _domain_events(lambda x: (x[2] - x[0]) / full)
 
     x_lo = np.array([0.0, 0.0, y2_lo, v2_lo, ed_lo])
-    sol2 = solve_ivp(
+    sol2 = _integrate_across_kinks(
         rhs_flight,
         (t_lo, t_lo + settings.max_time_s),
         x_lo,
-        method="DOP853",
-        rtol=settings.rtol,
-        atol=settings.atol,
-        events=(landing, lower_apex, lower_trough, com_apex, *flight_domain),
-        dense_output=True,
+        (landing, lower_apex, lower_trough, com_apex, *flight_domain),
+        kinks,
+        lambda x: (x[2] - x[0]) / full,
+        settings,
+        dense=True,
     )
     t_end = float(sol2.t[-1])
     traj = _concat(traj_pre, _sample_flight(sol2, t_lo, t_end, settings.sample_dt_s, flight_fn, p))
@@ -550,7 +649,7 @@ def simulate_model(model: JumpModel, settings: SimulationSettings | None = None)
     )
 
 
-def _integrate_prejump(pre_fn, p, x0, full, settings: SimulationSettings, dense: bool):
+def _integrate_prejump(pre_fn, p, x0, full, kinks, settings: SimulationSettings, dense: bool):
     """Integrate the pre-jump phase until lift-off, full extension or folding flat.
 
     Returns scipy's solution; ``t_events`` are (lift-off, full extension, folded flat).
@@ -565,15 +664,15 @@ def _integrate_prejump(pre_fn, p, x0, full, settings: SimulationSettings, dense:
 
     liftoff.terminal = True
     liftoff.direction = -1
-    return solve_ivp(
+    return _integrate_across_kinks(
         rhs_pre,
         (0.0, settings.max_time_s),
         x0,
-        method="DOP853",
-        rtol=settings.rtol,
-        atol=settings.atol,
-        events=(liftoff, *_domain_events(lambda x: x[0] / full)),
-        dense_output=dense,
+        (liftoff, *_domain_events(lambda x: x[0] / full)),
+        kinks,
+        lambda x: x[0] / full,
+        settings,
+        dense,
     )
 
 
@@ -595,8 +694,9 @@ def ballistic_scores(model: JumpModel, settings: SimulationSettings | None = Non
     pre_fn, _ = _dynamics_functions(bool(model.crease.stiffening))
     p = model.parameters()
     y2_0 = model.rest_height - model.compression
+    kinks = tmp.kink_fold_states(model.geometry, model.crease)
     sol = _integrate_prejump(
-        pre_fn, p, np.array([y2_0, 0.0, 0.0]), model.full_height, settings, dense=False
+        pre_fn, p, np.array([y2_0, 0.0, 0.0]), model.full_height, kinks, settings, dense=False
     )
     if not sol.t_events[0].size:
         return math.nan, math.nan

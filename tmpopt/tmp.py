@@ -20,10 +20,13 @@ Conventions
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
+import numpy as np
+from scipy.optimize import brentq
 
 #: Numeric constant that Eq. 2.1 carries in front of both crease terms.
 _VIRTUAL_WORK_FACTOR = 32.0
@@ -195,6 +198,38 @@ def stiffening_factor(theta, theta_1, theta_2):
     return 1 / (
         ca.cos(_lower_rate(theta_1) * below) ** 2 * ca.cos(_upper_rate(theta_2) * above) ** 2
     )
+
+
+def kink_fold_states(geometry: Geometry, crease: Crease) -> np.ndarray:
+    """Fold states ``s`` in (0, 1) where a fold angle crosses a fold limit.
+
+    The stiffening of Eq. 2.8/2.9 is C1 but not C2 at theta_1 and theta_2, for the
+    main fold and the sub fold alike, so the force law has a jump in its second
+    derivative there. A high-order integrator that steps across such a kink loses
+    its order in that step while its error estimate may not notice (a property test
+    found a 1.8e-6 relative energy error from one step at rtol 1e-11); the simulator
+    stops and restarts at these states instead.
+
+    Returns
+    -------
+    numpy.ndarray
+        Sorted fold states [-]; empty when the crease model has no stiffening.
+    """
+    if not crease.stiffening:
+        return np.zeros(0)
+    states = []
+    for limit in (crease.theta_1, crease.theta_2):
+        if 0.0 < limit < math.pi / 2:
+            states.append(math.sin(limit))  # main fold: theta_M = asin(s)
+
+        def sub_fold_gap(s, limit=limit):
+            return float(fold_angles(s, geometry.alpha).theta_S) - limit
+
+        # theta_S rises monotonically from 0 (s = 0) to 90 deg (s = 1).
+        lo, hi = 1e-12, 1.0 - 1e-12
+        if sub_fold_gap(lo) < 0.0 < sub_fold_gap(hi):
+            states.append(brentq(sub_fold_gap, lo, hi, xtol=1e-15, rtol=1e-15))
+    return np.array(sorted(states))
 
 
 def _stiffening(theta, crease: Crease):
