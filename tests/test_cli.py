@@ -112,3 +112,24 @@ def test_verbose_shows_the_traceback_and_the_entry_point_runs():
     )
     assert proc.returncode == 2
     assert "Traceback" in proc.stderr and "no such problem file" in proc.stderr
+
+
+def test_a_closed_output_pipe_still_writes_every_result(tmp_path):
+    # ``tmpopt simulate ... | head -1``: the reader leaves after one line.
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "tmpopt.cli", "simulate", NONLINEAR, "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    proc.stdout.readline()
+    proc.stdout.close()  # the pipe is gone before the summary is printed
+    _, stderr = proc.communicate()
+    assert proc.returncode == 0, stderr.decode()
+    assert b"Error" not in stderr
+    assert {p.name for p in out.iterdir()} == {
+        "summary.csv",
+        "trajectory.csv",
+        "jump.png",
+        "run.json",
+    }

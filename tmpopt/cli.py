@@ -262,6 +262,43 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+class _PipeTolerantStream:
+    """stdout that stops writing, instead of failing, when its reader goes away.
+
+    With ``tmpopt solve ... | head`` the pipe closes after a few lines; the command must
+    still write its result files, which it does after printing.
+    """
+
+    def __init__(self, stream):
+        self._stream = stream
+        self._closed = False
+
+    def write(self, text):
+        if not self._closed:
+            try:
+                return self._stream.write(text)
+            except BrokenPipeError:
+                self._close()
+        return len(text)
+
+    def flush(self):
+        if not self._closed:
+            try:
+                self._stream.flush()
+            except BrokenPipeError:
+                self._close()
+
+    def _close(self):
+        import os
+
+        self._closed = True
+        # Point the descriptor at devnull so that the interpreter's final flush is quiet.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), self._stream.fileno())
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``tmpopt`` command."""
     parser = argparse.ArgumentParser(
@@ -321,6 +358,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     args.argv = ["tmpopt", *argv]
+    if not isinstance(sys.stdout, _PipeTolerantStream):
+        sys.stdout = _PipeTolerantStream(sys.stdout)
     try:
         return args.func(args)
     except TmpoptError as exc:
