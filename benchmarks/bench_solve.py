@@ -25,7 +25,7 @@ import pandas as pd
 import tmpopt
 from tmpopt import io
 from tmpopt.design import Design, solve_design, solve_point, start_designs
-from tmpopt.jump_nlp import Grid, build_jump_nlp, cached_jump_nlp
+from tmpopt.jump_nlp import Grid, build_jump_nlp, problem_jump_nlp
 from tmpopt.pareto import run_nsga2
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -50,7 +50,7 @@ def main() -> None:
     began = time.perf_counter()
     nlp = build_jump_nlp(grid)
     record("build", f"grid {grid.degree}x{grid.intervals_flight}", time.perf_counter() - began, "s")
-    cached_jump_nlp(grid, problem.solver.tol, problem.solver.max_iter)
+    problem_jump_nlp(problem, grid)
     best = {}
     for N in range(6, 11):
         times, iterations = [], []
@@ -76,7 +76,7 @@ def main() -> None:
             intervals_descent=grid.intervals_descent * factor,
         )
         began = time.perf_counter()
-        cached_jump_nlp(g, problem.solver.tol, problem.solver.max_iter)
+        problem_jump_nlp(problem, g)
         build = time.perf_counter() - began
         times = [solve_point(problem, 10, "airtime", thesis_start, grid=g) for _ in range(3)]
         solve = statistics.median(p.solve_time_s for p in times)

@@ -31,7 +31,7 @@ from tmpopt.jump_nlp import (
     MM,
     Grid,
     JumpNLP,
-    cached_jump_nlp,
+    problem_jump_nlp,
     segment_taus,
     segments,
 )
@@ -337,7 +337,7 @@ def solve_point(
 
     point = None
     for _ in range(settings.max_refinements + 1):
-        nlp = cached_jump_nlp(grid, settings.tol, settings.max_iter)
+        nlp = problem_jump_nlp(problem, grid)
         attempts = [warm] if warm is not None and warm.grid == grid else []
         attempts.append(None)  # None: start from the simulated trajectory
         for warm_start in attempts:
@@ -447,7 +447,8 @@ def _evaluate(
             clearance_gap = abs(sim_clearance - nlp_clearance)
         else:
             clearance_gap = max(epsilon - sim_clearance, 0.0) if epsilon > NO_EPSILON else 0.0
-            nlp_clearance = sim_clearance if epsilon <= NO_EPSILON else nlp_clearance
+            if epsilon <= NO_EPSILON:
+                nlp_clearance = math.nan  # not a clearance the NLP computed: no error to report
         verified = airtime_gap <= tol.verify_airtime_s and clearance_gap <= tol.verify_clearance_m
         message = (
             "verified"
@@ -706,7 +707,7 @@ def solve_design(
     else:
         per_N = [start_designs(problem, starts, seed)] * len(N_list)
     grid = Grid.from_problem(problem)
-    cached_jump_nlp(grid, problem.solver.tol, problem.solver.max_iter)  # build before forking
+    problem_jump_nlp(problem, grid)  # build before forking
     tasks = [
         (problem, N, objective, k, d)
         for N, designs in zip(N_list, per_N, strict=True)

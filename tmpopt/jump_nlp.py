@@ -176,7 +176,11 @@ def _model(P: Blocks, V: Blocks, stiffening: bool):
 
 
 def build_jump_nlp(
-    grid: Grid, tol: float = 1e-8, max_iter: int = 1000, force_law=tmp.ForceLaw
+    grid: Grid,
+    tol: float = 1e-8,
+    max_iter: int = 1000,
+    force_law=tmp.ForceLaw,
+    max_wall_time_s: float = 60.0,
 ) -> JumpNLP:
     """Build the design NLP for a grid (see the module docstring for its structure).
 
@@ -187,6 +191,10 @@ def build_jump_nlp(
         IPOPT's convergence tolerance.
     max_iter : int
         IPOPT's iteration limit.
+    max_wall_time_s : float
+        IPOPT's wall-time limit per solve [s]. A converging solve takes well under
+        a second; a locally infeasible one (an epsilon beyond reach) can spend
+        minutes in IPOPT's restoration phase, and this bounds it.
     force_law : callable, optional
         ``force_law(geometry, crease)`` returning an object with
         ``force_times_cos_at(theta_M)``; the TMP law of :class:`tmpopt.tmp.ForceLaw`
@@ -331,6 +339,7 @@ def build_jump_nlp(
                 "sb": "yes",
                 "tol": tol,
                 "max_iter": max_iter,
+                "max_wall_time": max_wall_time_s,
                 # Measured on the shipped problems: the adaptive barrier update needs 3-10x
                 # fewer iterations than the monotone default on this NLP.
                 "mu_strategy": "adaptive",
@@ -359,9 +368,22 @@ def build_jump_nlp(
 
 
 @functools.lru_cache(maxsize=8)
-def cached_jump_nlp(grid: Grid, tol: float = 1e-8, max_iter: int = 1000) -> JumpNLP:
+def cached_jump_nlp(
+    grid: Grid, tol: float = 1e-8, max_iter: int = 1000, max_wall_time_s: float = 60.0
+) -> JumpNLP:
     """:func:`build_jump_nlp`, built once per grid and process (a pure memo)."""
-    return build_jump_nlp(grid, tol, max_iter)
+    return build_jump_nlp(grid, tol, max_iter, max_wall_time_s=max_wall_time_s)
+
+
+def problem_jump_nlp(problem, grid: Grid | None = None) -> JumpNLP:
+    """The cached design NLP with a problem's ``solver:`` settings (default grid: its own)."""
+    settings = problem.solver
+    return cached_jump_nlp(
+        grid or Grid.from_problem(problem),
+        settings.tol,
+        settings.max_iter,
+        settings.max_wall_time_s,
+    )
 
 
 def segment_taus(n_intervals: int, scheme: RadauScheme) -> np.ndarray:
