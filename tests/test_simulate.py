@@ -150,3 +150,21 @@ def test_energy_is_conserved_where_the_jump_crosses_the_fold_limits_many_times()
         energy = mechanical_energy(model, result.trajectory)
         # The property test's bound; this design broke it (1.8e-6) before the restarts.
         assert np.max(np.abs(energy - energy[0])) / energy[0] < 1e-6
+
+
+def test_restarts_at_kinks_keep_the_solution_and_always_progress():
+    # x'' = -x from x = 1: x = cos t, restarted 80 times, some just below the turning
+    # points where a step can cross a kink twice (the case the event offset guards).
+    from tmpopt.simulate import _integrate_across_kinks
+
+    def oscillator(t, x):
+        return np.array([x[1], -x[0]])
+
+    settings = SimulationSettings(rtol=1e-11, atol=1e-13)
+    kinks = np.array([-0.999999, -0.5, 0.5, 0.999999])
+    solution = _integrate_across_kinks(
+        oscillator, (0.0, 20.0), np.array([1.0, 0.0]), (), kinks, lambda x: x[0], settings, True
+    )
+    times = np.linspace(0.0, 20.0, 401)
+    assert np.max(np.abs(solution.sol(times)[0] - np.cos(times))) < 1e-9
+    assert solution.t[-1] == 20.0

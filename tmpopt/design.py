@@ -12,11 +12,8 @@ that does not verify is re-solved on a grid with twice the intervals, up to
 from __future__ import annotations
 
 import math
-import multiprocessing
-import os
 import time
-from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -35,6 +32,7 @@ from tmpopt.jump_nlp import (
     segment_taus,
     segments,
 )
+from tmpopt.parallel import default_workers, run_tasks
 from tmpopt.problem import Problem
 from tmpopt.simulate import (
     JumpModel,
@@ -604,7 +602,7 @@ def screened_starts(
     1 ms a design), and the best ones start the NLP. The YAML ``start:``, when given,
     is always the first.
     """
-    settings = SimulationSettings(rtol=1e-8, atol=1e-10)
+    settings = SimulationSettings(rtol=1e-8, atol=1e-10, restart_at_kinks=False)
     column = 0 if objective == "airtime" else 1
     scored = []
     for design in _sample_feasible(problem, samples, seed):
@@ -630,28 +628,6 @@ def _screen_task(task) -> list[Design]:
     return screened_starts(problem, N, objective, count, samples, seed)
 
 
-def run_tasks(function: Callable, tasks: Sequence, workers: int = 1, progress=None) -> list:
-    """Run ``function`` over ``tasks`` in order, in forked worker processes when workers > 1.
-
-    Forking lets every worker inherit the solvers the parent has already built.
-    """
-    if workers <= 1 or len(tasks) <= 1:
-        iterator = map(function, tasks)
-        return list(progress(iterator, total=len(tasks)) if progress else iterator)
-    context = multiprocessing.get_context("fork")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-        iterator = pool.map(function, tasks)
-        return list(progress(iterator, total=len(tasks)) if progress else iterator)
-
-
-def default_workers() -> int:
-    """Worker processes to use: the cores this process may run on."""
-    try:
-        return max(len(os.sched_getaffinity(0)), 1)
-    except AttributeError:
-        return max(os.cpu_count() or 1, 1)
-
-
 def solve_design(
     problem: Problem,
     objective: str | None = None,
@@ -662,6 +638,8 @@ def solve_design(
     workers: int | None = None,
     N_values: Iterable[int] | None = None,
     progress=None,
+    extra_starts: dict[int, Sequence[Design]] | None = None,
+    scheduler: str | None = None,
 ) -> DesignResult:
     """Maximise air-time or clearance over the design bounds, N by enumeration.
 
@@ -684,6 +662,10 @@ def solve_design(
         Defaults to every N within ``design.N``.
     progress : callable, optional
         ``progress(iterable, total=n)`` wrapper, e.g. ``tqdm``.
+    extra_starts : dict, optional
+        More start designs per N (e.g. NSGA-II's best), solved after the screened ones.
+    scheduler : str, optional
+        Dask scheduler address to run the solves on (see :func:`tmpopt.parallel.run_tasks`).
 
     Returns
     -------
@@ -708,12 +690,13 @@ def solve_design(
         per_N = [start_designs(problem, starts, seed)] * len(N_list)
     grid = Grid.from_problem(problem)
     problem_jump_nlp(problem, grid)  # build before forking
+    extra_starts = extra_starts or {}
     tasks = [
         (problem, N, objective, k, d)
         for N, designs in zip(N_list, per_N, strict=True)
-        for k, d in enumerate(designs)
+        for k, d in enumerate([*designs, *extra_starts.get(N, ())])
     ]
-    points = run_tasks(_solve_task, tasks, workers, progress)
+    points = run_tasks(_solve_task, tasks, workers, progress, scheduler)
     verified = [p for p in points if p.success]
     selected = max(verified, key=lambda p: p.value(objective)) if verified else None
     return DesignResult(

@@ -46,6 +46,10 @@ FOLDED_FLAT_S = 1e-6
 _LANDING_OFFSET_M = 1e-12
 #: Events closer than this to lift-off are the lift-off itself, not a flight extremum [s].
 _LIFTOFF_EVENT_GUARD_S = 1e-7
+#: Fold-state offset of a kink event after a restart on that kink (see
+#: :func:`_integrate_across_kinks`), and a bound on the pieces of one integration.
+_KINK_OFFSET = 1e-12
+_MAX_PIECES = 100_000
 
 
 @dataclass(frozen=True)
@@ -116,12 +120,20 @@ class JumpModel:
 
 @dataclass(frozen=True)
 class SimulationSettings:
-    """Integrator settings: relative/absolute tolerance, time limit [s], output step [s]."""
+    """Integrator settings: relative/absolute tolerance, time limit [s], output step [s].
+
+    ``restart_at_kinks`` stops and restarts the integration wherever a fold angle
+    crosses a fold limit (:func:`tmpopt.tmp.kink_fold_states`), which keeps DOP853's
+    accuracy where the force law is not C2. It costs 50-70 restarts a jump (about
+    twice the time); screening runs that only rank designs at rtol 1e-7 or 1e-8 turn
+    it off.
+    """
 
     rtol: float = 1e-11
     atol: float = 1e-13
     max_time_s: float = 5.0
     sample_dt_s: float = 0.0005
+    restart_at_kinks: bool = True
 
     @classmethod
     def from_problem(cls, problem: Problem) -> SimulationSettings:
@@ -391,17 +403,21 @@ def _integrate_across_kinks(
     _PiecewiseSolution
         Events in time order over all pieces, the final time, the dense output.
     """
-    # After crossing a kink in one direction, the same kink can only be crossed next in
-    # the other; arming each kink event for that direction keeps the restart, which
-    # starts exactly on the kink, from detecting it again.
-    kink_directions = [0.0] * len(kinks)
+    # After crossing kink k in direction d (+1 rising), the next crossing of it must be
+    # in direction -d. The restart starts exactly on the kink, where the event function
+    # is zero up to rounding and a sign test could fire again at once; shifting the
+    # event by d * KINK_OFFSET puts the restart safely on the right side, and the next
+    # crossing is then detected KINK_OFFSET (1e-12 of the fold state) late.
+    last_crossing = [0.0] * len(kinks)
 
     def kink_event(k):
+        offset = last_crossing[k] * _KINK_OFFSET
+
         def crossing(t, x):
-            return fold_state_of(x) - kinks[k]
+            return fold_state_of(x) - kinks[k] + offset
 
         crossing.terminal = True
-        crossing.direction = kink_directions[k]
+        crossing.direction = -last_crossing[k]
         return crossing
 
     t0, t_end = t_span
@@ -410,7 +426,11 @@ def _integrate_across_kinks(
     y_events = [[] for _ in events]
     ts, interpolants = [], []
     first_step = None
+    pieces = 0
     while True:
+        pieces += 1
+        if pieces > _MAX_PIECES:  # each piece moves s by >= _KINK_OFFSET: cannot happen
+            raise RuntimeError(f"the integration restarted {_MAX_PIECES} times at kinks")
         kink_events = [kink_event(k) for k in range(len(kinks))]
         sol = solve_ivp(
             fun,
@@ -421,7 +441,7 @@ def _integrate_across_kinks(
             atol=settings.atol,
             events=(*events, *kink_events),
             dense_output=dense,
-            first_step=first_step,
+            first_step=None if first_step is None else min(first_step, t_end - t0),
         )
         n = len(events)
         for i in range(n):
@@ -439,11 +459,12 @@ def _integrate_across_kinks(
         k = min(hit, key=lambda j: sol.t_events[n + j][0])
         t0, x = float(sol.t_events[n + k][0]), np.array(sol.y_events[n + k][0])
         rising = fold_state_of(x + 1e-6 * fun(t0, x)) > fold_state_of(x)  # the sign of ds/dt
-        kink_directions[k] = -1.0 if rising else 1.0
+        last_crossing[k] = 1.0 if rising else -1.0
         # Continue with the step size the integrator had reached: solve_ivp's own first
         # step guess after a restart is far too bold here (one step from one kink to the
         # next, with 5e-7 relative energy error in its dense output).
-        first_step = float(sol.t[-2] - sol.t[-3]) if sol.t.size >= 3 else None
+        if sol.t.size >= 3:  # a piece of one step says nothing new about the step size
+            first_step = float(sol.t[-2] - sol.t[-3])
 
     def stack(values, width):
         return np.array(values) if values else np.zeros((0, width))
@@ -454,6 +475,12 @@ def _integrate_across_kinks(
         y_events=[stack(v, x.size) for v in y_events],
         sol=OdeSolution(np.array(ts), interpolants) if dense else None,
     )
+
+
+def _kinks(model: JumpModel, settings: SimulationSettings) -> np.ndarray:
+    if not settings.restart_at_kinks:
+        return np.zeros(0)
+    return tmp.kink_fold_states(model.geometry, model.crease)
 
 
 def _domain_events(fold_state_of):
@@ -528,7 +555,7 @@ def simulate_model(model: JumpModel, settings: SimulationSettings | None = None)
         )
 
     # --- phase 1: pre-jump ---------------------------------------------------------------
-    kinks = tmp.kink_fold_states(model.geometry, model.crease)
+    kinks = _kinks(model, settings)
     sol1 = _integrate_prejump(pre_fn, p, x0, full, kinks, settings, dense=True)
     t_lo = float(sol1.t[-1])
     traj_pre = _sample_prejump(sol1, 0.0, t_lo, settings.sample_dt_s, pre_fn, p)
@@ -694,7 +721,7 @@ def ballistic_scores(model: JumpModel, settings: SimulationSettings | None = Non
     pre_fn, _ = _dynamics_functions(bool(model.crease.stiffening))
     p = model.parameters()
     y2_0 = model.rest_height - model.compression
-    kinks = tmp.kink_fold_states(model.geometry, model.crease)
+    kinks = _kinks(model, settings)
     sol = _integrate_prejump(
         pre_fn, p, np.array([y2_0, 0.0, 0.0]), model.full_height, kinks, settings, dense=False
     )
