@@ -26,7 +26,7 @@ import tmpopt
 from tmpopt import io
 from tmpopt.design import Design, solve_design, solve_point, start_designs
 from tmpopt.jump_nlp import Grid, build_jump_nlp, problem_jump_nlp
-from tmpopt.pareto import run_nsga2
+from tmpopt.nsga2 import run_nsga2
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEM = ROOT / "problems" / "thesis_optimum.yaml"

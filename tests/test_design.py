@@ -277,7 +277,7 @@ def test_solve_command_writes_design_table(tmp_path):
 
 
 def test_nsga2_baseline_is_seeded_and_respects_constraints(thesis_problem):
-    from tmpopt.pareto import run_nsga2
+    from tmpopt.nsga2 import run_nsga2
 
     first = run_nsga2(thesis_problem, population=10, evaluations=30, seed=3)
     again = run_nsga2(thesis_problem, population=10, evaluations=30, seed=3)

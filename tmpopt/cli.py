@@ -191,7 +191,7 @@ def _solve_nsga2(args, problem, objective, out: Path) -> int:
     from tmpopt import io
     from tmpopt.design import simulate_design
     from tmpopt.errors import SolveError
-    from tmpopt.pareto import run_nsga2
+    from tmpopt.nsga2 import run_nsga2
 
     result = run_nsga2(
         problem,
