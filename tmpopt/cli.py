@@ -248,6 +248,96 @@ def _solve_nsga2(args, problem, objective, out: Path) -> int:
     return 0
 
 
+def cmd_pareto(args) -> int:
+    from tmpopt import io, plot
+    from tmpopt.errors import SolveError
+    from tmpopt.pareto import trace_front
+    from tmpopt.simulate import JumpModel, SimulationSettings, simulate_model
+
+    problem = _load(args)
+    # Its own folder: tmpopt solve writes run.json and the jump beside its design.csv.
+    out = Path(args.out) if args.out else Path("results") / problem.name / "pareto"
+    result = trace_front(
+        problem,
+        points=args.points,
+        seed=args.seed,
+        population=args.population,
+        generations=args.generations,
+        starts=args.starts,
+        screen=args.screen,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=_bar,
+    )
+    summary = result.summary_frame()
+    counts = summary.iloc[0].fillna(0)
+    print(
+        f"{problem.name}: air-time / clearance front, {len(result.epsilons)} clearance bounds "
+        f"x {len({e.N for e in result.sweep})} values of N, seed {args.seed}, "
+        f"{sum(result.stage_times_s.values()):.1f} s wall"
+    )
+    print(
+        f"  sweep: {counts.optimal:.0f} optimal, {counts.infeasible_epsilon:.0f} infeasible "
+        f"epsilon, {counts.solver_failed:.0f} solver failures, {counts.not_verified:.0f} not "
+        f"verified ({counts.evaluations_or_solves:.0f} NLP solves)"
+    )
+    for label, index in (("air-time end", 0), ("clearance end", -1)):
+        if result.front:
+            entry = result.front[index]
+            p = entry.point
+            print(
+                f"  {label:<13s} N={entry.N:<3d} air-time {p.airtime_s:.5f} s  clearance "
+                f"{p.clearance_m * 1e3:.2f} mm"
+            )
+    if result.knee is not None:
+        entry = result.front[result.knee]
+        print(
+            f"  {'knee':<13s} N={entry.N:<3d} air-time {entry.point.airtime_s:.5f} s  "
+            f"clearance {entry.point.clearance_m * 1e3:.2f} mm"
+        )
+    print(
+        f"  hypervolume (reference {result.reference[0]:.4f} s, "
+        f"{result.reference[1] * 1e3:.2f} mm): epsilon front {result.hypervolume_epsilon:.4e} "
+        f"s m ({len(result.front)} points), NSGA-II front {result.hypervolume_nsga2:.4e} s m "
+        f"({len(result.nsga2_front)} points, {len(result.nsga2.evaluations)} evaluations)"
+    )
+    reference = simulate_model(
+        JumpModel.from_problem(problem), SimulationSettings.from_problem(problem)
+    )
+    marker = (
+        (
+            f"the problem's tmp design (N = {problem.tmp.N})",
+            reference.airtime_s,
+            reference.clearance_m,
+        )
+        if reference.success
+        else None
+    )
+    fig, axes = plot.new_figure(ncols=2, width=11.0)
+    plot.plot_front(axes, result, marker, title=problem.name)
+    io.write_csv(out / "front.csv", result.front_frame())
+    io.write_csv(out / "sweep.csv", result.sweep_frame())
+    io.write_csv(out / "nsga2_evaluations.csv", result.nsga2.to_frame())
+    io.write_csv(out / "summary.csv", summary)
+    io.write_figure(out / "front.png", fig)
+    record = io.run_record(
+        args.argv,
+        problem,
+        seed=args.seed,
+        points=args.points,
+        statuses=[e.outcome.status for e in result.sweep],
+        stage_times_s=result.stage_times_s,
+    )
+    if not result.front:
+        io.write_json(out / "run.json", {**record, "status": "no verified front point"})
+        raise SolveError(f"{problem.name}: no point of the front verified (see {out}/sweep.csv)")
+    io.write_json(out / "run.json", {**record, "status": "ok"})
+    print(
+        f"wrote {out}/front.csv, sweep.csv, summary.csv, nsga2_evaluations.csv, front.png, run.json"
+    )
+    return 0
+
+
 def cmd_reproduce(args) -> int:
     from tqdm import tqdm
 
@@ -309,9 +399,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="store_true", help="show tracebacks")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    def with_problem(p):
+    def with_problem(p, default_out="results/<problem name>/"):
         p.add_argument("problem", help="YAML problem file")
-        p.add_argument("--out", help="output folder (default results/<problem name>/)")
+        p.add_argument("--out", help=f"output folder (default {default_out})")
         p.add_argument(
             "--set",
             action="append",
@@ -345,6 +435,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--population", type=int, default=100, help="NSGA-II population")
     p.add_argument("--evaluations", type=int, default=2500, help="NSGA-II evaluations")
     p.set_defaults(func=cmd_solve)
+    p = with_problem(
+        sub.add_parser("pareto", help="air-time / clearance front (NSGA-II seeds + epsilon sweep)"),
+        default_out="results/<problem name>/pareto/",
+    )
+    p.add_argument("--points", type=int, default=21, help="clearance bounds swept (default 21)")
+    p.add_argument("--seed", type=int, default=0, help="seed of NSGA-II and the start screening")
+    p.add_argument("--workers", type=int, default=None, help="worker processes (default: cores)")
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run the NLP solves on a Dask scheduler, e.g. tcp://host:8786 (tmpopt[cluster])",
+    )
+    p.add_argument("--population", type=int, default=40, help="NSGA-II population (default 40)")
+    p.add_argument("--generations", type=int, default=20, help="NSGA-II generations (default 20)")
+    p.add_argument(
+        "--starts", type=int, default=1, help="screened starts per N for the two ends (default 1)"
+    )
+    p.add_argument("--screen", type=int, default=300, help="designs screened per N (default 300)")
+    p.set_defaults(func=cmd_pareto)
     p = sub.add_parser("reproduce", help="thesis numbers beside tmpopt's")
     p.add_argument("--problems", default="problems", help="folder of the shipped problem files")
     p.add_argument("--out", default="results", help="output folder (default results/)")

@@ -47,6 +47,9 @@ from tmpopt.tmp import Geometry
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: Epsilon value that switches the epsilon constraint off.
 NO_EPSILON = -1e3
+#: Integration of a start design's jump, which only shapes IPOPT's initial guess: looser
+#: than the reference and without the kink restarts (about 3x faster).
+GUESS_SETTINGS = SimulationSettings(rtol=1e-9, atol=1e-11, sample_dt_s=0.01, restart_at_kinks=False)
 
 
 @dataclass(frozen=True)
@@ -330,7 +333,7 @@ def solve_point(
     seed: tuple[Design, JumpResult] | None = None
 
     def simulated_seed():
-        result = simulate_design(problem, N, start)
+        result = simulate_model(jump_model(problem, N, start), GUESS_SETTINGS)
         return (start, result) if result.success else None
 
     point = None
@@ -592,27 +595,43 @@ def start_designs(problem: Problem, count: int, seed: int = 0) -> list[Design]:
     return [first, *_sample_feasible(problem, count - 1, seed)] if count > 1 else [first]
 
 
+def screened_starts_by_objective(
+    problem: Problem,
+    N: int,
+    objectives: Sequence[str],
+    count: int,
+    samples: int,
+    seed: int = 0,
+) -> dict[str, list[Design]]:
+    """The ``count`` most promising starts for one N and each objective, by one screening.
+
+    ``samples`` Latin-hypercube designs are ranked by the ballistic stand-ins of the
+    objectives (:func:`tmpopt.simulate.ballistic_scores`, the pre-jump phase only, about
+    3 ms a design, giving both scores at once), and the best ones start the NLP. The
+    YAML ``start:``, when given, is always the first.
+    """
+    settings = SimulationSettings(rtol=1e-8, atol=1e-10, restart_at_kinks=False)
+    scored = []
+    for design in _sample_feasible(problem, samples, seed):
+        scores = ballistic_scores(jump_model(problem, N, design), settings)
+        if scores[0] == scores[0]:
+            scored.append((scores, design))
+    given = [Design(**problem.start.model_dump())] if problem.start is not None else []
+    chosen = {}
+    for objective in objectives:
+        column = 0 if objective == "airtime" else 1
+        ranked = sorted(scored, key=lambda item: -item[0][column])
+        picks = given + [design for _, design in ranked[: count - len(given)]]
+        chosen[objective] = picks or start_designs(problem, count, seed)
+    return chosen
+
+
 def screened_starts(
     problem: Problem, N: int, objective: str, count: int, samples: int, seed: int = 0
 ) -> list[Design]:
-    """The ``count`` most promising starts for one N by a cheap screening.
-
-    ``samples`` Latin-hypercube designs are ranked by the ballistic stand-in of the
-    objective (:func:`tmpopt.simulate.ballistic_scores`, the pre-jump phase only, about
-    1 ms a design), and the best ones start the NLP. The YAML ``start:``, when given,
-    is always the first.
-    """
-    settings = SimulationSettings(rtol=1e-8, atol=1e-10, restart_at_kinks=False)
-    column = 0 if objective == "airtime" else 1
-    scored = []
-    for design in _sample_feasible(problem, samples, seed):
-        score = ballistic_scores(jump_model(problem, N, design), settings)[column]
-        if score == score:
-            scored.append((score, design))
-    scored.sort(key=lambda item: -item[0])
-    chosen = [Design(**problem.start.model_dump())] if problem.start is not None else []
-    chosen += [design for _, design in scored[: count - len(chosen)]]
-    return chosen or start_designs(problem, count, seed)
+    """The ``count`` most promising starts for one N and objective
+    (:func:`screened_starts_by_objective`)."""
+    return screened_starts_by_objective(problem, N, (objective,), count, samples, seed)[objective]
 
 
 # --- enumeration over N and starts ------------------------------------------------------------
@@ -628,6 +647,12 @@ def _screen_task(task) -> list[Design]:
     return screened_starts(problem, N, objective, count, samples, seed)
 
 
+def screen_task_both(task) -> dict[str, list[Design]]:
+    """:func:`screened_starts_by_objective` for both objectives, as a task."""
+    problem, N, count, samples, seed = task
+    return screened_starts_by_objective(problem, N, ("airtime", "clearance"), count, samples, seed)
+
+
 def solve_design(
     problem: Problem,
     objective: str | None = None,
@@ -640,6 +665,7 @@ def solve_design(
     progress=None,
     extra_starts: dict[int, Sequence[Design]] | None = None,
     scheduler: str | None = None,
+    starts_per_N: dict[int, Sequence[Design]] | None = None,
 ) -> DesignResult:
     """Maximise air-time or clearance over the design bounds, N by enumeration.
 
@@ -666,6 +692,8 @@ def solve_design(
         More start designs per N (e.g. NSGA-II's best), solved after the screened ones.
     scheduler : str, optional
         Dask scheduler address to run the solves on (see :func:`tmpopt.parallel.run_tasks`).
+    starts_per_N : dict, optional
+        The start designs of each N, given instead of screening for them.
 
     Returns
     -------
@@ -682,7 +710,9 @@ def solve_design(
     N_list = list(range(low, high + 1)) if N_values is None else list(N_values)
     check_bounds_feasible(problem)
     workers = default_workers() if workers is None else workers
-    if screen > 0:
+    if starts_per_N is not None:
+        per_N = [list(starts_per_N.get(N, ())) for N in N_list]
+    elif screen > 0:
         per_N = run_tasks(
             _screen_task, [(problem, N, objective, starts, screen, seed) for N in N_list], workers
         )

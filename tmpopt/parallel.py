@@ -64,18 +64,31 @@ def run_tasks(
         return list(progress(iterator, total=len(tasks)) if progress else iterator)
 
 
-def _run_on_dask(function: Callable, tasks: list, address: str, progress) -> list:
+#: Seconds to wait for a Dask scheduler to answer.
+CONNECT_TIMEOUT_S = 10
+
+
+def connect(address: str):
+    """A Dask ``Client`` of the scheduler at ``address``; a ProblemError if there is none.
+
+    Call it before long work to fail fast on a mistyped address.
+    """
     try:
-        from distributed import Client, as_completed
+        from distributed import Client
     except ImportError as exc:
         raise ProblemError(
             "--scheduler needs dask.distributed: pip install 'tmpopt[cluster]'"
         ) from exc
     try:
-        client = Client(address, timeout=30)
+        return Client(address, timeout=CONNECT_TIMEOUT_S)
     except OSError as exc:
         raise ProblemError(f"cannot reach the Dask scheduler at {address}: {exc}") from exc
-    with client:
+
+
+def _run_on_dask(function: Callable, tasks: list, address: str, progress) -> list:
+    from distributed import as_completed
+
+    with connect(address) as client:
         # pure=False: equal tasks are still separate work; each result keeps its position.
         futures = client.map(function, tasks, pure=False)
         position = {future.key: i for i, future in enumerate(futures)}

@@ -12,6 +12,7 @@ import matplotlib
 matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 
 from tmpopt.forcecurve import ForceCurve  # noqa: E402
 from tmpopt.simulate import JumpResult  # noqa: E402
@@ -84,3 +85,49 @@ def plot_force_curve(ax, curve: ForceCurve, title: str = ""):
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     return ax
+
+
+def plot_front(axes, result, reference_design=None, title: str = ""):
+    """The air-time / clearance front (Section 2.4), whole and zoomed in.
+
+    Parameters
+    ----------
+    axes : pair of matplotlib Axes
+        Left: everything NSGA-II evaluated with both fronts; right: the fronts only.
+    result : tmpopt.pareto.ParetoResult
+    reference_design : tuple of (label, air-time [s], clearance [m]), optional
+        A design to mark, e.g. the thesis's Table 2.4 optimum.
+    title : str
+    """
+    evaluations = [e for e in result.nsga2.evaluations if e.feasible]
+    front = [(e.point.clearance_m, e.point.airtime_s) for e in result.front]
+    seeds = [(s.clearance_m, s.airtime_s) for s in result.nsga2_front]
+    for k, ax in enumerate(axes):
+        if k == 0:
+            ax.scatter(
+                [e.clearance_m * 1e3 for e in evaluations],
+                [e.airtime_s for e in evaluations],
+                s=6,
+                color="0.75",
+                label=f"NSGA-II population ({len(evaluations)} feasible designs)",
+            )
+        if seeds:
+            c, a = zip(*seeds, strict=True)
+            ax.plot(np.array(c) * 1e3, a, "s", color="tab:orange", ms=4, label="NSGA-II front")
+        if front:
+            c, a = zip(*front, strict=True)
+            ax.plot(np.array(c) * 1e3, a, "o-", color="tab:blue", ms=4, label="epsilon front")
+        if result.knee is not None:
+            c, a = front[result.knee]
+            ax.plot(c * 1e3, a, "o", ms=11, mfc="none", mec="black", mew=1.5, label="knee")
+        if reference_design is not None and k == 0:
+            label, airtime, clearance = reference_design
+            ax.plot(clearance * 1e3, airtime, "*", color="tab:red", ms=12, label=label)
+        ax.set_xlabel("clearance of the lower mass [mm]")
+        ax.set_ylabel("air-time [s]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, loc="lower right")
+    axes[1].set_title("the fronts, zoomed in", fontsize=9)
+    if title:
+        axes[0].set_title(title, fontsize=9)
+    return axes

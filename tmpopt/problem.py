@@ -204,7 +204,7 @@ class SolverSpec(_Spec):
     ground_margin_ramp_s: Positive = 0.02
     tol: Positive = 1e-8
     max_iter: Annotated[int, AfterValidator(_interval_count)] = 1000
-    max_wall_time_s: Positive = 60.0
+    max_wall_time_s: Positive = 20.0
     max_refinements: Annotated[int, AfterValidator(_non_negative)] = 2
     verify_airtime_s: Positive = 1e-4
     verify_clearance_m: Positive = 1e-4

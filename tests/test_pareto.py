@@ -1,0 +1,112 @@
+"""The air-time / clearance front of the design NLP: ends, non-dominance, infeasible
+epsilons, reproducibility, and the Dask back-end."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import tmpopt
+from tmpopt import epsilon as eps_method
+from tmpopt.cli import main
+from tmpopt.design import solve_design
+from tmpopt.pareto import FRONT_COLUMNS, trace_front
+
+from .conftest import PROBLEMS
+
+THESIS = PROBLEMS / "thesis_optimum.yaml"
+#: A small but real sweep: N = 9 and 10, five clearance bounds, a tiny NSGA-II seeding.
+SMALL = dict(points=5, population=12, generations=2, starts=1, screen=300)
+
+
+@pytest.fixture(scope="module")
+def problem():
+    return tmpopt.load_problem(THESIS, {"design.N": [9, 10]})
+
+
+@pytest.fixture(scope="module")
+def front(problem):
+    return trace_front(problem, workers=2, **SMALL)
+
+
+def test_front_is_non_dominated_and_verified(front):
+    values = np.array([[e.point.airtime_s, e.point.clearance_m] for e in front.front])
+    assert len(values) == 5
+    assert eps_method.non_dominated(values).all()
+    assert np.all(np.diff(values[:, 1]) > 0) and np.all(np.diff(values[:, 0]) < 0)
+    assert all(e.point.verified and e.outcome.optimal for e in front.front)
+    for entry in front.front:  # each point meets its clearance bound (to the verify tolerance)
+        assert entry.point.clearance_m >= entry.outcome.epsilon - 1e-4
+
+
+@pytest.mark.slow
+def test_ends_match_the_single_objective_optima(problem, front):
+    for objective, index in (("airtime", 0), ("clearance", -1)):
+        solved = solve_design(problem, objective, starts=3, workers=2).selected
+        end = front.front[index].point
+        assert end.airtime_s == pytest.approx(solved.airtime_s, abs=1e-6)
+        assert end.clearance_m == pytest.approx(solved.clearance_m, abs=1e-6)
+
+
+def test_epsilon_beyond_an_N_is_reported_infeasible_and_never_written(front):
+    # N = 9 clears at most about 478 mm; every bound of the N = 10 front is above that.
+    at_9 = [e for e in front.sweep if e.N == 9]
+    assert len(at_9) == 5
+    assert all(e.outcome.status == eps_method.INFEASIBLE for e in at_9)
+    assert all("beyond N = 9" in e.outcome.message for e in at_9)
+    table = front.front_frame()
+    assert list(table.columns) == list(FRONT_COLUMNS)
+    assert table["verified"].all()
+    assert set(table.loc[table.source == "epsilon", "N"]) == {10}
+    sweep = front.sweep_frame()
+    assert (sweep.status == eps_method.INFEASIBLE).sum() == 5
+
+
+def test_hypervolume_of_the_exact_front_beats_the_seeding(front):
+    assert front.hypervolume_epsilon > front.hypervolume_nsga2 > 0
+
+
+def _run_cli(out, *extra):
+    args = ["pareto", str(THESIS), "--out", str(out), "--set", "design.N=[9, 10]"]
+    args += ["--points", "5", "--population", "12", "--generations", "2", "--screen", "300"]
+    assert main([*args, *extra]) == 0
+    return (out / "front.csv").read_bytes()
+
+
+@pytest.mark.slow
+def test_same_seed_gives_the_same_front_csv_with_any_worker_count(tmp_path):
+    serial = _run_cli(tmp_path / "a", "--workers", "1")
+    parallel = _run_cli(tmp_path / "b", "--workers", "2")
+    assert serial == parallel
+    names = {p.name for p in (tmp_path / "a").iterdir()}
+    assert names == {
+        "front.csv",
+        "sweep.csv",
+        "summary.csv",
+        "nsga2_evaluations.csv",
+        "front.png",
+        "run.json",
+    }
+    summary = pd.read_csv(tmp_path / "a" / "summary.csv")
+    assert list(summary.front) == ["epsilon", "nsga2"]
+
+
+@pytest.mark.slow
+def test_dask_cluster_gives_the_same_front(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    local = _run_cli(tmp_path / "local", "--workers", "2")
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        on_dask = _run_cli(tmp_path / "dask", "--scheduler", cluster.scheduler_address)
+    assert on_dask == local
+
+
+def test_unreachable_scheduler_is_a_clear_input_error(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    args = ["pareto", str(THESIS), "--out", str(tmp_path), "--set", "design.N=[10, 10]"]
+    args += ["--points", "3", "--population", "4", "--generations", "1", "--screen", "10"]
+    code = main([*args, "--scheduler", "tcp://127.0.0.1:1"])
+    assert code == 2
+    assert "cannot reach the Dask scheduler" in capsys.readouterr().err
