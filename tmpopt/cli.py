@@ -338,6 +338,50 @@ def cmd_pareto(args) -> int:
     return 0
 
 
+def cmd_fit_linear(args) -> int:
+    from tmpopt import io, plot
+    from tmpopt.linear_fit import THESIS_DESIGNS, fit_linear
+
+    problem = _load(args)
+    out = _default_out(problem, args.out)
+    result = fit_linear(problem, args.norm, progress=_bar("fits"))
+    ideal = result.ideal
+    print(
+        f"{problem.name}: linear TMP fitted to the ideal spring F = {ideal.final_force_N:.4f} N "
+        f"x u / {ideal.final_displacement_m * 1e3:.2f} mm ({result.norm} norm, "
+        f"{ideal.displacements_m.size} samples, {result.wall_time_s:.2f} s wall)"
+    )
+    best = result.best
+    for point in (*result.fits, *result.thesis):
+        e = point.evaluation
+        mark = "*" if point is best else " "
+        d = e.design
+        print(
+            f" {mark} {point.source:<15s} N={e.N:<3d} c={d.c * 1e3:5.2f} d={d.d * 1e3:5.2f} "
+            f"l={d.l * 1e3:5.2f} m={d.m * 1e3:5.2f} mm alpha={d.alpha_deg:5.2f} deg  "
+            f"Eq. 2.15 error {e.error_N:9.2f} N  max |error| {e.max_abs_error_N:7.4f} N  "
+            f"energy ratio {e.energy_ratio_to_ideal:.4f}"
+        )
+    thesis_best = min(p.evaluation.error_N for p in result.thesis)
+    printed = ", ".join(f"{k.split('_')[1]} {v[2]} N" for k, v in THESIS_DESIGNS.items())
+    print(
+        f"  tmpopt's Eq. 2.15 error / the better thesis design's, same objective: "
+        f"{best.evaluation.error_N / thesis_best:.4f} (Table 2.5 prints {printed})"
+    )
+    fig, ax = plot.new_figure()
+    plot.plot_linear_fit(ax, result, problem, title=problem.name)
+    io.write_csv(out / "linear_fit.csv", result.to_frame())
+    io.write_figure(out / "linear_fit.png", fig)
+    io.write_json(
+        out / "run.json",
+        io.run_record(
+            args.argv, problem, norm=result.norm, statuses=[p.status for p in result.fits]
+        ),
+    )
+    print(f"wrote {out}/linear_fit.csv, linear_fit.png, run.json")
+    return 0
+
+
 def cmd_reproduce(args) -> int:
     from tqdm import tqdm
 
@@ -454,6 +498,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--screen", type=int, default=300, help="designs screened per N (default 300)")
     p.set_defaults(func=cmd_pareto)
+    p = with_problem(
+        sub.add_parser("fit-linear", help="design a linear TMP for comparison (Eq. 2.15)")
+    )
+    p.add_argument(
+        "--norm", choices=("l1", "l2", "linf"), help="fit norm (default: linear_fit.norm, l1)"
+    )
+    p.set_defaults(func=cmd_fit_linear)
     p = sub.add_parser("reproduce", help="thesis numbers beside tmpopt's")
     p.add_argument("--problems", default="problems", help="folder of the shipped problem files")
     p.add_argument("--out", default="results", help="output folder (default results/)")

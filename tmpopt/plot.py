@@ -131,3 +131,65 @@ def plot_front(axes, result, reference_design=None, title: str = ""):
     if title:
         axes[0].set_title(title, fontsize=9)
     return axes
+
+
+def plot_linear_fit(ax, result, problem, title: str = ""):
+    """Force against displacement: the nonlinear reference, the ideal line, tmpopt's fitted
+    linear TMP and the thesis's Powell design (Section 2.5, Table 2.5).
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    result : tmpopt.linear_fit.LinearFitResult
+    problem : Problem
+        The fit problem (its ``tmp`` design is the nonlinear reference).
+    title : str
+    """
+    from tmpopt.linear_fit import THESIS_DESIGNS, linear_crease, tmp_forces
+
+    ideal = result.ideal
+    u = ideal.displacements_m
+    reference = tmp_forces(
+        problem.tmp.N,
+        _design_of(problem),
+        problem.crease_model(),
+        u,
+    )
+    ax.plot(u * 1e3, reference, color="tab:red", label=f"nonlinear TMP (N = {problem.tmp.N})")
+    ax.plot(u * 1e3, ideal.forces_N, "k--", label="ideal linear spring")
+    best = result.best
+    if best is not None:
+        e = best.evaluation
+        F = tmp_forces(e.N, e.design, linear_crease(problem), u)
+        ax.plot(
+            u * 1e3,
+            F,
+            color="tab:blue",
+            label=f"tmpopt linear TMP (N = {e.N}, error {e.error_N:.1f} N)",
+        )
+    N, design, _ = THESIS_DESIGNS["thesis_powell"]
+    powell = next(p for p in result.thesis if p.source == "thesis_powell")
+    F = tmp_forces(N, design, linear_crease(problem), u)
+    ax.plot(
+        u * 1e3,
+        F,
+        color="tab:green",
+        alpha=0.8,
+        label=f"thesis Powell design (error {powell.evaluation.error_N:.1f} N)",
+    )
+    top = 2.0 * max(float(np.max(reference)), ideal.final_force_N)
+    ax.set_ylim(0.0, top)  # the thesis design's force near folding flat would hide the rest
+    ax.set_xlabel("compression u [mm]")
+    ax.set_ylabel("force [N]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    if title:
+        ax.set_title(title, fontsize=9)
+    return ax
+
+
+def _design_of(problem):
+    from tmpopt.design import Design
+
+    t = problem.tmp
+    return Design(t.c, t.d, t.l, t.m, t.alpha_deg)

@@ -220,6 +220,32 @@ class StartSpec(_Spec):
     alpha_deg: AcuteAngleDeg
 
 
+def _sample_count(value: int) -> int:
+    if not 2 <= value <= 100_000:
+        raise ValueError(f"must be a number of samples from 2 to 100000, got {value!r}")
+    return value
+
+
+class LinearFitSpec(_Spec):
+    """The linear-TMP fit of Section 2.5 (Eq. 2.15), for ``tmpopt fit-linear``.
+
+    The problem's own ``tmp``, ``crease`` and ``compression`` are the nonlinear
+    reference; the ideal linear spring has its final force and displacement. The
+    linear TMP gets this crease stiffness (Section 2.5: weak sub-folds, stiff main
+    folds) and the problem's fold limits, and its design searches ``design:``.
+    """
+
+    kM_hat: Positive = 0.0946
+    kS_hat: Positive = 0.0186
+    samples: Annotated[int, AfterValidator(_sample_count)] = 2000
+    norm: Literal["l1", "l2", "linf"] = "l1"
+    #: None: the reference's compression (Section 2.5); otherwise this displacement [m].
+    final_displacement_m: Positive | None = None
+    #: The linear TMP's fold state at the final displacement stays at or above this, so the
+    #: whole sampled range is inside the model's domain (s = 0 is folded flat).
+    min_fold_state: UnitInterval = 0.05
+
+
 class Problem(_Spec):
     """A validated, frozen TMP jumper problem.
 
@@ -238,6 +264,7 @@ class Problem(_Spec):
     simulation: SimulationSpec = SimulationSpec()
     solver: SolverSpec = SolverSpec()
     start: StartSpec | None = None
+    linear_fit: LinearFitSpec = LinearFitSpec()
 
     # --- model objects ---------------------------------------------------------------------
 
