@@ -120,3 +120,49 @@ def test_fit_linear_command_beats_the_thesis_designs(tmp_path, capsys):
     best = table[table.best].iloc[0]
     assert best.error_N < table[table.source != "tmpopt"].error_N.min()
     assert (out / "linear_fit.png").stat().st_size > 0
+
+
+@pytest.mark.slow
+def test_solve_with_linear_reference_simulates_the_fitted_tmp(tmp_path):
+    from tmpopt.linear_fit import linear_reference_problem
+
+    fit_out, solve_out = tmp_path / "fit", tmp_path / "solve"
+    narrow = ["--set", "design.N=[8, 8]"]
+    assert (
+        main(
+            [
+                "fit-linear",
+                str(FIT),
+                "--out",
+                str(fit_out),
+                *narrow,
+                "--set",
+                "linear_fit.samples=200",
+            ]
+        )
+        == 0
+    )
+    fit_csv = fit_out / "linear_fit.csv"
+    args = [
+        "solve",
+        str(FIT),
+        "--out",
+        str(solve_out),
+        *narrow,
+        "--starts",
+        "1",
+        "--screen",
+        "30",
+        "--linear-reference",
+        str(fit_csv),
+    ]
+    assert main(args) == 0
+    table = pd.read_csv(solve_out / "linear_reference.csv")
+    assert list(table.jumper) == ["nonlinear optimum", "fitted linear TMP"]
+    fitted = pd.read_csv(fit_csv).query("best").iloc[0]
+    linear = table.iloc[1]
+    for key in ("N", "c", "d", "l", "m", "alpha_deg", "kM_hat", "kS_hat"):
+        assert linear[key] == pytest.approx(fitted[key], rel=1e-12)
+    assert linear.compression_m == pytest.approx(fitted.final_displacement_m, rel=1e-12)
+    jump = tmpopt.simulate(linear_reference_problem(tmpopt.load_problem(FIT), fit_csv))
+    assert linear.airtime_s == pytest.approx(jump.airtime_s, abs=1e-12)

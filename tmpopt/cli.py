@@ -132,6 +132,10 @@ def cmd_solve(args) -> int:
     out = _default_out(problem, args.out)
     if args.method == "nsga2":
         return _solve_nsga2(args, problem, objective, out)
+    if args.linear_reference:
+        from tmpopt.linear_fit import read_fitted_design
+
+        read_fitted_design(args.linear_reference)  # a bad file fails now, not after the solve
     from tmpopt.design import solve_design
 
     result = solve_design(
@@ -174,6 +178,8 @@ def cmd_solve(args) -> int:
         )
     best = result.selected
     _write_selected_jump(out, problem, best.N, best.design, best.simulation)
+    if args.linear_reference:
+        _write_linear_reference(out, problem, best, args.linear_reference)
     io.write_json(out / "run.json", {**record, "status": "ok"})
     d = best.design
     print(
@@ -183,6 +189,73 @@ def cmd_solve(args) -> int:
     )
     print(f"wrote {out}/design.csv, trajectory.csv, jump.png, run.json")
     return 0
+
+
+def _write_linear_reference(out: Path, problem, best, fit_csv: str) -> None:
+    """The fitted linear TMP's jump beside the optimum (Table 3.8, in simulation)."""
+    import numpy as np
+    import pandas as pd
+
+    from tmpopt import io, plot
+    from tmpopt.design import jump_model
+    from tmpopt.linear_fit import linear_reference_problem
+    from tmpopt.simulate import JumpModel, SimulationSettings, simulate_model
+
+    nonlinear_model = jump_model(problem, best.N, best.design)
+    linear = linear_reference_problem(problem, fit_csv)
+    linear_model = JumpModel.from_problem(linear)
+    if (
+        abs(linear_model.compression - nonlinear_model.compression)
+        > 0.01 * nonlinear_model.compression
+    ):
+        print(
+            f"  note: the linear TMP was fitted for a {linear_model.compression * 1e3:.2f} mm "
+            f"compression, the optimum is compressed {nonlinear_model.compression * 1e3:.2f} mm; "
+            "for a like-for-like comparison, fit with the optimum as the tmp design"
+        )
+    linear_jump = simulate_model(linear_model, SimulationSettings.from_problem(problem))
+    rows = []
+    for label, model, jump in (
+        ("nonlinear optimum", nonlinear_model, best.simulation),
+        ("fitted linear TMP", linear_model, linear_jump),
+    ):
+        g = model.geometry
+        rows.append(
+            {
+                "jumper": label,
+                "N": g.N,
+                "c": g.c,
+                "d": g.d,
+                "l": g.l,
+                "m": g.m,
+                "alpha_deg": float(np.degrees(g.alpha)),
+                "kM_hat": model.crease.kM_hat,
+                "kS_hat": model.crease.kS_hat,
+                "compression_m": model.compression,
+                "release_force_N": jump.release_force_N,
+                "stored_energy_J": jump.ledger.stored_J,
+                "airtime_s": jump.airtime_s,
+                "clearance_m": jump.clearance_m,
+                "status": jump.status,
+            }
+        )
+        print(
+            f"  {label:<18s} N={g.N:<3d} compressed {model.compression * 1e3:.2f} mm: "
+            + (
+                f"air-time {jump.airtime_s:.5f} s, clearance {jump.clearance_m * 1e3:.2f} mm"
+                if jump.success
+                else f"{jump.status}: {jump.message}"
+            )
+        )
+    io.write_csv(out / "linear_reference.csv", pd.DataFrame(rows))
+    fig, axes = plot.new_figure(ncols=2, width=11.0)
+    plot.plot_jump(axes[0], best.simulation, title=f"nonlinear optimum, N = {best.N}")
+    if linear_jump.trajectory.time_s.size:
+        plot.plot_jump(
+            axes[1], linear_jump, title=f"fitted linear TMP, N = {linear_model.geometry.N}"
+        )
+    io.write_figure(out / "linear_reference.png", fig)
+    print(f"wrote {out}/linear_reference.csv, linear_reference.png")
 
 
 def _solve_nsga2(args, problem, objective, out: Path) -> int:
@@ -370,7 +443,9 @@ def cmd_fit_linear(args) -> int:
     )
     fig, ax = plot.new_figure()
     plot.plot_linear_fit(ax, result, problem, title=problem.name)
-    io.write_csv(out / "linear_fit.csv", result.to_frame())
+    from tmpopt.linear_fit import linear_crease
+
+    io.write_csv(out / "linear_fit.csv", result.to_frame(linear_crease(problem)))
     io.write_figure(out / "linear_fit.png", fig)
     io.write_json(
         out / "run.json",
@@ -478,6 +553,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: cores)")
     p.add_argument("--population", type=int, default=100, help="NSGA-II population")
     p.add_argument("--evaluations", type=int, default=2500, help="NSGA-II evaluations")
+    p.add_argument(
+        "--linear-reference",
+        metavar="LINEAR_FIT.csv",
+        help="also simulate the best fitted linear TMP of a tmpopt fit-linear table, "
+        "compressed as far as the optimum (Table 3.8)",
+    )
     p.set_defaults(func=cmd_solve)
     p = with_problem(
         sub.add_parser("pareto", help="air-time / clearance front (NSGA-II seeds + epsilon sweep)"),

@@ -301,8 +301,9 @@ class LinearFitResult:
         ok = [f for f in self.fits if f.converged and f.evaluation.feasible]
         return min(ok, key=lambda f: f.evaluation.objective(self.norm)) if ok else None
 
-    def to_frame(self) -> pd.DataFrame:
-        """``linear_fit.csv``: one row per design."""
+    def to_frame(self, crease: tmp.Crease | None = None) -> pd.DataFrame:
+        """``linear_fit.csv``: one row per design (with the linear crease stiffness, so
+        that the file alone defines the linear TMP)."""
         best = self.best
         rows = []
         for point in (*self.fits, *self.thesis):
@@ -320,6 +321,8 @@ class LinearFitResult:
                     "final_displacement_m": e.final_displacement_m,
                     "final_force_N": e.final_force_N,
                     "n_samples": e.n_samples,
+                    "kM_hat": crease.kM_hat if crease else math.nan,
+                    "kS_hat": crease.kS_hat if crease else math.nan,
                     "feasible": e.feasible,
                     "ipopt_status": point.status,
                     "iterations": point.iterations,
@@ -387,4 +390,62 @@ def fit_linear(problem: Problem, norm: str | None = None, progress=None) -> Line
         fits=tuple(by_N[N] for N in sorted(by_N)),
         thesis=thesis,
         wall_time_s=time.perf_counter() - began,
+    )
+
+
+# --- the jump of the fitted linear TMP beside a nonlinear design (Table 3.8) ---------------
+
+
+def read_fitted_design(path) -> tuple[int, Design, float, float, float]:
+    """The best fit of a ``linear_fit.csv``: N, design, kM_hat, kS_hat [N/rad] and the
+    final displacement it was fitted to [m].
+
+    Raises
+    ------
+    DataError
+        When the file is missing, is not a ``tmpopt fit-linear`` table, or has no best row.
+    """
+    from pathlib import Path
+
+    from tmpopt.errors import DataError
+
+    path = Path(path)
+    try:
+        table = pd.read_csv(path)
+    except (OSError, pd.errors.ParserError, UnicodeDecodeError) as exc:
+        raise DataError(f"{path}: cannot read a linear_fit.csv: {exc}") from exc
+    needed = ["best", "N", "c", "d", "l", "m", "alpha_deg", "kM_hat", "kS_hat"]
+    needed.append("final_displacement_m")
+    missing = [c for c in needed if c not in table.columns]
+    if missing:
+        raise DataError(
+            f"{path}: not a tmpopt fit-linear table (missing columns {', '.join(missing)})"
+        )
+    best = table[table["best"].astype(str).str.lower() == "true"]
+    if best.empty:
+        raise DataError(f"{path}: no row is marked best (did the fit succeed?)")
+    row = best.iloc[0]
+    design = Design(*(float(row[k]) for k in ("c", "d", "l", "m", "alpha_deg")))
+    return (
+        int(row["N"]),
+        design,
+        float(row["kM_hat"]),
+        float(row["kS_hat"]),
+        float(row["final_displacement_m"]),
+    )
+
+
+def linear_reference_problem(problem: Problem, path) -> Problem:
+    """The problem with the fitted linear TMP of ``path`` in place of its design and crease,
+    compressed by the final displacement it was fitted to (Section 2.5: the nonlinear
+    reference's compression; Table 3.8 compares the two jumpers so)."""
+    N, design, kM, kS, compression_m = read_fitted_design(path)
+    return problem.with_updates(
+        {
+            "name": f"{problem.name}_linear_reference",
+            "tmp": {"N": N, **design.as_dict()},
+            "crease.kM_hat": kM,
+            "crease.kS_hat": kS,
+            "compression": {"displacement_m": compression_m},
+        }
     )
