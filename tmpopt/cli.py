@@ -43,6 +43,27 @@ def _print_rows(rows: Sequence[tuple[str, str]]) -> None:
         print(f"  {name:<{width}}  {value}")
 
 
+def cmd_check(args) -> int:
+    problem = _load(args)
+    geometry = problem.geometry()
+    m1, m2 = problem.masses()
+    print(f"{problem.name}: valid problem file")
+    _print_rows(
+        [
+            (
+                "design",
+                f"N={geometry.N}, c={problem.tmp.c * 1e3:.2f} mm, "
+                f"d={problem.tmp.d * 1e3:.2f} mm, l={problem.tmp.l * 1e3:.2f} mm, "
+                f"m={problem.tmp.m * 1e3:.2f} mm, alpha={problem.tmp.alpha_deg:g} deg",
+            ),
+            ("end masses m1, m2", f"{m1 * 1e3:.3f} g, {m2 * 1e3:.3f} g"),
+            ("compression at release", f"{problem.compression_m() * 1e3:.2f} mm"),
+            ("design bounds N", f"{problem.design.N[0]}..{problem.design.N[1]}"),
+        ]
+    )
+    return 0
+
+
 def cmd_simulate(args) -> int:
     from tmpopt import io, plot
     from tmpopt.simulate import JumpModel, simulate
@@ -529,6 +550,10 @@ def build_parser() -> argparse.ArgumentParser:
         )
         return p
 
+    p = sub.add_parser("check", help="validate a problem file and print what it resolves to")
+    p.add_argument("problem", help="YAML problem file")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key")
+    p.set_defaults(func=cmd_check)
     p = with_problem(sub.add_parser("simulate", help="simulate the two-phase jump"))
     p.set_defaults(func=cmd_simulate)
     p = with_problem(sub.add_parser("force", help="force-displacement curve (Figure 2.2)"))
