@@ -110,3 +110,30 @@ def test_unreachable_scheduler_is_a_clear_input_error(tmp_path, capsys):
     code = main([*args, "--scheduler", "tcp://127.0.0.1:1"])
     assert code == 2
     assert "cannot reach the Dask scheduler" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_linear_reference_beside_the_knee(tmp_path):
+    fit_out = tmp_path / "fit"
+    assert (
+        main(
+            [
+                "fit-linear",
+                str(PROBLEMS / "linear_fit.yaml"),
+                "--out",
+                str(fit_out),
+                "--set",
+                "design.N=[8, 8]",
+                "--set",
+                "linear_fit.samples=100",
+            ]
+        )
+        == 0
+    )
+    _run_cli(tmp_path / "front", "--linear-reference", str(fit_out / "linear_fit.csv"))
+    table = pd.read_csv(tmp_path / "front" / "linear_reference.csv")
+    front = pd.read_csv(tmp_path / "front" / "front.csv")
+    knee = front[front.knee].iloc[0]
+    assert list(table.jumper) == ["knee of the front", "fitted linear TMP"]
+    assert table.airtime_s[0] == pytest.approx(knee.airtime_s, abs=1e-12)
+    assert table.N[1] == 8

@@ -200,7 +200,15 @@ def cmd_solve(args) -> int:
     best = result.selected
     _write_selected_jump(out, problem, best.N, best.design, best.simulation)
     if args.linear_reference:
-        _write_linear_reference(out, problem, best, args.linear_reference)
+        _write_linear_reference(
+            out,
+            problem,
+            best.N,
+            best.design,
+            best.simulation,
+            "nonlinear optimum",
+            args.linear_reference,
+        )
     io.write_json(out / "run.json", {**record, "status": "ok"})
     d = best.design
     print(
@@ -212,8 +220,10 @@ def cmd_solve(args) -> int:
     return 0
 
 
-def _write_linear_reference(out: Path, problem, best, fit_csv: str) -> None:
-    """The fitted linear TMP's jump beside the optimum (Table 3.8, in simulation)."""
+def _write_linear_reference(
+    out: Path, problem, N: int, design, simulation, label: str, fit_csv: str
+) -> None:
+    """The fitted linear TMP's jump beside a nonlinear design (Table 3.8, in simulation)."""
     import numpy as np
     import pandas as pd
 
@@ -222,7 +232,7 @@ def _write_linear_reference(out: Path, problem, best, fit_csv: str) -> None:
     from tmpopt.linear_fit import linear_reference_problem
     from tmpopt.simulate import JumpModel, SimulationSettings, simulate_model
 
-    nonlinear_model = jump_model(problem, best.N, best.design)
+    nonlinear_model = jump_model(problem, N, design)
     linear = linear_reference_problem(problem, fit_csv)
     linear_model = JumpModel.from_problem(linear)
     if (
@@ -236,14 +246,14 @@ def _write_linear_reference(out: Path, problem, best, fit_csv: str) -> None:
         )
     linear_jump = simulate_model(linear_model, SimulationSettings.from_problem(problem))
     rows = []
-    for label, model, jump in (
-        ("nonlinear optimum", nonlinear_model, best.simulation),
+    for name, model, jump in (
+        (label, nonlinear_model, simulation),
         ("fitted linear TMP", linear_model, linear_jump),
     ):
         g = model.geometry
         rows.append(
             {
-                "jumper": label,
+                "jumper": name,
                 "N": g.N,
                 "c": g.c,
                 "d": g.d,
@@ -261,7 +271,7 @@ def _write_linear_reference(out: Path, problem, best, fit_csv: str) -> None:
             }
         )
         print(
-            f"  {label:<18s} N={g.N:<3d} compressed {model.compression * 1e3:.2f} mm: "
+            f"  {name:<18s} N={g.N:<3d} compressed {model.compression * 1e3:.2f} mm: "
             + (
                 f"air-time {jump.airtime_s:.5f} s, clearance {jump.clearance_m * 1e3:.2f} mm"
                 if jump.success
@@ -270,7 +280,7 @@ def _write_linear_reference(out: Path, problem, best, fit_csv: str) -> None:
         )
     io.write_csv(out / "linear_reference.csv", pd.DataFrame(rows))
     fig, axes = plot.new_figure(ncols=2, width=11.0)
-    plot.plot_jump(axes[0], best.simulation, title=f"nonlinear optimum, N = {best.N}")
+    plot.plot_jump(axes[0], simulation, title=f"{label}, N = {N}")
     if linear_jump.trajectory.time_s.size:
         plot.plot_jump(
             axes[1], linear_jump, title=f"fitted linear TMP, N = {linear_model.geometry.N}"
@@ -349,6 +359,10 @@ def cmd_pareto(args) -> int:
     from tmpopt.simulate import JumpModel, SimulationSettings, simulate_model
 
     problem = _load(args)
+    if args.linear_reference:
+        from tmpopt.linear_fit import read_fitted_design
+
+        read_fitted_design(args.linear_reference)  # a bad file fails now, not after the sweep
     # Its own folder: tmpopt solve writes run.json and the jump beside its design.csv.
     out = Path(args.out) if args.out else Path("results") / problem.name / "pareto"
     result = trace_front(
@@ -429,6 +443,16 @@ def cmd_pareto(args) -> int:
     print(
         f"wrote {out}/front.csv, sweep.csv, summary.csv, nsga2_evaluations.csv, front.png, run.json"
     )
+    if args.linear_reference:
+        from tmpopt.design import simulate_design
+
+        entry = result.front[result.knee if result.knee is not None else 0]
+        design = entry.point.design
+        label = "knee of the front" if result.knee is not None else "air-time end of the front"
+        simulation = simulate_design(problem, entry.N, design)
+        _write_linear_reference(
+            out, problem, entry.N, design, simulation, label, args.linear_reference
+        )
     return 0
 
 
@@ -603,6 +627,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--starts", type=int, default=1, help="screened starts per N for the two ends (default 1)"
     )
     p.add_argument("--screen", type=int, default=300, help="designs screened per N (default 300)")
+    p.add_argument(
+        "--linear-reference",
+        metavar="LINEAR_FIT.csv",
+        help="also simulate the best fitted linear TMP of a tmpopt fit-linear table beside "
+        "the knee of the front",
+    )
     p.set_defaults(func=cmd_pareto)
     p = with_problem(
         sub.add_parser("fit-linear", help="design a linear TMP for comparison (Eq. 2.15)")
