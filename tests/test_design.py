@@ -298,3 +298,24 @@ def test_multistart_reports_every_local_optimum(thesis_problem):
     assert list(frame["start"]) == [0, 1]
     assert frame["best_for_N"].sum() == 1 and frame["selected"].sum() == 1
     assert result.selected.airtime_s == frame.loc[frame["success"], "airtime_s"].max()
+
+
+def test_solve_design_resumes_from_its_journal_without_solving_again(
+    thesis_problem, tmp_path, monkeypatch
+):
+    from tmpopt import design as design_module
+    from tmpopt.journal import Journal
+
+    problem = thesis_problem.with_updates({"design.N": [10, 10]})
+    journal = Journal(tmp_path / "partial")
+    first = solve_design(problem, starts=1, screen=20, workers=1, journal=journal)
+    assert len(journal) == 2  # one screening, one solve
+
+    def must_not_run(*args, **kwargs):
+        raise AssertionError("a finished task was solved again")
+
+    monkeypatch.setattr(design_module, "solve_point", must_not_run)
+    monkeypatch.setattr(design_module, "screened_starts", must_not_run)
+    again = solve_design(problem, starts=1, screen=20, workers=1, journal=journal)
+    assert again.selected.airtime_s == first.selected.airtime_s
+    assert again.selected.design == first.selected.design

@@ -116,3 +116,10 @@ def test_yaml_that_is_not_a_problem_is_rejected_in_one_line(text, tmp_path, caps
     assert main(["check", str(file)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and str(file) in err
+
+
+@pytest.mark.parametrize("key", ["crease.theta_M0_deg", "tmp.N", "compression.folding_ratio"])
+def test_yaml_booleans_are_not_numbers(key, capsys):
+    # Found by the fuzz test: "theta_M0_deg: true" was read as 1 degree.
+    assert main(["check", str(PROBLEMS / "thesis_optimum.yaml"), "--set", f"{key}=true"]) == 2
+    assert f"{key} must be a number, got True" in capsys.readouterr().err

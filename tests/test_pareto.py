@@ -137,3 +137,55 @@ def test_linear_reference_beside_the_knee(tmp_path):
     assert list(table.jumper) == ["knee of the front", "fitted linear TMP"]
     assert table.airtime_s[0] == pytest.approx(knee.airtime_s, abs=1e-12)
     assert table.N[1] == 8
+
+
+@pytest.mark.slow
+def test_interrupted_sweep_keeps_finished_points_and_resumes_to_the_same_front(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "front.csv").write_text("previous complete results\n")
+    args = [
+        sys.executable,
+        "-m",
+        "tmpopt.cli",
+        "pareto",
+        str(THESIS),
+        "--out",
+        str(out),
+        "--set",
+        "design.N=[9, 10]",
+        "--points",
+        "5",
+        "--population",
+        "12",
+        "--generations",
+        "2",
+        "--screen",
+        "300",
+        "--workers",
+        "1",
+    ]
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    partial = out / "partial"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and len(list(partial.glob("*.pkl"))) < 5:
+        time.sleep(0.05)  # the seeding, two screenings, then solves as they finish
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    assert "interrupted" in stderr and "Traceback" not in stderr
+    finished = len(list(partial.glob("*.pkl")))
+    assert finished >= 5
+    assert (out / "front.csv").read_text() == "previous complete results\n"
+
+    resumed = subprocess.run([*args, "--resume"], capture_output=True, text=True, timeout=300)
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"resuming: {finished} finished tasks" in resumed.stdout
+    assert not partial.exists()  # removed once the results are written
+    uninterrupted = _run_cli(tmp_path / "clean", "--workers", "1")
+    assert (out / "front.csv").read_bytes() == uninterrupted

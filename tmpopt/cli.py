@@ -120,6 +120,20 @@ def cmd_force(args) -> int:
     return 0
 
 
+def _journal(out: Path, resume: bool):
+    """The task journal of an output folder: fresh, or the interrupted run's (--resume)."""
+    from tmpopt.journal import Journal
+
+    journal = Journal(out / "partial")
+    if not resume:
+        journal.clear()
+    elif len(journal):
+        print(f"resuming: {len(journal)} finished tasks in {journal.folder}")
+    else:
+        print(f"--resume: nothing to resume in {journal.folder}; starting afresh")
+    return journal
+
+
 def _bar(description: str):
     from tqdm import tqdm
 
@@ -159,6 +173,7 @@ def cmd_solve(args) -> int:
         read_fitted_design(args.linear_reference)  # a bad file fails now, not after the solve
     from tmpopt.design import solve_design
 
+    journal = _journal(out, args.resume)
     result = solve_design(
         problem,
         objective,
@@ -167,6 +182,7 @@ def cmd_solve(args) -> int:
         seed=args.seed,
         workers=args.workers,
         progress=_bar("solves"),
+        journal=journal,
     )
     frame = result.to_frame()
     print(
@@ -199,6 +215,7 @@ def cmd_solve(args) -> int:
         )
     best = result.selected
     _write_selected_jump(out, problem, best.N, best.design, best.simulation)
+    journal.clear()
     if args.linear_reference:
         _write_linear_reference(
             out,
@@ -365,8 +382,10 @@ def cmd_pareto(args) -> int:
         read_fitted_design(args.linear_reference)  # a bad file fails now, not after the sweep
     # Its own folder: tmpopt solve writes run.json and the jump beside its design.csv.
     out = Path(args.out) if args.out else Path("results") / problem.name / "pareto"
+    journal = _journal(out, args.resume)
     result = trace_front(
         problem,
+        journal=journal,
         points=args.points,
         seed=args.seed,
         population=args.population,
@@ -440,6 +459,7 @@ def cmd_pareto(args) -> int:
         io.write_json(out / "run.json", {**record, "status": "no verified front point"})
         raise SolveError(f"{problem.name}: no point of the front verified (see {out}/sweep.csv)")
     io.write_json(out / "run.json", {**record, "status": "ok"})
+    journal.clear()
     print(
         f"wrote {out}/front.csv, sweep.csv, summary.csv, nsga2_evaluations.csv, front.png, run.json"
     )
@@ -608,6 +628,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="also simulate the best fitted linear TMP of a tmpopt fit-linear table, "
         "compressed as far as the optimum (Table 3.8)",
     )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue an interrupted run from the finished tasks in OUT/partial/",
+    )
     p.set_defaults(func=cmd_solve)
     p = with_problem(
         sub.add_parser("pareto", help="air-time / clearance front (NSGA-II seeds + epsilon sweep)"),
@@ -632,6 +657,11 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="LINEAR_FIT.csv",
         help="also simulate the best fitted linear TMP of a tmpopt fit-linear table beside "
         "the knee of the front",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue an interrupted run from the finished tasks in OUT/partial/",
     )
     p.set_defaults(func=cmd_pareto)
     p = with_problem(

@@ -666,6 +666,7 @@ def solve_design(
     extra_starts: dict[int, Sequence[Design]] | None = None,
     scheduler: str | None = None,
     starts_per_N: dict[int, Sequence[Design]] | None = None,
+    journal=None,
 ) -> DesignResult:
     """Maximise air-time or clearance over the design bounds, N by enumeration.
 
@@ -694,6 +695,9 @@ def solve_design(
         Dask scheduler address to run the solves on (see :func:`tmpopt.parallel.run_tasks`).
     starts_per_N : dict, optional
         The start designs of each N, given instead of screening for them.
+    journal : tmpopt.journal.Journal, optional
+        Stores each finished screening and solve as it arrives and skips those it
+        holds (``--resume``).
 
     Returns
     -------
@@ -714,7 +718,11 @@ def solve_design(
         per_N = [list(starts_per_N.get(N, ())) for N in N_list]
     elif screen > 0:
         per_N = run_tasks(
-            _screen_task, [(problem, N, objective, starts, screen, seed) for N in N_list], workers
+            _screen_task,
+            [(problem, N, objective, starts, screen, seed) for N in N_list],
+            workers,
+            journal=journal,
+            stage=f"screen-{objective}",
         )
     else:
         per_N = [start_designs(problem, starts, seed)] * len(N_list)
@@ -726,7 +734,15 @@ def solve_design(
         for N, designs in zip(N_list, per_N, strict=True)
         for k, d in enumerate([*designs, *extra_starts.get(N, ())])
     ]
-    points = run_tasks(_solve_task, tasks, workers, progress, scheduler)
+    points = run_tasks(
+        _solve_task,
+        tasks,
+        workers,
+        progress,
+        scheduler,
+        journal=journal,
+        stage=f"solve-{objective}",
+    )
     verified = [p for p in points if p.success]
     selected = max(verified, key=lambda p: p.value(objective)) if verified else None
     return DesignResult(

@@ -10,7 +10,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 
 from tmpopt.errors import ProblemError
 
@@ -29,6 +29,8 @@ def run_tasks(
     workers: int = 1,
     progress=None,
     scheduler: str | None = None,
+    journal=None,
+    stage: str = "tasks",
 ) -> list:
     """``[function(t) for t in tasks]``, possibly in parallel, in task order.
 
@@ -46,6 +48,11 @@ def run_tasks(
     scheduler : str, optional
         Address of a Dask distributed scheduler (``tcp://host:8786``) to run on
         instead of local processes; needs the ``tmpopt[cluster]`` extra.
+    journal : tmpopt.journal.Journal, optional
+        Each result is stored in it as it arrives, and tasks it already holds are
+        not run again (``--resume``).
+    stage : str
+        Name of this task list in the journal's keys.
 
     Returns
     -------
@@ -53,15 +60,61 @@ def run_tasks(
         The results, in the order of ``tasks``.
     """
     tasks = list(tasks)
+    results: list = [None] * len(tasks)
+    keys = [journal.key(stage, task) for task in tasks] if journal is not None else []
+    todo = []
+    for i in range(len(tasks)):
+        found, result = journal.get(keys[i]) if journal is not None else (False, None)
+        if found:
+            results[i] = result
+        else:
+            todo.append(i)
+
+    def finished(i, result):
+        results[i] = result
+        if journal is not None:
+            journal.put(keys[i], result)
+
+    if not todo:
+        return results
     if scheduler is not None:
-        return _run_on_dask(function, tasks, scheduler, progress)
-    if workers <= 1 or len(tasks) <= 1:
-        iterator = map(function, tasks)
-        return list(progress(iterator, total=len(tasks)) if progress else iterator)
+        completions = _completions_on_dask(function, tasks, todo, scheduler)
+    elif workers <= 1 or len(todo) <= 1:
+        completions = ((i, function(tasks[i])) for i in todo)
+    else:
+        completions = _completions_in_processes(function, tasks, todo, workers)
+    for i, result in progress(completions, total=len(todo)) if progress else completions:
+        finished(i, result)
+    return results
+
+
+def _completions_in_processes(function, tasks, todo, workers):
+    """``(index, result)`` pairs as forked workers finish them."""
     context = multiprocessing.get_context("fork")
-    with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=context) as pool:
-        iterator = pool.map(function, tasks)
-        return list(progress(iterator, total=len(tasks)) if progress else iterator)
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=context)
+    try:
+        futures = {pool.submit(function, tasks[i]): i for i in todo}
+        for future in as_completed(futures):
+            yield futures[future], future.result()
+    except BaseException:
+        # Ctrl-C or a failed task: drop what has not started, stop the workers now
+        # (the results already yielded are kept by the caller's journal).
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.terminate()
+        raise
+    pool.shutdown(wait=True)
+
+
+def _completions_on_dask(function, tasks, todo, address):
+    from distributed import as_completed as dask_completed
+
+    with connect(address) as client:
+        # pure=False: equal tasks are still separate work; each result keeps its position.
+        futures = client.map(function, [tasks[i] for i in todo], pure=False)
+        position = {future.key: i for future, i in zip(futures, todo, strict=True)}
+        for future in dask_completed(futures):
+            yield position[future.key], future.result()
 
 
 #: Seconds to wait for a Dask scheduler to answer.
@@ -83,17 +136,3 @@ def connect(address: str):
         return Client(address, timeout=CONNECT_TIMEOUT_S)
     except OSError as exc:
         raise ProblemError(f"cannot reach the Dask scheduler at {address}: {exc}") from exc
-
-
-def _run_on_dask(function: Callable, tasks: list, address: str, progress) -> list:
-    from distributed import as_completed
-
-    with connect(address) as client:
-        # pure=False: equal tasks are still separate work; each result keeps its position.
-        futures = client.map(function, tasks, pure=False)
-        position = {future.key: i for i, future in enumerate(futures)}
-        results: list = [None] * len(tasks)
-        finished = as_completed(futures)
-        for future in progress(finished, total=len(tasks)) if progress else finished:
-            results[position[future.key]] = future.result()
-        return results

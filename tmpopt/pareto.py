@@ -309,6 +309,7 @@ def trace_front(
     scheduler: str | None = None,
     N_values: Iterable[int] | None = None,
     progress=None,
+    journal=None,
 ) -> ParetoResult:
     """Trace the air-time / clearance front of a problem.
 
@@ -335,6 +336,10 @@ def trace_front(
     progress : callable, optional
         ``progress(description)`` returning a wrapper as used by
         :func:`tmpopt.parallel.run_tasks` (``progress(iterable=None, total=n)``).
+    journal : tmpopt.journal.Journal, optional
+        Every finished stage task (the seeding, each screening, solve and chain) is
+        stored as it arrives; with the journal of an interrupted run, only what is
+        missing is computed (``--resume``), and the front is the same.
 
     Returns
     -------
@@ -358,21 +363,36 @@ def trace_front(
     times: dict[str, float] = {}
 
     began = time.perf_counter()
-    nsga2 = run_nsga2(
+    seeding = (
         problem.with_updates({"design.N": [min(N_list), max(N_list)]}),
-        population=population,
-        evaluations=population * generations,
-        seed=seed,
-        workers=workers,
-        settings=SEEDING_SETTINGS,
-        progress=bar("NSGA-II seeding"),
+        population,
+        population * generations,
+        seed,
     )
+    key = journal.key("nsga2", seeding) if journal is not None else None
+    found, nsga2 = journal.get(key) if journal is not None else (False, None)
+    if not found:
+        nsga2 = run_nsga2(
+            seeding[0],
+            population=population,
+            evaluations=seeding[2],
+            seed=seed,
+            workers=workers,
+            settings=SEEDING_SETTINGS,
+            progress=bar("NSGA-II seeding"),
+        )
+        if journal is not None:
+            journal.put(key, nsga2)
     times["nsga2"] = time.perf_counter() - began
 
     began = time.perf_counter()
     problem_jump_nlp(problem, Grid.from_problem(problem))  # built once, before any fork
     screened = run_tasks(
-        screen_task_both, [(problem, N, starts, screen, seed) for N in N_list], workers
+        screen_task_both,
+        [(problem, N, starts, screen, seed) for N in N_list],
+        workers,
+        journal=journal,
+        stage="screen",
     )
     ends = {}
     for objective in ("airtime", "clearance"):
@@ -388,6 +408,7 @@ def trace_front(
             progress=bar(f"{objective} optima"),
             scheduler=scheduler,
             starts_per_N=per_N,
+            journal=journal,
         )
     times["single_objective"] = time.perf_counter() - began
 
@@ -451,7 +472,9 @@ def trace_front(
             if e.feasible and e.N == N
         ]
         tasks.extend((problem, N, chain, seeds) for chain in chains)
-    chained = run_tasks(_chain_task, tasks, workers, bar("epsilon chains"), scheduler)
+    chained = run_tasks(
+        _chain_task, tasks, workers, bar("epsilon chains"), scheduler, journal, "chain"
+    )
     for (_, N, _, _), outcomes in zip(tasks, chained, strict=True):
         sweep.extend(SweepEntry(N, o) for o in outcomes)
     sweep.sort(key=lambda entry: (entry.N, entry.outcome.epsilon))

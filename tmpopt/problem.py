@@ -16,13 +16,28 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import AfterValidator, BaseModel, ConfigDict, ValidationError, model_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    ValidationError,
+    model_validator,
+)
 
 from tmpopt import geometry as geo
 from tmpopt.errors import ProblemError
 from tmpopt.tmp import Crease, Geometry
 
 # --- field validators: each raises ValueError with the text that follows the key path ------
+
+
+def _not_bool(value):
+    # YAML reads yes/no/true/false as booleans, and pydantic would take them as 1 and 0
+    # (a fuzz test found theta_M0_deg: true accepted as 1 degree).
+    if isinstance(value, bool):
+        raise ValueError(f"must be a number, got {value!r}")
+    return value
 
 
 def _positive(value: float) -> float:
@@ -77,12 +92,12 @@ def _strictly_increasing_limits(pair: tuple) -> tuple:
     return pair
 
 
-Positive = Annotated[float, AfterValidator(_positive)]
-NonNegative = Annotated[float, AfterValidator(_non_negative)]
-Length = Annotated[float, AfterValidator(_length)]
-AcuteAngleDeg = Annotated[float, AfterValidator(_acute_angle)]
-CellCount = Annotated[int, AfterValidator(_cell_count)]
-UnitInterval = Annotated[float, AfterValidator(_unit_interval)]
+Positive = Annotated[float, BeforeValidator(_not_bool), AfterValidator(_positive)]
+NonNegative = Annotated[float, BeforeValidator(_not_bool), AfterValidator(_non_negative)]
+Length = Annotated[float, BeforeValidator(_not_bool), AfterValidator(_length)]
+AcuteAngleDeg = Annotated[float, BeforeValidator(_not_bool), AfterValidator(_acute_angle)]
+CellCount = Annotated[int, BeforeValidator(_not_bool), AfterValidator(_cell_count)]
+UnitInterval = Annotated[float, BeforeValidator(_not_bool), AfterValidator(_unit_interval)]
 
 
 class _Spec(BaseModel):
@@ -170,7 +185,7 @@ class SimulationSpec(_Spec):
     to 3e-8 at about 15 % more time.
     """
 
-    rtol: Annotated[float, AfterValidator(_unit_interval)] = 1e-11
+    rtol: Annotated[float, BeforeValidator(_not_bool), AfterValidator(_unit_interval)] = 1e-11
     atol: Positive = 1e-13
     max_time_s: Positive = 5.0
     sample_dt_s: Positive = 0.0005
@@ -196,16 +211,20 @@ class SolverSpec(_Spec):
     degree-3 intervals give about 25 intervals per period.
     """
 
-    degree: Annotated[int, AfterValidator(_degree)] = 3
-    intervals_prejump: Annotated[int, AfterValidator(_interval_count)] = 20
-    intervals_flight: Annotated[int, AfterValidator(_interval_count)] = 200
+    degree: Annotated[int, BeforeValidator(_not_bool), AfterValidator(_degree)] = 3
+    intervals_prejump: Annotated[
+        int, BeforeValidator(_not_bool), AfterValidator(_interval_count)
+    ] = 20
+    intervals_flight: Annotated[
+        int, BeforeValidator(_not_bool), AfterValidator(_interval_count)
+    ] = 200
     max_fold_state: UnitInterval = 0.999
     min_ground_margin_m: NonNegative = 0.001
     ground_margin_ramp_s: Positive = 0.02
     tol: Positive = 1e-8
-    max_iter: Annotated[int, AfterValidator(_interval_count)] = 1000
+    max_iter: Annotated[int, BeforeValidator(_not_bool), AfterValidator(_interval_count)] = 1000
     max_wall_time_s: Positive = 20.0
-    max_refinements: Annotated[int, AfterValidator(_non_negative)] = 2
+    max_refinements: Annotated[int, BeforeValidator(_not_bool), AfterValidator(_non_negative)] = 2
     verify_airtime_s: Positive = 1e-4
     verify_clearance_m: Positive = 1e-4
 
@@ -237,7 +256,7 @@ class LinearFitSpec(_Spec):
 
     kM_hat: Positive = 0.0946
     kS_hat: Positive = 0.0186
-    samples: Annotated[int, AfterValidator(_sample_count)] = 2000
+    samples: Annotated[int, BeforeValidator(_not_bool), AfterValidator(_sample_count)] = 2000
     norm: Literal["l1", "l2", "linf"] = "l1"
     #: None: the reference's compression (Section 2.5); otherwise this displacement [m].
     final_displacement_m: Positive | None = None
