@@ -13,6 +13,8 @@ import traceback
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+
 from tmpopt.errors import TmpoptError
 
 #: Exit codes of the command line (documented in the README).
@@ -522,6 +524,84 @@ def cmd_fit_linear(args) -> int:
     return 0
 
 
+def _parse_values(args, problem) -> dict[str, list[float]]:
+    from tmpopt.errors import ProblemError
+    from tmpopt.sweep import PARAMETERS, default_values
+
+    if args.all:
+        if args.param or args.values or args.range:
+            raise ProblemError("--all sweeps every parameter: leave out --param/--values/--range")
+        return {p: default_values(problem, p) for p in PARAMETERS}
+    if not args.param:
+        raise ProblemError("give --param NAME (one of N, c, d, l, m, alpha_deg) or --all")
+    if args.param not in PARAMETERS:
+        raise ProblemError(f"--param must be one of {', '.join(PARAMETERS)}, got {args.param!r}")
+    if args.values and args.range:
+        raise ProblemError("give --values or --range, not both")
+    try:
+        if args.values:
+            values = [float(v) for v in args.values.split(",")]
+        elif args.range:
+            low, high, count = args.range.split(":")
+            values = list(np.linspace(float(low), float(high), int(count)))
+        else:
+            return {args.param: default_values(problem, args.param)}
+    except ValueError:
+        raise ProblemError(
+            "--values is a comma-separated list (e.g. 0.02,0.03) and --range is LOW:HIGH:COUNT "
+            f"(e.g. 0.02:0.04:5), got {args.values or args.range!r}"
+        ) from None
+    if args.param == "N":
+        if any(v != int(v) for v in values):
+            raise ProblemError(f"N takes whole numbers, got {values}")
+        values = [int(v) for v in values]
+    return {args.param: values}
+
+
+def cmd_sweep(args) -> int:
+    from tmpopt import io, plot
+    from tmpopt.sweep import run_sweep, sweep_frame
+
+    problem = _load(args)
+    out = Path(args.out) if args.out else Path("results") / problem.name / "sweep"
+    values = _parse_values(args, problem)
+    points = run_sweep(
+        problem,
+        values,
+        response=args.response,
+        base=args.base,
+        workers=args.workers or 1,
+        progress=_bar("designs"),
+    )
+    frame = sweep_frame(points)
+    print(f"{problem.name}: parameter sweep, others at {args.base}, {len(points)} designs")
+    columns = ["parameter", "value", "final_force_N", "stored_energy_J", "energy_ratio_to_ideal"]
+    if args.response == "jump":
+        columns += ["airtime_s", "clearance_m"]
+    print(frame[[*columns, "violates"]].to_string(index=False))
+    io.write_csv(out / "sweep.csv", frame)
+    written = ["sweep.csv"]
+    if args.all:
+        fig, axes = plot.new_figure(ncols=3, width=14.0, height=4.2)
+        fig2, axes2 = plot.new_figure(ncols=3, width=14.0, height=4.2)
+        plot.plot_sweep([*axes, *axes2], points, list(values))
+        io.write_figure(out / "sweep_all_1.png", fig)
+        io.write_figure(out / "sweep_all_2.png", fig2)
+        written += ["sweep_all_1.png", "sweep_all_2.png"]
+    else:
+        (parameter,) = values
+        fig, ax = plot.new_figure()
+        plot.plot_sweep([ax], points, [parameter])
+        io.write_figure(out / f"sweep_{parameter}.png", fig)
+        written.append(f"sweep_{parameter}.png")
+    io.write_json(
+        out / "run.json",
+        io.run_record(args.argv, problem, values=values, base=args.base, response=args.response),
+    )
+    print(f"wrote {out}/" + ", ".join([*written, "run.json"]))
+    return 0
+
+
 def cmd_reproduce(args) -> int:
     from tqdm import tqdm
 
@@ -671,6 +751,23 @@ def build_parser() -> argparse.ArgumentParser:
         "--norm", choices=("l1", "l2", "linf"), help="fit norm (default: linear_fit.norm, l1)"
     )
     p.set_defaults(func=cmd_fit_linear)
+    p = with_problem(
+        sub.add_parser("sweep", help="one-parameter studies (Section 2.3, Figure 2.4)"),
+        default_out="results/<problem name>/sweep/",
+    )
+    p.add_argument("--param", help="N, c, d, l, m or alpha_deg")
+    p.add_argument("--values", help="comma-separated values (metres, degrees), e.g. 0.02,0.03")
+    p.add_argument("--range", help="LOW:HIGH:COUNT, e.g. 0.02:0.04:5 (default: 5 over the bounds)")
+    p.add_argument("--all", action="store_true", help="every parameter over its bounds (Table 2.1)")
+    p.add_argument("--response", choices=("force", "jump"), default="force")
+    p.add_argument(
+        "--base",
+        choices=("mid", "tmp"),
+        default="mid",
+        help="fixed values: the middle of the bounds (default) or the problem's tmp design",
+    )
+    p.add_argument("--workers", type=int, default=1, help="processes over the values")
+    p.set_defaults(func=cmd_sweep)
     p = sub.add_parser("reproduce", help="thesis numbers beside tmpopt's")
     p.add_argument("--problems", default="problems", help="folder of the shipped problem files")
     p.add_argument("--out", default="results", help="output folder (default results/)")

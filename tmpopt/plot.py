@@ -193,3 +193,41 @@ def _design_of(problem):
 
     t = problem.tmp
     return Design(t.c, t.d, t.l, t.m, t.alpha_deg)
+
+
+_UNITS = {"N": "", "c": " mm", "d": " mm", "l": " mm", "m": " mm", "alpha_deg": " deg"}
+
+
+def plot_sweep(axes, points, parameters):
+    """Force against displacement for each value of each swept parameter (Figure 2.4).
+
+    Designs that violate Eq. 2.13/2.14 are drawn dashed.
+
+    Parameters
+    ----------
+    axes : sequence of matplotlib Axes
+        One per parameter.
+    points : list of tmpopt.sweep.SweepPoint
+    parameters : sequence of str
+    """
+    for ax, parameter in zip(axes, parameters, strict=False):
+        chosen = [p for p in points if p.parameter == parameter]
+        colours = plt.cm.viridis(np.linspace(0, 0.9, max(len(chosen), 1)))
+        for colour, p in zip(colours, chosen, strict=True):
+            scale = 1e3 if _UNITS[parameter] == " mm" else 1.0
+            label = f"{parameter} = {p.value * scale:g}{_UNITS[parameter]}"
+            if p.violations:
+                label += " (" + ", ".join(p.violations) + ")"
+            ax.plot(
+                p.displacements_m * 1e3,
+                p.forces_N,
+                "--" if p.violations else "-",
+                color=colour,
+                label=label,
+            )
+        ax.set_xlabel("compression u [mm]")
+        ax.set_ylabel("force [N]")
+        ax.set_title(f"sweep of {parameter}", fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6)
+    return axes
