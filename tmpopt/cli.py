@@ -228,6 +228,8 @@ def cmd_solve(args) -> int:
             "nonlinear optimum",
             args.linear_reference,
         )
+    if args.sensitivity:
+        _write_sensitivity(out, problem, best)
     io.write_json(out / "run.json", {**record, "status": "ok"})
     d = best.design
     print(
@@ -237,6 +239,19 @@ def cmd_solve(args) -> int:
     )
     print(f"wrote {out}/design.csv, trajectory.csv, jump.png, run.json")
     return 0
+
+
+def _write_sensitivity(out: Path, problem, best) -> None:
+    """The optimum's sensitivities (IPOPT multipliers) in sensitivity.csv."""
+    from tmpopt import io
+    from tmpopt.sensitivity import sensitivities
+
+    table = sensitivities(problem, best)
+    io.write_csv(out / "sensitivity.csv", table)
+    print(f"sensitivities of the optimal {table.objective.iloc[0]} (of the collocated NLP):")
+    for _, row in table[table.active].iterrows():
+        print(f"  {row['kind']:<10s} {row['name']:<22s} {row.derivative:+.4g} per {row.unit}")
+    print(f"wrote {out}/sensitivity.csv")
 
 
 def _write_linear_reference(
@@ -707,6 +722,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="LINEAR_FIT.csv",
         help="also simulate the best fitted linear TMP of a tmpopt fit-linear table, "
         "compressed as far as the optimum (Table 3.8)",
+    )
+    p.add_argument(
+        "--sensitivity",
+        action="store_true",
+        help="write sensitivity.csv: the optimum's derivatives by every model parameter and "
+        "the prices of its active bounds and of Eq. 2.13/2.14",
     )
     p.add_argument(
         "--resume",
