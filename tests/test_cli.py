@@ -42,6 +42,7 @@ def test_force_writes_curve(tmp_path):
     assert main(["force", NONLINEAR, "--out", str(tmp_path), "--samples", "101"]) == 0
     curve = pd.read_csv(tmp_path / "force.csv")
     assert len(curve) == 101
+    assert (tmp_path / "run.json").exists()
     assert curve["force_N"].iloc[-1] == pytest.approx(5.5996, abs=1e-4)
     assert (curve["main_fold_N"] + curve["sub_fold_N"] - curve["force_N"]).abs().max() < 1e-12
 

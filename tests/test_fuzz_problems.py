@@ -6,6 +6,7 @@ from __future__ import annotations
 import copy
 from typing import get_args
 
+import pandas as pd
 import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
@@ -123,3 +124,81 @@ def test_yaml_booleans_are_not_numbers(key, capsys):
     # Found by the fuzz test: "theta_M0_deg: true" was read as 1 degree.
     assert main(["check", str(PROBLEMS / "thesis_optimum.yaml"), "--set", f"{key}=true"]) == 2
     assert f"{key} must be a number, got True" in capsys.readouterr().err
+
+
+FIT_TABLE = pd.DataFrame(
+    [
+        {
+            "source": "tmpopt",
+            "N": 6,
+            "c": 0.0202,
+            "d": 0.0335,
+            "l": 0.0202,
+            "m": 0.0202,
+            "alpha_deg": 70.0,
+            "kM_hat": 0.0946,
+            "kS_hat": 0.0186,
+            "final_displacement_m": 0.132,
+            "best": True,
+        },
+        {
+            "source": "thesis_powell",
+            "N": 8,
+            "c": 0.034,
+            "d": 0.0216,
+            "l": 0.0317,
+            "m": 0.0391,
+            "alpha_deg": 70.0,
+            "kM_hat": 0.0946,
+            "kS_hat": 0.0186,
+            "final_displacement_m": 0.132,
+            "best": False,
+        },
+    ]
+)
+FIT_COLUMNS = ["N", "c", "d", "l", "m", "alpha_deg", "kM_hat", "kS_hat", "final_displacement_m"]
+
+table_mutations = st.one_of(
+    st.tuples(st.just("drop"), st.sampled_from([*FIT_COLUMNS, "best"]), st.none()),
+    st.tuples(
+        st.just("value"),
+        st.sampled_from(FIT_COLUMNS),
+        st.sampled_from(["", "nan", "abc", "-1", "0", "1e400", "True"]),
+    ),
+    st.tuples(st.just("no best"), st.none(), st.none()),
+    st.tuples(st.just("shuffle"), st.none(), st.none()),
+)
+
+
+@settings(
+    max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(mutation=table_mutations)
+def test_corrupted_linear_fit_tables_name_the_column(mutation, tmp_path):
+    from tmpopt.errors import DataError
+    from tmpopt.linear_fit import read_fitted_design
+
+    kind, column, value = mutation
+    table = FIT_TABLE.copy().astype(object)
+    if kind == "drop":
+        table = table.drop(columns=[column])
+    elif kind == "value":
+        table.loc[0, column] = value
+    elif kind == "no best":
+        table["best"] = False
+    else:
+        table = table.iloc[::-1]
+    path = tmp_path / "linear_fit.csv"
+    table.to_csv(path, index=False)
+    if kind == "shuffle":  # row order does not matter: the best row is found by its mark
+        N, design, *_ = read_fitted_design(path)
+        assert N == 6 and design.d == 0.0335
+        return
+    with pytest.raises(DataError) as error:
+        read_fitted_design(path)
+    message = str(error.value)
+    assert "\n" not in message
+    if kind in ("drop", "value"):
+        assert column in message
+    if kind == "value":
+        assert "line 2" in message

@@ -105,7 +105,8 @@ def cmd_force(args) -> int:
 
     problem = _load(args)
     curve = force_curve(problem, n_samples=args.samples)
-    out = _default_out(problem, args.out)
+    # Its own folder, with its own run.json (tmpopt simulate writes one beside its files).
+    out = Path(args.out) if args.out else Path("results") / problem.name / "force"
     print(f"{problem.name}: force-displacement to u = {curve.final_displacement_m * 1e3:.2f} mm")
     _print_rows(
         [
@@ -118,7 +119,8 @@ def cmd_force(args) -> int:
     plot.plot_force_curve(ax, curve, title=problem.name)
     io.write_csv(out / "force.csv", curve.to_frame())
     io.write_figure(out / "force.png", fig)
-    print(f"wrote {out}/force.csv, force.png")
+    io.write_json(out / "run.json", io.run_record(args.argv, problem, samples=args.samples))
+    print(f"wrote {out}/force.csv, force.png, run.json")
     return 0
 
 
@@ -695,7 +697,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_check)
     p = with_problem(sub.add_parser("simulate", help="simulate the two-phase jump"))
     p.set_defaults(func=cmd_simulate)
-    p = with_problem(sub.add_parser("force", help="force-displacement curve (Figure 2.2)"))
+    p = with_problem(
+        sub.add_parser("force", help="force-displacement curve (Figure 2.2)"),
+        default_out="results/<problem name>/force/",
+    )
     p.add_argument("--samples", type=int, default=2000, help="number of displacements")
     p.set_defaults(func=cmd_force)
     p = with_problem(sub.add_parser("solve", help="optimise the design (collocation + IPOPT)"))

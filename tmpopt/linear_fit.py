@@ -425,6 +425,21 @@ def read_fitted_design(path) -> tuple[int, Design, float, float, float]:
     if best.empty:
         raise DataError(f"{path}: no row is marked best (did the fit succeed?)")
     row = best.iloc[0]
+    line = int(best.index[0]) + 2  # the header is line 1
+    values = {}
+    for column in needed[1:]:
+        try:
+            values[column] = float(row[column])
+        except (TypeError, ValueError):
+            values[column] = math.nan
+        if not math.isfinite(values[column]) or values[column] <= 0:
+            raise DataError(
+                f"{path}, line {line}, column {column}: expected a positive number, "
+                f"got {row[column]!r}"
+            )
+    if values["N"] != int(values["N"]):
+        raise DataError(f"{path}, line {line}, column N: expected a whole number, got {row['N']!r}")
+    row = values
     design = Design(*(float(row[k]) for k in ("c", "d", "l", "m", "alpha_deg")))
     return (
         int(row["N"]),
