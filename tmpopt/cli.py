@@ -628,8 +628,9 @@ def cmd_reproduce(args) -> int:
     table = reproduction_table(args.problems, progress=lambda cases: tqdm(cases, desc="cases"))
     out = Path(args.out)
     io.write_csv(out / "thesis_reproduction.csv", table)
+    io.write_json(out / "run.json", io.run_record(args.argv, problems=str(args.problems)))
     print(markdown_table(table))
-    print(f"wrote {out}/thesis_reproduction.csv")
+    print(f"wrote {out}/thesis_reproduction.csv, run.json")
     return 0
 
 
