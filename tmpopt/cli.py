@@ -66,6 +66,28 @@ def cmd_check(args) -> int:
     return 0
 
 
+def cmd_check_data(args) -> int:
+    from tmpopt.data import read_measurements
+
+    data = read_measurements(args.data)
+    frame = data.frame
+    print(f"{data.path}: {data.kind.replace('_', ' ')}, {len(frame)} rows")
+    rows = [("groups", ", ".join(f"{g:g}" for g in data.groups))]
+    if "time_s" in frame:
+        rows.append(("time", f"{frame.time_s.min():g} to {frame.time_s.max():g} s"))
+    if data.kind == "tester_cycles":
+        counts = frame.phase.value_counts()
+        rows.append(
+            (
+                "samples",
+                ", ".join(f"{counts.get(k, 0)} {k}" for k in ("loading", "unloading", "hold")),
+            )
+        )
+        rows.append(("max compression", f"{frame.displacement_m.max() * 1e3:.2f} mm"))
+    _print_rows(rows)
+    return 0
+
+
 def cmd_simulate(args) -> int:
     from tmpopt import io, plot
     from tmpopt.simulate import JumpModel, simulate
@@ -696,6 +718,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("problem", help="YAML problem file")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key")
     p.set_defaults(func=cmd_check)
+    p = sub.add_parser("check-data", help="check a measurement CSV (tester cycles or jumps)")
+    p.add_argument("data", help="CSV file of tester cycles, jump trajectories or jump summaries")
+    p.set_defaults(func=cmd_check_data)
     p = with_problem(sub.add_parser("simulate", help="simulate the two-phase jump"))
     p.set_defaults(func=cmd_simulate)
     p = with_problem(
