@@ -641,6 +641,44 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_calibrate(args) -> int:
+    import pandas as pd
+
+    from tmpopt import io
+    from tmpopt.calibrate import cycle_efficiency, fit_baseline, residual_report
+    from tmpopt.data import read_measurements
+
+    problem = _load(args)
+    data = read_measurements(args.data)
+    out = Path(args.out) if args.out else Path("results") / problem.name / "calibration"
+    fit = fit_baseline(problem, data)
+    report = residual_report(data, fit.residual_N)
+    efficiency = cycle_efficiency(data)
+    print(
+        f"{problem.name}: baseline fit of {data.path} ({len(data.frame)} samples, "
+        f"{len(data.groups)} cycles), free: kM_hat and kS_hat scales"
+    )
+    for name, value, half in zip(fit.names, fit.values, fit.ci95, strict=True):
+        print(f"  {name:<10s} {value:.5g} +- {half:.2g} (95 %)")
+    print(f"  correlation of the scales {fit.correlation[0, 1]:+.3f}")
+    for key, value in report.items():
+        print(f"  {key:<26s} {value:.4g}")
+    print(
+        "  efficiency per cycle (Eq. 3.1): " + ", ".join(f"{e:.4f}" for e in efficiency.efficiency)
+    )
+    frame = data.frame.assign(model_N=fit.model_N, residual_N=fit.residual_N)
+    io.write_csv(out / "fit.csv", fit.to_frame())
+    io.write_csv(out / "residuals.csv", frame)
+    io.write_csv(out / "residual_report.csv", pd.DataFrame([report]))
+    io.write_csv(out / "efficiency.csv", efficiency)
+    io.write_json(
+        out / "run.json",
+        io.run_record(args.argv, problem, data=str(data.path), status=fit.status),
+    )
+    print(f"wrote {out}/fit.csv, residuals.csv, residual_report.csv, efficiency.csv, run.json")
+    return 0
+
+
 def cmd_reproduce(args) -> int:
     from tqdm import tqdm
 
@@ -820,6 +858,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--workers", type=int, default=1, help="processes over the values")
     p.set_defaults(func=cmd_sweep)
+    p = with_problem(
+        sub.add_parser("calibrate", help="fit the model to tester cycles; analyse the residual"),
+        default_out="results/<problem name>/calibration/",
+    )
+    p.add_argument("data", help="tester-cycle CSV (time_s, displacement_m, force_N[, cycle])")
+    p.set_defaults(func=cmd_calibrate)
     p = sub.add_parser("reproduce", help="thesis numbers beside tmpopt's")
     p.add_argument("--problems", default="problems", help="folder of the shipped problem files")
     p.add_argument("--out", default="results", help="output folder (default results/)")
