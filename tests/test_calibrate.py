@@ -101,10 +101,13 @@ def test_calibrate_command_writes_the_fit_and_the_residual(problem, tmp_path):
         "residuals.csv",
         "residual_report.csv",
         "efficiency.csv",
+        "candidates.csv",
+        "selected_fit.csv",
         "run.json",
     }
     report = pd.read_csv(out / "residual_report.csv").iloc[0]
     assert report.corr_velocity_sign > 0.5
+    assert list(pd.read_csv(out / "selected_fit.csv").parameter) == ["kM_scale", "kS_scale", "eta"]
 
 
 def test_calibrate_rejects_jump_data_for_the_baseline_fit(problem, tmp_path, capsys):
@@ -116,3 +119,47 @@ def test_calibrate_rejects_jump_data_for_the_baseline_fit(problem, tmp_path, cap
     )
     assert main(["calibrate", str(PROBLEMS / "nonlinear_jumper.yaml"), str(path)]) == 2
     assert "takes tester cycles" in capsys.readouterr().err
+
+
+def viscous_cycles(problem, tmp_path, C, noise=0.005, seed=2):
+    """Tester cycles with a viscous force C du/dt added to the declared elastic force."""
+    data = synthetic_cycles(problem, tmp_path, 1.0, 1.0, noise=noise, seed=seed)
+    frame = data.frame[["time_s", "displacement_m", "force_N", "cycle"]].copy()
+    rate = np.concatenate(
+        [np.gradient(p.displacement_m, p.time_s) for _, p in frame.groupby("cycle")]
+    )
+    frame["force_N"] += C * rate
+    path = tmp_path / "viscous.csv"
+    frame.to_csv(path, index=False)
+    return read_measurements(path)
+
+
+@pytest.mark.slow
+def test_selection_finds_an_undeclared_hysteresis_and_only_that(problem, tmp_path):
+    from tmpopt.calibrate import select_effects
+
+    data = synthetic_cycles(problem, tmp_path, 1.0, 1.0, loss=0.05, noise=0.01, seed=3)
+    selection = select_effects(problem, data)
+    assert selection.selected == ("hysteresis",)
+    eta = selection.final.values[list(selection.final.names).index("eta")]
+    half = selection.final.ci95[list(selection.final.names).index("eta")]
+    assert abs(eta - 0.05) < half
+    assert selection.final_cv_rmse_N < 0.5 * selection.baseline_cv_rmse_N
+
+
+@pytest.mark.slow
+def test_selection_finds_viscous_damping_from_cycles_at_several_rates(problem, tmp_path):
+    from tmpopt.calibrate import select_effects
+
+    data = viscous_cycles(problem, tmp_path, C=20.0)
+    assert select_effects(problem, data).selected == ("viscous_damping",)
+
+
+@pytest.mark.slow
+def test_selection_claims_nothing_in_clean_data(problem, tmp_path):
+    from tmpopt.calibrate import select_effects
+
+    data = synthetic_cycles(problem, tmp_path, 1.1, 0.95, noise=0.01, seed=5)
+    selection = select_effects(problem, data)
+    assert selection.selected == ()
+    assert "none selected" in selection.notes[0]

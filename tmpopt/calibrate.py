@@ -33,16 +33,31 @@ SCALE_BOUNDS = (0.01, 100.0)
 
 
 @dataclass(frozen=True)
-class BaselineFit:
-    """The fitted scales with 95 % confidence intervals, and the residual."""
+class ModelFit:
+    """A least-squares fit: the parameters with 95 % confidence intervals and their
+    correlation, the residual at every sample (a prediction where a sample was held
+    out), and the fit's size for information criteria."""
 
+    effects: tuple[str, ...]
     names: tuple[str, ...]
     values: np.ndarray
     ci95: np.ndarray  # half-widths
     correlation: np.ndarray
-    residual_N: np.ndarray  # measured - model
+    residual_N: np.ndarray  # measured - model, at every sample
     model_N: np.ndarray
+    rss: float  # over the fitted samples [N^2]
+    n: int
     status: str
+
+    @property
+    def k(self) -> int:
+        return len(self.values)
+
+    @property
+    def aicc(self) -> float:
+        """Corrected Akaike information criterion of a Gaussian least-squares fit."""
+        n, k = self.n, self.k
+        return n * math.log(max(self.rss, 1e-300) / n) + 2 * k + 2 * k * (k + 1) / max(n - k - 1, 1)
 
     def to_frame(self) -> pd.DataFrame:
         return pd.DataFrame(
@@ -55,32 +70,76 @@ class BaselineFit:
         )
 
 
-def _model(problem: Problem, displacements_m: np.ndarray):
-    """The force at the measured compressions as a CasADi function of the two scales."""
+#: Kept for the name of the baseline's result.
+BaselineFit = ModelFit
+
+
+def _rates(data: Measurements) -> np.ndarray:
+    """The measured compression rate du/dt at each sample [m/s], cycle by cycle."""
+    frame = data.frame
+    rate = pd.Series(0.0, index=frame.index)
+    for _, part in frame.groupby("cycle", sort=False):
+        if len(part) > 1:
+            rate.loc[part.index] = np.gradient(
+                part.displacement_m.to_numpy(), part.time_s.to_numpy()
+            )
+    return rate.to_numpy()
+
+
+def _model(problem: Problem, data: Measurements, effects):
+    """The tester force at every sample as a CasADi function of the free parameters."""
     geometry, crease = problem.geometry(), problem.crease_model()
-    scales = ca.SX.sym("scales", 2)
+    u = data.frame.displacement_m.to_numpy()
+    names = list(SCALES) + [p.name for e in effects for p in e.parameters]
+    x = ca.SX.sym("x", len(names))
+    theta_M0, theta_1, theta_2 = crease.theta_M0, crease.theta_1, crease.theta_2
+    offset = len(SCALES)
+    slices = []
+    for effect in effects:
+        values = x[offset : offset + len(effect.parameters)]
+        slices.append(values)
+        offset += len(effect.parameters)
+        theta_M0, theta_1, theta_2 = effect.crease_parameters(values, theta_M0, theta_1, theta_2)
+    flat = geometry.N * geometry.d * math.sin(crease.theta_M0)
+    if u.max() >= flat:
+        raise DataError(
+            f"the data compress the bellow by up to {u.max() * 1e3:.1f} mm, beyond folding "
+            f"flat for the problem's design ({flat * 1e3:.1f} mm)"
+        )
     scaled = tmp.Crease(
-        crease.kM_hat * scales[0],
-        crease.kS_hat * scales[1],
-        crease.theta_M0,
-        crease.theta_1,
-        crease.theta_2,
+        crease.kM_hat * x[0],
+        crease.kS_hat * x[1],
+        theta_M0,
+        theta_1,
+        theta_2,
         crease.main_fold_factor,
         crease.stiffening,
     )
-    s = math.sin(crease.theta_M0) - displacements_m / (geometry.N * geometry.d)
-    if np.any(s <= 0):
-        flat = geometry.N * geometry.d * math.sin(crease.theta_M0)
-        raise DataError(
-            f"the data compress the bellow by up to {displacements_m.max() * 1e3:.1f} mm, beyond "
-            f"folding flat for the problem's design ({flat * 1e3:.1f} mm)"
-        )
-    force = tmp.ForceLaw(geometry, scaled).force(ca.DM(s))
-    return scales, force
+    # fmax keeps s inside (0, 1) while a rest-angle shift is being explored.
+    s = ca.fmax(ca.sin(theta_M0) - ca.DM(u) / (geometry.N * geometry.d), 1e-3)
+    elastic = tmp.ForceLaw(geometry, scaled).force(s)
+    rate = _rates(data)
+    force = elastic
+    for effect, values in zip(effects, slices, strict=True):
+        force = force + effect.force_term(values, elastic, rate, np.sign(rate))
+    bounds = [SCALE_BOUNDS] * len(SCALES) + [
+        (p.lower, p.upper) for e in effects for p in e.parameters
+    ]
+    starts = [1.0] * len(SCALES) + [p.start for e in effects for p in e.parameters]
+    return tuple(names), x, force, np.array(bounds), np.array(starts)
 
 
-def fit_baseline(problem: Problem, data: Measurements) -> BaselineFit:
-    """Least-squares fit of the crease-stiffness scales to tester cycles.
+def fit_model(problem: Problem, data: Measurements, effects=(), fit_rows=None) -> ModelFit:
+    """Least-squares fit of the crease scales and the effects' parameters to tester cycles.
+
+    Parameters
+    ----------
+    problem : Problem
+    data : Measurements
+        Tester cycles.
+    effects : sequence of tmpopt.effects.Effect
+    fit_rows : boolean array, optional
+        The samples to fit (default all); the residual is reported at every sample.
 
     Raises
     ------
@@ -91,38 +150,59 @@ def fit_baseline(problem: Problem, data: Measurements) -> BaselineFit:
     """
     if data.kind != "tester_cycles":
         raise DataError(f"{data.path}: the baseline fit takes tester cycles, not {data.kind}")
-    u = data.frame.displacement_m.to_numpy()
+    effects = tuple(effects)
+    for effect in effects:
+        if data.kind not in effect.applies_to:
+            raise DataError(f"{effect.name} does not apply to {data.kind}")
     measured = data.frame.force_N.to_numpy()
-    scales, force = _model(problem, u)
-    residual = ca.DM(measured) - force
+    names, x, force, bounds, starts = _model(problem, data, effects)
+    rows = np.ones(len(measured), bool) if fit_rows is None else np.asarray(fit_rows, bool)
+    residual = ca.DM(measured[rows]) - force[np.flatnonzero(rows).tolist()]
     solver = ca.nlpsol(
-        "baseline_fit",
+        "calibration_fit",
         "ipopt",
-        {"x": scales, "f": 0.5 * ca.sumsqr(residual)},
-        {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-12}},
+        {"x": x, "f": 0.5 * ca.sumsqr(residual)},
+        {
+            "print_time": False,
+            "ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-12, "max_iter": 500},
+        },
     )
-    solution = solver(x0=[1.0, 1.0], lbx=SCALE_BOUNDS[0], ubx=SCALE_BOUNDS[1])
+    solution = solver(x0=starts, lbx=bounds[:, 0], ubx=bounds[:, 1])
     status = solver.stats()["return_status"]
     if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
-        raise SolveError(f"the baseline fit did not converge: {status}")
+        raise SolveError(f"the calibration fit ({', '.join(names)}) did not converge: {status}")
     values = np.asarray(solution["x"]).ravel()
-    model_fn = ca.Function("model", [scales], [force, ca.jacobian(force, scales)])
+    model_fn = ca.Function("model", [x], [force, ca.jacobian(force, x)])
     model, jacobian = (np.asarray(v) for v in model_fn(values))
     model = model.ravel()
     r = measured - model
-    dof = max(len(r) - len(values), 1)
-    sigma2 = float(r @ r) / dof
-    covariance = sigma2 * np.linalg.inv(jacobian.T @ jacobian)
-    sd = np.sqrt(np.diag(covariance))
-    return BaselineFit(
-        names=SCALES,
+    dof = max(int(rows.sum()) - len(values), 1)
+    rss = float(r[rows] @ r[rows])
+    J = jacobian[rows]
+    try:
+        covariance = (rss / dof) * np.linalg.inv(J.T @ J)
+        sd = np.sqrt(np.clip(np.diag(covariance), 0, None))
+        correlation = covariance / np.outer(np.where(sd > 0, sd, 1), np.where(sd > 0, sd, 1))
+    except np.linalg.LinAlgError:  # a parameter the data do not determine at all
+        sd = np.full(len(values), np.inf)
+        correlation = np.full((len(values), len(values)), np.nan)
+    return ModelFit(
+        effects=tuple(e.name for e in effects),
+        names=names,
         values=values,
         ci95=stats.t.ppf(0.975, dof) * sd,
-        correlation=covariance / np.outer(sd, sd),
+        correlation=correlation,
         residual_N=r,
         model_N=model,
+        rss=rss,
+        n=int(rows.sum()),
         status=status,
     )
+
+
+def fit_baseline(problem: Problem, data: Measurements) -> ModelFit:
+    """The declared model with its crease-stiffness scales free (no effect added)."""
+    return fit_model(problem, data)
 
 
 def ljung_box(residual: np.ndarray, lags: int = 10) -> tuple[float, float]:
@@ -210,3 +290,159 @@ def residual_report(data: Measurements, residual_N: np.ndarray) -> dict[str, flo
         if (phase == "unloading").any()
         else math.nan,
     }
+
+
+# --- which effect is missing -----------------------------------------------------------------
+
+#: Evidence needed to add an effect: AICc lower by at least this much (decisive on the usual
+#: scale, a likelihood ratio above e^5) and a held-out-cycle RMSE lower by this fraction.
+AICC_MARGIN = 10.0
+CV_GAIN = 0.10
+#: Parameters correlated more strongly than this cannot be told apart by the data.
+CONFOUNDED = 0.95
+
+
+def cross_validation_rmse(problem: Problem, data: Measurements, effects=()) -> float:
+    """RMSE on each cycle when fitted to all the others (leave one cycle out) [N]."""
+    cycles = data.groups
+    if len(cycles) < 2:
+        return math.nan
+    squared = []
+    for cycle in cycles:
+        held_out = (data.frame.cycle == cycle).to_numpy()
+        fit = fit_model(problem, data, effects, fit_rows=~held_out)
+        squared.append(fit.residual_N[held_out] ** 2)
+    return float(np.sqrt(np.mean(np.concatenate(squared))))
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One candidate effect tried on top of the effects selected before it."""
+
+    round: int
+    effect: str
+    fit: ModelFit | None
+    delta_aicc: float
+    cv_rmse_N: float
+    decisive: bool
+    confounded_with: tuple[str, ...]
+    message: str
+
+
+@dataclass(frozen=True)
+class Selection:
+    """The outcome of forward selection: the baseline, every candidate, the final model."""
+
+    baseline: ModelFit
+    baseline_cv_rmse_N: float
+    candidates: tuple[Candidate, ...]
+    final: ModelFit
+    final_cv_rmse_N: float
+    notes: tuple[str, ...]
+
+    @property
+    def selected(self) -> tuple[str, ...]:
+        return self.final.effects
+
+    def candidates_frame(self) -> pd.DataFrame:
+        return pd.DataFrame(
+            [
+                {
+                    "round": c.round,
+                    "effect": c.effect,
+                    "delta_aicc": c.delta_aicc,
+                    "cv_rmse_N": c.cv_rmse_N,
+                    "decisive": c.decisive,
+                    "confounded_with": " ".join(c.confounded_with),
+                    "parameters": ""
+                    if c.fit is None
+                    else "; ".join(
+                        f"{n} = {v:.4g} +- {h:.2g}"
+                        for n, v, h in zip(c.fit.names, c.fit.values, c.fit.ci95, strict=True)
+                    ),
+                    "message": c.message,
+                }
+                for c in self.candidates
+            ]
+        )
+
+
+def select_effects(
+    problem: Problem, data: Measurements, candidates=None, max_effects: int = 2
+) -> Selection:
+    """Forward selection of the effects the declared model lacks.
+
+    In each round every applicable candidate is added in turn to the effects selected
+    so far and refitted. A candidate is decisive when the AICc falls by at least
+    :data:`AICC_MARGIN` and the leave-one-cycle-out RMSE by at least :data:`CV_GAIN`.
+    The most decisive one is selected, unless its parameters are correlated beyond
+    :data:`CONFOUNDED` with the others', in which case the data cannot tell them apart
+    and the report says so instead of claiming either. None is selected when none is
+    decisive.
+    """
+    from tmpopt.effects import LIBRARY
+
+    pool = [LIBRARY[name] for name in (candidates or LIBRARY)]
+    pool = [e for e in pool if data.kind in e.applies_to]
+    baseline = fit_model(problem, data)
+    current, current_cv = baseline, cross_validation_rmse(problem, data)
+    chosen: list = []
+    tried: list[Candidate] = []
+    notes: list[str] = []
+    for round_ in range(1, max_effects + 1):
+        results = []
+        for effect in (e for e in pool if e not in chosen):
+            try:
+                fit = fit_model(problem, data, [*chosen, effect])
+                cv = cross_validation_rmse(problem, data, [*chosen, effect])
+            except SolveError as exc:
+                tried.append(
+                    Candidate(round_, effect.name, None, math.nan, math.nan, False, (), str(exc))
+                )
+                continue
+            delta = fit.aicc - current.aicc
+            better_cv = math.isnan(current_cv) or cv <= (1 - CV_GAIN) * current_cv
+            decisive = delta <= -AICC_MARGIN and better_cv
+            new = range(fit.k - len(effect.parameters), fit.k)
+            confounded = sorted(
+                {
+                    fit.names[j]
+                    for i in new
+                    for j in range(fit.k)
+                    if j not in new and abs(fit.correlation[i, j]) > CONFOUNDED
+                }
+            )
+            message = (
+                "decisive"
+                if decisive
+                else f"not decisive (delta AICc {delta:.1f}, held-out RMSE {cv:.4g} N vs "
+                f"{current_cv:.4g} N)"
+            )
+            candidate = Candidate(
+                round_, effect.name, fit, delta, cv, decisive, tuple(confounded), message
+            )
+            tried.append(candidate)
+            results.append((candidate, effect))
+        decisive = [r for r in results if r[0].decisive]
+        if not decisive:
+            if round_ == 1:
+                notes.append("no candidate effect is supported decisively: none selected")
+            break
+        best, effect = min(decisive, key=lambda r: r[0].delta_aicc)
+        if best.confounded_with:
+            notes.append(
+                f"{best.effect} improves the fit decisively but is confounded with "
+                f"{', '.join(best.confounded_with)} (correlation above {CONFOUNDED}): these data "
+                "cannot tell them apart, so neither is claimed"
+            )
+            break
+        chosen.append(effect)
+        current, current_cv = best.fit, best.cv_rmse_N
+    return Selection(
+        baseline,
+        cross_validation_rmse(problem, data),
+        tuple(tried),
+        current,
+        current_cv,
+        tuple(notes),
+    )

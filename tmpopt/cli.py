@@ -661,21 +661,58 @@ def cmd_calibrate(args) -> int:
     for name, value, half in zip(fit.names, fit.values, fit.ci95, strict=True):
         print(f"  {name:<10s} {value:.5g} +- {half:.2g} (95 %)")
     print(f"  correlation of the scales {fit.correlation[0, 1]:+.3f}")
+    if abs(fit.correlation[0, 1]) > 0.95:
+        print(
+            "  note: the two scales are nearly confounded in these data: their combination is "
+            "determined, each alone is not (measure the folds separately to pin both)"
+        )
     for key, value in report.items():
         print(f"  {key:<26s} {value:.4g}")
     print(
         "  efficiency per cycle (Eq. 3.1): " + ", ".join(f"{e:.4f}" for e in efficiency.efficiency)
     )
-    frame = data.frame.assign(model_N=fit.model_N, residual_N=fit.residual_N)
+    from tmpopt.calibrate import select_effects
+
+    selection = select_effects(problem, data)
+    for note in selection.notes:
+        print(f"  {note}")
+    final = selection.final
+    if selection.selected:
+        print(f"  selected: {', '.join(selection.selected)}")
+        for name, value, half in zip(final.names, final.values, final.ci95, strict=True):
+            print(f"    {name:<14s} {value:.5g} +- {half:.2g} (95 %)")
+    after = float(np.sqrt(np.mean(final.residual_N**2)))
+    print(
+        f"  RMSE before {report['rmse_N']:.4g} N, after {after:.4g} N; held-out-cycle RMSE "
+        f"before {selection.baseline_cv_rmse_N:.4g} N, after {selection.final_cv_rmse_N:.4g} N"
+    )
+    io.write_csv(out / "candidates.csv", selection.candidates_frame())
+    io.write_csv(out / "selected_fit.csv", final.to_frame())
+    frame = data.frame.assign(
+        model_N=fit.model_N,
+        residual_N=fit.residual_N,
+        selected_model_N=final.model_N,
+        selected_residual_N=final.residual_N,
+    )
     io.write_csv(out / "fit.csv", fit.to_frame())
     io.write_csv(out / "residuals.csv", frame)
     io.write_csv(out / "residual_report.csv", pd.DataFrame([report]))
     io.write_csv(out / "efficiency.csv", efficiency)
     io.write_json(
         out / "run.json",
-        io.run_record(args.argv, problem, data=str(data.path), status=fit.status),
+        io.run_record(
+            args.argv,
+            problem,
+            data=str(data.path),
+            status=fit.status,
+            selected=list(selection.selected),
+            notes=list(selection.notes),
+        ),
     )
-    print(f"wrote {out}/fit.csv, residuals.csv, residual_report.csv, efficiency.csv, run.json")
+    print(
+        f"wrote {out}/fit.csv, residuals.csv, residual_report.csv, efficiency.csv, "
+        "candidates.csv, selected_fit.csv, run.json"
+    )
     return 0
 
 

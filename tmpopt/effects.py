@@ -1,0 +1,117 @@
+"""Candidate effects the declared model may lack: small, self-contained units.
+
+Each effect has its parameters (name, start, bounds, unit), the data kinds it applies
+to, and the term it contributes. For tester cycles the term changes the bellow force
+at the measured samples, given the symbolic elastic force, the crease parameters and
+the measured compression rate. Effects that act through the crease model
+(``fold_limit``, ``rest_angle``) instead return replacements of the crease
+parameters. ``distributed_mass`` acts only on jumps, where the moving mass matters.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Parameter:
+    name: str
+    start: float
+    lower: float
+    upper: float
+    unit: str
+
+
+@dataclass(frozen=True)
+class Effect:
+    """One candidate effect.
+
+    Attributes
+    ----------
+    name : str
+    description : str
+    parameters : tuple of Parameter
+    applies_to : tuple of str
+        Data kinds it can be fitted to.
+    """
+
+    name: str
+    description: str
+    parameters: tuple[Parameter, ...]
+    applies_to: tuple[str, ...]
+    crease_change: bool = field(default=False)
+
+    def force_term(self, values, elastic, rate, direction):
+        """Extra tester force [N] at the samples (symbolic in ``values``).
+
+        ``elastic``: the model's elastic force at the samples; ``rate``: the measured
+        compression rate du/dt [m/s]; ``direction``: its sign (+1 loading, -1 unloading).
+        """
+        if self.name == "viscous_damping":
+            return values[0] * ca.DM(rate)
+        if self.name == "hysteresis":
+            return values[0] * elastic * ca.DM(direction)
+        if self.name == "coulomb_friction":
+            return values[0] * ca.DM(direction)
+        return ca.DM.zeros(len(rate))
+
+    def crease_parameters(self, values, theta_M0, theta_1, theta_2):
+        """The crease angles [rad] with this effect's changes (identity for most)."""
+        if self.name == "fold_limit":
+            return theta_M0, theta_1 + values[0], theta_2 + values[1]
+        if self.name == "rest_angle":
+            return theta_M0 + values[0], theta_1, theta_2
+        return theta_M0, theta_1, theta_2
+
+
+_DEG = np.pi / 180
+LIBRARY = {
+    e.name: e
+    for e in (
+        Effect(
+            "viscous_damping",
+            "force proportional to the compression rate (Eq. 3.3-3.5)",
+            (Parameter("C", 0.0, 0.0, 100.0, "N s/m"),),
+            ("tester_cycles", "jump_trajectories"),
+        ),
+        Effect(
+            "hysteresis",
+            "rate-independent loss factor: elastic force times (1 + eta) loading, "
+            "(1 - eta) unloading; loop area independent of rate",
+            (Parameter("eta", 0.0, 0.0, 0.9, "-"),),
+            ("tester_cycles", "jump_trajectories"),
+        ),
+        Effect(
+            "coulomb_friction",
+            "constant-magnitude force opposing the motion",
+            (Parameter("F_c", 0.0, 0.0, 10.0, "N"),),
+            ("tester_cycles", "jump_trajectories"),
+        ),
+        Effect(
+            "fold_limit",
+            "the stiffening onset angles theta_1, theta_2 differ from the declared ones",
+            (
+                Parameter("delta_theta_1", 0.0, -15 * _DEG, 15 * _DEG, "rad"),
+                Parameter("delta_theta_2", 0.0, -15 * _DEG, 15 * _DEG, "rad"),
+            ),
+            ("tester_cycles", "jump_trajectories"),
+            crease_change=True,
+        ),
+        Effect(
+            "rest_angle",
+            "plastic set: the resting main-fold angle differs from the declared one",
+            (Parameter("delta_theta_M0", 0.0, -20 * _DEG, 20 * _DEG, "rad"),),
+            ("tester_cycles", "jump_trajectories"),
+            crease_change=True,
+        ),
+        Effect(
+            "distributed_mass",
+            "a share of the bellow's mass moves with each end mass (jumps only)",
+            (Parameter("mass_share", 1.0, 0.0, 2.0, "-"),),
+            ("jump_trajectories",),
+        ),
+    )
+}
