@@ -163,3 +163,23 @@ def test_selection_claims_nothing_in_clean_data(problem, tmp_path):
     selection = select_effects(problem, data)
     assert selection.selected == ()
     assert "none selected" in selection.notes[0]
+
+
+@pytest.mark.slow
+def test_free_empty_fixes_the_declared_stiffness_and_still_finds_the_effect(problem, tmp_path):
+    from tmpopt.calibrate import select_effects
+
+    fixed = problem.with_updates({"calibrate.free": []})
+    data = synthetic_cycles(fixed, tmp_path, 1.0, 1.0, loss=0.05, noise=0.01, seed=3)
+    baseline = fit_baseline(fixed, data)
+    assert baseline.names == () and baseline.status == "nothing to fit"
+    selection = select_effects(fixed, data, candidates=["hysteresis", "coulomb_friction"])
+    assert selection.selected == ("hysteresis",)
+    assert selection.final.names == ("eta",)
+    only_kS = fit_baseline(problem.with_updates({"calibrate.free": ["kS_scale"]}), data)
+    assert only_kS.names == ("kS_scale",)
+
+
+def test_unknown_free_parameter_is_a_problem_error(problem):
+    with pytest.raises(tmpopt.ProblemError, match="calibrate.free"):
+        problem.with_updates({"calibrate.free": ["stiffness"]})

@@ -122,7 +122,8 @@ def _model(problem: Problem, data: Measurements, effects):
     force = elastic
     for effect, values in zip(effects, slices, strict=True):
         force = force + effect.force_term(values, elastic, rate, np.sign(rate))
-    bounds = [SCALE_BOUNDS] * len(SCALES) + [
+    free = set(problem.calibrate.free)
+    bounds = [SCALE_BOUNDS if name in free else (1.0, 1.0) for name in SCALES] + [
         (p.lower, p.upper) for e in effects for p in e.parameters
     ]
     starts = [1.0] * len(SCALES) + [p.start for e in effects for p in e.parameters]
@@ -157,6 +158,22 @@ def fit_model(problem: Problem, data: Measurements, effects=(), fit_rows=None) -
     measured = data.frame.force_N.to_numpy()
     names, x, force, bounds, starts = _model(problem, data, effects)
     rows = np.ones(len(measured), bool) if fit_rows is None else np.asarray(fit_rows, bool)
+    if not (bounds[:, 0] < bounds[:, 1]).any():
+        # Nothing to fit (calibrate.free is empty and no effect): the declared model as is.
+        model = np.asarray(ca.Function("model", [x], [force])(starts)).ravel()
+        r = measured - model
+        return ModelFit(
+            (),
+            (),
+            np.zeros(0),
+            np.zeros(0),
+            np.zeros((0, 0)),
+            r,
+            model,
+            float(r[rows] @ r[rows]),
+            int(rows.sum()),
+            "nothing to fit",
+        )
     residual = ca.DM(measured[rows]) - force[np.flatnonzero(rows).tolist()]
     solver = ca.nlpsol(
         "calibration_fit",
@@ -171,9 +188,12 @@ def fit_model(problem: Problem, data: Measurements, effects=(), fit_rows=None) -
     status = solver.stats()["return_status"]
     if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
         raise SolveError(f"the calibration fit ({', '.join(names)}) did not converge: {status}")
+    # Report only what was fitted: a scale fixed by calibrate.free is not a parameter.
+    keep = np.flatnonzero(bounds[:, 0] < bounds[:, 1])
     values = np.asarray(solution["x"]).ravel()
     model_fn = ca.Function("model", [x], [force, ca.jacobian(force, x)])
     model, jacobian = (np.asarray(v) for v in model_fn(values))
+    jacobian, values, names = jacobian[:, keep], values[keep], tuple(names[i] for i in keep)
     model = model.ravel()
     r = measured - model
     dof = max(int(rows.sum()) - len(values), 1)

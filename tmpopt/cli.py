@@ -654,14 +654,16 @@ def cmd_calibrate(args) -> int:
     fit = fit_baseline(problem, data)
     report = residual_report(data, fit.residual_N)
     efficiency = cycle_efficiency(data)
+    free = ", ".join(fit.names) or "nothing (calibrate.free: [])"
     print(
         f"{problem.name}: baseline fit of {data.path} ({len(data.frame)} samples, "
-        f"{len(data.groups)} cycles), free: kM_hat and kS_hat scales"
+        f"{len(data.groups)} cycles), free: {free}"
     )
     for name, value, half in zip(fit.names, fit.values, fit.ci95, strict=True):
         print(f"  {name:<10s} {value:.5g} +- {half:.2g} (95 %)")
-    print(f"  correlation of the scales {fit.correlation[0, 1]:+.3f}")
-    if abs(fit.correlation[0, 1]) > 0.95:
+    if fit.k == 2:
+        print(f"  correlation of the scales {fit.correlation[0, 1]:+.3f}")
+    if fit.k == 2 and abs(fit.correlation[0, 1]) > 0.95:
         print(
             "  note: the two scales are nearly confounded in these data: their combination is "
             "determined, each alone is not (measure the folds separately to pin both)"

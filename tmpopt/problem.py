@@ -265,6 +265,18 @@ class LinearFitSpec(_Spec):
     min_fold_state: UnitInterval = 0.05
 
 
+class CalibrateSpec(_Spec):
+    """What ``tmpopt calibrate`` may change of the declared model.
+
+    ``free`` lists the declared parameters fitted to the data: ``kM_scale`` and
+    ``kS_scale`` multiply the crease stiffness. ``free: []`` fixes them all (e.g. when the
+    crease stiffness was measured separately, Section 3.1.2); the candidate effects'
+    parameters are always free.
+    """
+
+    free: tuple[Literal["kM_scale", "kS_scale"], ...] = ("kM_scale", "kS_scale")
+
+
 class Problem(_Spec):
     """A validated, frozen TMP jumper problem.
 
@@ -284,6 +296,7 @@ class Problem(_Spec):
     solver: SolverSpec = SolverSpec()
     start: StartSpec | None = None
     linear_fit: LinearFitSpec = LinearFitSpec()
+    calibrate: CalibrateSpec = CalibrateSpec()
 
     # --- model objects ---------------------------------------------------------------------
 
