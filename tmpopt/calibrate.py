@@ -15,7 +15,7 @@ The library of candidate effects and their selection build on this.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
@@ -70,22 +70,6 @@ class ModelFit:
         )
 
 
-#: Kept for the name of the baseline's result.
-BaselineFit = ModelFit
-
-
-def _rates(data: Measurements) -> np.ndarray:
-    """The measured compression rate du/dt at each sample [m/s], cycle by cycle."""
-    frame = data.frame
-    rate = pd.Series(0.0, index=frame.index)
-    for _, part in frame.groupby("cycle", sort=False):
-        if len(part) > 1:
-            rate.loc[part.index] = np.gradient(
-                part.displacement_m.to_numpy(), part.time_s.to_numpy()
-            )
-    return rate.to_numpy()
-
-
 def _model(problem: Problem, data: Measurements, effects):
     """The tester force at every sample as a CasADi function of the free parameters."""
     geometry, crease = problem.geometry(), problem.crease_model()
@@ -106,19 +90,18 @@ def _model(problem: Problem, data: Measurements, effects):
             f"the data compress the bellow by up to {u.max() * 1e3:.1f} mm, beyond folding "
             f"flat for the problem's design ({flat * 1e3:.1f} mm)"
         )
-    scaled = tmp.Crease(
-        crease.kM_hat * x[0],
-        crease.kS_hat * x[1],
-        theta_M0,
-        theta_1,
-        theta_2,
-        crease.main_fold_factor,
-        crease.stiffening,
+    scaled = replace(
+        crease,
+        kM_hat=crease.kM_hat * x[0],
+        kS_hat=crease.kS_hat * x[1],
+        theta_M0=theta_M0,
+        theta_1=theta_1,
+        theta_2=theta_2,
     )
     # fmax keeps s inside (0, 1) while a rest-angle shift is being explored.
     s = ca.fmax(ca.sin(theta_M0) - ca.DM(u) / (geometry.N * geometry.d), 1e-3)
     elastic = tmp.ForceLaw(geometry, scaled).force(s)
-    rate = _rates(data)
+    rate = data.compression_rate_m_s
     force = elastic
     for effect, values in zip(effects, slices, strict=True):
         force = force + effect.force_term(values, elastic, rate, np.sign(rate))
@@ -276,16 +259,7 @@ def residual_report(data: Measurements, residual_N: np.ndarray) -> dict[str, flo
     """
     frame = data.frame
     r = np.asarray(residual_N, float)
-    velocity = np.concatenate(
-        [
-            np.gradient(part.displacement_m.to_numpy(), part.time_s.to_numpy())
-            if len(part) > 1
-            else np.zeros(len(part))
-            for _, part in frame.groupby("cycle", sort=False)
-        ]
-    )
-    order = np.concatenate([part.index for _, part in frame.groupby("cycle", sort=False)])
-    velocity = pd.Series(velocity, index=order).loc[frame.index].to_numpy()
+    velocity = data.compression_rate_m_s
 
     def corr(a):
         a = np.asarray(a, float)

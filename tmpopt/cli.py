@@ -193,10 +193,7 @@ def cmd_solve(args) -> int:
     out = _default_out(problem, args.out)
     if args.method == "nsga2":
         return _solve_nsga2(args, problem, objective, out)
-    if args.linear_reference:
-        from tmpopt.linear_fit import read_fitted_design
-
-        read_fitted_design(args.linear_reference)  # a bad file fails now, not after the solve
+    _check_linear_reference(args)
     from tmpopt.design import solve_design
 
     journal = _journal(out, args.resume)
@@ -265,6 +262,14 @@ def cmd_solve(args) -> int:
     return 0
 
 
+def _check_linear_reference(args) -> None:
+    """Read a --linear-reference table now, so that a bad file fails before the long run."""
+    if args.linear_reference:
+        from tmpopt.linear_fit import read_fitted_design
+
+        read_fitted_design(args.linear_reference)
+
+
 def _write_sensitivity(out: Path, problem, best) -> None:
     """The optimum's sensitivities (IPOPT multipliers) in sensitivity.csv."""
     from tmpopt import io
@@ -282,7 +287,6 @@ def _write_linear_reference(
     out: Path, problem, N: int, design, simulation, label: str, fit_csv: str
 ) -> None:
     """The fitted linear TMP's jump beside a nonlinear design (Table 3.8, in simulation)."""
-    import numpy as np
     import pandas as pd
 
     from tmpopt import io, plot
@@ -417,10 +421,7 @@ def cmd_pareto(args) -> int:
     from tmpopt.simulate import JumpModel, SimulationSettings, simulate_model
 
     problem = _load(args)
-    if args.linear_reference:
-        from tmpopt.linear_fit import read_fitted_design
-
-        read_fitted_design(args.linear_reference)  # a bad file fails now, not after the sweep
+    _check_linear_reference(args)
     # Its own folder: tmpopt solve writes run.json and the jump beside its design.csv.
     out = Path(args.out) if args.out else Path("results") / problem.name / "pareto"
     journal = _journal(out, args.resume)

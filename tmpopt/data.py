@@ -20,6 +20,7 @@ header as line 1, as a spreadsheet or editor shows them.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -62,6 +63,11 @@ class Measurements:
     kind: str
     path: Path
     frame: pd.DataFrame
+
+    @functools.cached_property
+    def compression_rate_m_s(self) -> np.ndarray:
+        """du/dt at each sample of tester cycles [m/s] (:func:`compression_rates`)."""
+        return compression_rates(self.frame)
 
     @property
     def groups(self) -> list:
@@ -171,16 +177,34 @@ def _check_time(frame: pd.DataFrame, group: str, path) -> None:
             )
 
 
+def compression_rates(frame: pd.DataFrame) -> np.ndarray:
+    """The compression rate du/dt at each sample of tester cycles, cycle by cycle [m/s].
+
+    A central difference, one-sided at a cycle's ends, so that each sample gets a rate
+    (0 in a cycle of one sample).
+    """
+    rate = np.zeros(len(frame))
+    for _, part in frame.groupby("cycle", sort=False):
+        if len(part) > 1:
+            rate[frame.index.get_indexer(part.index)] = np.gradient(
+                part["displacement_m"].to_numpy(), part["time_s"].to_numpy()
+            )
+    return rate
+
+
 def _phases(frame: pd.DataFrame) -> np.ndarray:
     """Loading where the compression grows, unloading where it shrinks, else hold."""
+    rate = compression_rates(frame)
     phases = np.empty(len(frame), dtype=object)
     for _, part in frame.groupby("cycle", sort=False):
-        u = part["displacement_m"].to_numpy()
-        # A central difference, one-sided at the ends, so each sample gets a direction.
-        rate = np.gradient(u, part["time_s"].to_numpy()) if u.size > 1 else np.zeros(1)
-        scale = max(float(np.ptp(u)), 1e-12) / max(float(np.ptp(part["time_s"])), 1e-12)
-        labels = np.where(
-            rate > 1e-6 * scale, "loading", np.where(rate < -1e-6 * scale, "unloading", "hold")
+        rows = frame.index.get_indexer(part.index)
+        # "Hold" below a millionth of the cycle's mean rate.
+        scale = max(float(np.ptp(part["displacement_m"])), 1e-12) / max(
+            float(np.ptp(part["time_s"])), 1e-12
         )
-        phases[frame.index.get_indexer(part.index)] = labels
+        phases[rows] = np.where(
+            rate[rows] > 1e-6 * scale,
+            "loading",
+            np.where(rate[rows] < -1e-6 * scale, "unloading", "hold"),
+        )
     return phases

@@ -10,7 +10,7 @@ parameters. ``distributed_mass`` acts only on jumps, where the moving mass matte
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -42,7 +42,6 @@ class Effect:
     description: str
     parameters: tuple[Parameter, ...]
     applies_to: tuple[str, ...]
-    crease_change: bool = field(default=False)
 
     def force_term(self, values, elastic, rate, direction):
         """Extra tester force [N] at the samples (symbolic in ``values``).
@@ -98,14 +97,12 @@ LIBRARY = {
                 Parameter("delta_theta_2", 0.0, -15 * _DEG, 15 * _DEG, "rad"),
             ),
             ("tester_cycles", "jump_trajectories"),
-            crease_change=True,
         ),
         Effect(
             "rest_angle",
             "plastic set: the resting main-fold angle differs from the declared one",
             (Parameter("delta_theta_M0", 0.0, -20 * _DEG, 20 * _DEG, "rad"),),
             ("tester_cycles", "jump_trajectories"),
-            crease_change=True,
         ),
         Effect(
             "distributed_mass",

@@ -26,7 +26,7 @@ from __future__ import annotations
 import functools
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
@@ -75,17 +75,8 @@ def energy_ratio(displacements_m, forces_N) -> float:
 
 def linear_crease(problem: Problem) -> tmp.Crease:
     """The linear TMP's crease model: ``linear_fit`` stiffness, the problem's fold limits."""
-    base = problem.crease_model()
     fit = problem.linear_fit
-    return tmp.Crease(
-        kM_hat=fit.kM_hat,
-        kS_hat=fit.kS_hat,
-        theta_M0=base.theta_M0,
-        theta_1=base.theta_1,
-        theta_2=base.theta_2,
-        main_fold_factor=base.main_fold_factor,
-        stiffening=base.stiffening,
-    )
+    return replace(problem.crease_model(), kM_hat=fit.kM_hat, kS_hat=fit.kS_hat)
 
 
 def ideal_spring(problem: Problem) -> IdealSpring:

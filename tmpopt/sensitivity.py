@@ -116,11 +116,9 @@ def sensitivities(problem: Problem, point: DesignPoint) -> pd.DataFrame:
             {
                 "kind": "bound",
                 "name": f"{name} {'upper' if at_upper else 'lower'} bound",
-                "value": float((ubx if at_upper else lbx)[index] / per_unit)
-                if unit == "m"
-                else math.degrees(float((ubx if at_upper else lbx)[index])),
+                # the variable is in mm (or rad): the bound in m (or deg), the price per unit
+                "value": float((ubx if at_upper else lbx)[index]) / per_unit,
                 "unit": unit,
-                # the variable is in mm (or rad): per metre (or degree) of the bound
                 "derivative": abs(multiplier) * per_unit,
                 "active": abs(multiplier) > ACTIVE,
             }
