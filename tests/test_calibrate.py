@@ -22,10 +22,15 @@ def problem():
     return tmpopt.load_problem(PROBLEMS / "nonlinear_jumper.yaml")
 
 
-def synthetic_cycles(problem, tmp_path, kM_scale, kS_scale, loss=0.0, noise=0.0, seed=0):
-    """Tester cycles from the model itself: scaled crease stiffness, an optional
+def synthetic_cycles(
+    problem, tmp_path, kM_scale, kS_scale, loss=0.0, noise=0.0, seed=0, viscous=0.0,
+    friction=0.0, drift=0.0, name="cycles.csv",
+):  # fmt: skip
+    """Tester cycles from the force law of ``problem``: scaled crease stiffness; an optional
     rate-independent loss factor (force above the elastic one when loading, below when
-    unloading), optional white noise [N]."""
+    unloading), viscous force ``viscous * du/dt``, Coulomb force ``friction`` opposing
+    the motion, a load-cell drift of ``drift`` newtons over the whole test (outside the
+    library); white noise [N]. Three cycles to 100 mm at three rates."""
     geometry, crease = problem.geometry(), problem.crease_model()
     scaled = tmp.Crease(
         crease.kM_hat * kM_scale,
@@ -42,13 +47,20 @@ def synthetic_cycles(problem, tmp_path, kM_scale, kS_scale, loss=0.0, noise=0.0,
         u = 0.100 * (1 - np.abs(2 * t / duration - 1))
         s = math.sin(crease.theta_M0) - u / (geometry.N * geometry.d)
         elastic = np.asarray(tmp.force(s, geometry, scaled), float).ravel()
-        direction = np.sign(np.gradient(u, t))
-        force = elastic * (1 + loss * direction) + noise * rng.standard_normal(t.size)
+        rate = np.gradient(u, t)
+        direction = np.sign(rate)
+        force = (
+            elastic * (1 + loss * direction)
+            + viscous * rate
+            + friction * direction
+            + drift * (t0 + t) / 73.0
+            + noise * rng.standard_normal(t.size)
+        )
         rows.append(
             pd.DataFrame({"time_s": t0 + t, "displacement_m": u, "force_N": force, "cycle": cycle})
         )
         t0 += duration + 1.0
-    path = tmp_path / "cycles.csv"
+    path = tmp_path / name
     pd.concat(rows, ignore_index=True).to_csv(path, index=False)
     return read_measurements(path)
 
@@ -57,14 +69,14 @@ def test_known_scales_are_recovered_from_noiseless_cycles(problem, tmp_path):
     data = synthetic_cycles(problem, tmp_path, 1.3, 0.7)
     fit = fit_baseline(problem, data)
     np.testing.assert_allclose(fit.values, [1.3, 0.7], rtol=1e-8)
-    assert np.max(np.abs(fit.residual_N)) < 1e-8
+    assert np.max(np.abs(fit.residual)) < 1e-8
 
 
 def test_noisy_cycles_give_honest_confidence_intervals(problem, tmp_path):
     data = synthetic_cycles(problem, tmp_path, 1.3, 0.7, noise=0.02, seed=4)
     fit = fit_baseline(problem, data)
     assert np.all(np.abs(fit.values - [1.3, 0.7]) < fit.ci95)  # the truth inside the 95 % CI
-    report = residual_report(data, fit.residual_N)
+    report = residual_report(data, fit.residual)
     assert report["ljung_box_p"] > 0.01  # white noise looks white
     assert abs(report["corr_velocity_sign"]) < 0.2
 
@@ -72,7 +84,7 @@ def test_noisy_cycles_give_honest_confidence_intervals(problem, tmp_path):
 def test_an_undeclared_hysteresis_shows_in_the_residual(problem, tmp_path):
     data = synthetic_cycles(problem, tmp_path, 1.0, 1.0, loss=0.05, noise=0.005, seed=1)
     fit = fit_baseline(problem, data)
-    report = residual_report(data, fit.residual_N)
+    report = residual_report(data, fit.residual)
     assert report["ljung_box_p"] < 1e-6  # not white
     assert report["corr_velocity_sign"] > 0.5  # above when loading, below when unloading
     assert report["mean_residual_loading_N"] > 0 > report["mean_residual_unloading_N"]
@@ -87,30 +99,49 @@ def test_ljung_box_of_a_random_walk_is_not_white():
     assert ljung_box(np.cumsum(rng.standard_normal(500)))[1] < 1e-10
 
 
-def test_calibrate_command_writes_the_fit_and_the_residual(problem, tmp_path):
+def test_calibrate_command_writes_the_report(problem, tmp_path):
+    import json
+
     from tmpopt.cli import main
 
     data = synthetic_cycles(problem, tmp_path, 1.2, 0.9, loss=0.03, noise=0.005)
     out = tmp_path / "out"
+    new = tmp_path / "calibrated.yaml"
     code = main(
-        ["calibrate", str(PROBLEMS / "nonlinear_jumper.yaml"), str(data.path), "--out", str(out)]
-    )
+        ["calibrate", str(PROBLEMS / "nonlinear_jumper.yaml"), str(data.path), "--out", str(out),
+         "--write-problem", str(new)]
+    )  # fmt: skip
     assert code == 0
     assert {p.name for p in out.iterdir()} == {
-        "fit.csv",
+        "calibration.json",
+        "calibration.csv",
         "residuals.csv",
-        "residual_report.csv",
+        "fit.png",
+        "residuals.png",
         "efficiency.csv",
-        "candidates.csv",
-        "selected_fit.csv",
         "run.json",
     }
-    report = pd.read_csv(out / "residual_report.csv").iloc[0]
-    assert report.corr_velocity_sign > 0.5
-    assert list(pd.read_csv(out / "selected_fit.csv").parameter) == ["kM_scale", "kS_scale", "eta"]
+    report = json.loads((out / "calibration.json").read_text())
+    assert report["data_kind"] == "cycles"
+    assert report["selected_effects"] == ["hysteresis"]
+    assert set(report["parameters"]) == {"kM_scale", "kS_scale", "eta"}
+    assert abs(report["parameters"]["eta"]["value"] - 0.03) < 0.002
+    assert report["error_after"] < 0.5 * report["error_before"]
+    assert report["residual_consistent_with_noise"] is True
+    assert report["baseline"]["residual"]["corr_velocity_sign"] > 0.5
+    assert {c["effect"] for c in report["candidates"]} >= {"hysteresis", "viscous_damping"}
+    models = pd.read_csv(out / "calibration.csv")
+    assert models.model.iloc[0] == "baseline" and len(models) == 1 + len(report["candidates"])
+    # The corrected problem carries the refitted stiffness; hysteresis has no design term.
+    written = tmpopt.load_problem(new)
+    assert written.name == "nonlinear_jumper_calibrated"
+    np.testing.assert_allclose(
+        written.crease.kM_hat, problem.crease.kM_hat * report["parameters"]["kM_scale"]["value"]
+    )
+    assert "hysteresis" in new.read_text().splitlines()[1]
 
 
-def test_calibrate_rejects_jump_data_for_the_baseline_fit(problem, tmp_path, capsys):
+def test_calibrate_refuses_a_trajectory_too_short_to_fit(problem, tmp_path, capsys):
     from tmpopt.cli import main
 
     path = tmp_path / "jump.csv"
@@ -118,41 +149,72 @@ def test_calibrate_rejects_jump_data_for_the_baseline_fit(problem, tmp_path, cap
         path, index=False
     )
     assert main(["calibrate", str(PROBLEMS / "nonlinear_jumper.yaml"), str(path)]) == 2
-    assert "takes tester cycles" in capsys.readouterr().err
+    assert "fewer than 3 frames" in capsys.readouterr().err
 
 
-def viscous_cycles(problem, tmp_path, C, noise=0.005, seed=2):
-    """Tester cycles with a viscous force C du/dt added to the declared elastic force."""
-    data = synthetic_cycles(problem, tmp_path, 1.0, 1.0, noise=noise, seed=seed)
-    frame = data.frame[["time_s", "displacement_m", "force_N", "cycle"]].copy()
-    rate = np.concatenate(
-        [np.gradient(p.displacement_m, p.time_s) for _, p in frame.groupby("cycle")]
+TESTER_NOISE_N = 0.01
+#: Noise seed of the cases below. Not 1: the first 301 normals of default_rng(1) fail the
+#: Ljung-Box test themselves (p = 0.0007, a 1-in-1400 draw), so any correct fit to them
+#: would be called not white.
+CYCLE_SEED = 0
+CYCLE_CASES = {
+    # effect: (calibrate.free, synthetic_cycles arguments, problem updates, truth)
+    "viscous_damping": (None, {"viscous": 20.0}, {}, {"C": 20.0}),
+    "hysteresis": (None, {"loss": 0.05}, {}, {"eta": 0.05}),
+    "coulomb_friction": (None, {"friction": 0.1}, {}, {"F_c": 0.1}),
+    # The compression from 60 deg to 30 deg crosses the lower fold limit only: its shift is
+    # what cycles can show (with the stiffness measured separately, free: []).
+    "fold_limit": ([], {}, {"crease.fold_limits_deg": [34, 70]}, {"delta_theta_1": -4}),
+    "rest_angle": ([], {}, {"crease.theta_M0_deg": 62}, {"delta_theta_M0": 2}),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("effect", list(CYCLE_CASES))
+def test_an_undeclared_effect_is_found_in_tester_cycles(problem, tmp_path, effect):
+    from tmpopt.calibrate import select_effects
+
+    free, arguments, updates, truth = CYCLE_CASES[effect]
+    declared = problem if free is None else problem.with_updates({"calibrate.free": free})
+    source = declared.with_updates(updates) if updates else declared
+    data = synthetic_cycles(
+        source, tmp_path, 1.0, 1.0, noise=TESTER_NOISE_N, seed=CYCLE_SEED, **arguments
     )
-    frame["force_N"] += C * rate
-    path = tmp_path / "viscous.csv"
-    frame.to_csv(path, index=False)
-    return read_measurements(path)
+    selection = select_effects(declared, data, workers=2)
+    assert selection.selected == (effect,), selection.notes
+    assert selection.consistent_with_noise
+    final = selection.final
+    for name, value in truth.items():
+        value = math.radians(value) if name.startswith("delta_") else value
+        i = final.names.index(name)
+        assert abs(final.values[i] - value) <= final.ci95[i], (name, final.values[i], value)
+        assert abs(final.values[i] - value) <= 0.2 * abs(value)
+    assert final.rmse <= 1.3 * TESTER_NOISE_N
+    assert selection.baseline.rmse > 2 * TESTER_NOISE_N
 
 
 @pytest.mark.slow
-def test_selection_finds_an_undeclared_hysteresis_and_only_that(problem, tmp_path):
+def test_two_effects_at_once_are_both_found(problem, tmp_path):
     from tmpopt.calibrate import select_effects
 
-    data = synthetic_cycles(problem, tmp_path, 1.0, 1.0, loss=0.05, noise=0.01, seed=3)
-    selection = select_effects(problem, data)
-    assert selection.selected == ("hysteresis",)
-    eta = selection.final.values[list(selection.final.names).index("eta")]
-    half = selection.final.ci95[list(selection.final.names).index("eta")]
-    assert abs(eta - 0.05) < half
-    assert selection.final_cv_rmse_N < 0.5 * selection.baseline_cv_rmse_N
+    data = synthetic_cycles(
+        problem, tmp_path, 1.0, 1.0, loss=0.05, viscous=20.0, noise=TESTER_NOISE_N, seed=2
+    )
+    selection = select_effects(problem, data, workers=2)
+    assert set(selection.selected) == {"hysteresis", "viscous_damping"}
+    assert selection.consistent_with_noise
+    assert abs(selection.final.value("eta") - 0.05) < 0.2 * 0.05
+    assert abs(selection.final.value("C") - 20.0) < 0.2 * 20.0
 
 
 @pytest.mark.slow
-def test_selection_finds_viscous_damping_from_cycles_at_several_rates(problem, tmp_path):
+def test_a_drift_outside_the_library_is_not_forced_onto_an_effect(problem, tmp_path):
     from tmpopt.calibrate import select_effects
 
-    data = viscous_cycles(problem, tmp_path, C=20.0)
-    assert select_effects(problem, data).selected == ("viscous_damping",)
+    data = synthetic_cycles(problem, tmp_path, 1.0, 1.0, drift=0.1, noise=TESTER_NOISE_N, seed=3)
+    selection = select_effects(problem, data, workers=2)
+    assert not selection.consistent_with_noise
+    assert any("not consistent with noise" in note for note in selection.notes)
 
 
 @pytest.mark.slow
@@ -160,22 +222,16 @@ def test_selection_claims_nothing_in_clean_data(problem, tmp_path):
     from tmpopt.calibrate import select_effects
 
     data = synthetic_cycles(problem, tmp_path, 1.1, 0.95, noise=0.01, seed=5)
-    selection = select_effects(problem, data)
+    selection = select_effects(problem, data, workers=2)
     assert selection.selected == ()
     assert "none selected" in selection.notes[0]
 
 
-@pytest.mark.slow
-def test_free_empty_fixes_the_declared_stiffness_and_still_finds_the_effect(problem, tmp_path):
-    from tmpopt.calibrate import select_effects
-
+def test_free_empty_fixes_the_declared_stiffness(problem, tmp_path):
     fixed = problem.with_updates({"calibrate.free": []})
     data = synthetic_cycles(fixed, tmp_path, 1.0, 1.0, loss=0.05, noise=0.01, seed=3)
     baseline = fit_baseline(fixed, data)
     assert baseline.names == () and baseline.status == "nothing to fit"
-    selection = select_effects(fixed, data, candidates=["hysteresis", "coulomb_friction"])
-    assert selection.selected == ("hysteresis",)
-    assert selection.final.names == ("eta",)
     only_kS = fit_baseline(problem.with_updates({"calibrate.free": ["kS_scale"]}), data)
     assert only_kS.names == ("kS_scale",)
 

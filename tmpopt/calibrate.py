@@ -25,49 +25,13 @@ from scipy import stats
 from tmpopt import tmp
 from tmpopt.data import Measurements
 from tmpopt.errors import DataError, SolveError
+from tmpopt.estimation import ModelFit, implicit_covariance, intervals
+from tmpopt.parallel import run_tasks
 from tmpopt.problem import Problem
 
 #: Free parameters of the baseline fit: multipliers of the declared crease stiffness.
 SCALES = ("kM_scale", "kS_scale")
 SCALE_BOUNDS = (0.01, 100.0)
-
-
-@dataclass(frozen=True)
-class ModelFit:
-    """A least-squares fit: the parameters with 95 % confidence intervals and their
-    correlation, the residual at every sample (a prediction where a sample was held
-    out), and the fit's size for information criteria."""
-
-    effects: tuple[str, ...]
-    names: tuple[str, ...]
-    values: np.ndarray
-    ci95: np.ndarray  # half-widths
-    correlation: np.ndarray
-    residual_N: np.ndarray  # measured - model, at every sample
-    model_N: np.ndarray
-    rss: float  # over the fitted samples [N^2]
-    n: int
-    status: str
-
-    @property
-    def k(self) -> int:
-        return len(self.values)
-
-    @property
-    def aicc(self) -> float:
-        """Corrected Akaike information criterion of a Gaussian least-squares fit."""
-        n, k = self.n, self.k
-        return n * math.log(max(self.rss, 1e-300) / n) + 2 * k + 2 * k * (k + 1) / max(n - k - 1, 1)
-
-    def to_frame(self) -> pd.DataFrame:
-        return pd.DataFrame(
-            {
-                "parameter": self.names,
-                "value": self.values,
-                "ci95_low": self.values - self.ci95,
-                "ci95_high": self.values + self.ci95,
-            }
-        )
 
 
 def _model(problem: Problem, data: Measurements, effects):
@@ -104,7 +68,7 @@ def _model(problem: Problem, data: Measurements, effects):
     rate = data.compression_rate_m_s
     force = elastic
     for effect, values in zip(effects, slices, strict=True):
-        force = force + effect.force_term(values, elastic, rate, np.sign(rate))
+        force = force + effect.force_term(values, elastic, ca.DM(-rate), ca.DM(-np.sign(rate)))
     free = set(problem.calibrate.free)
     bounds = [SCALE_BOUNDS if name in free else (1.0, 1.0) for name in SCALES] + [
         (p.lower, p.upper) for e in effects for p in e.parameters
@@ -113,7 +77,7 @@ def _model(problem: Problem, data: Measurements, effects):
     return tuple(names), x, force, np.array(bounds), np.array(starts)
 
 
-def fit_model(problem: Problem, data: Measurements, effects=(), fit_rows=None) -> ModelFit:
+def fit_cycles(problem: Problem, data: Measurements, effects=(), fit_rows=None) -> ModelFit:
     """Least-squares fit of the crease scales and the effects' parameters to tester cycles.
 
     Parameters
@@ -146,16 +110,17 @@ def fit_model(problem: Problem, data: Measurements, effects=(), fit_rows=None) -
         model = np.asarray(ca.Function("model", [x], [force])(starts)).ravel()
         r = measured - model
         return ModelFit(
-            (),
-            (),
-            np.zeros(0),
-            np.zeros(0),
-            np.zeros((0, 0)),
-            r,
-            model,
-            float(r[rows] @ r[rows]),
-            int(rows.sum()),
-            "nothing to fit",
+            effects=(),
+            names=(),
+            values=np.zeros(0),
+            ci95=np.zeros(0),
+            correlation=np.zeros((0, 0)),
+            residual=r,
+            model=model,
+            rss=float(r[rows] @ r[rows]),
+            n=int(rows.sum()),
+            status="nothing to fit",
+            unit="N",
         )
     residual = ca.DM(measured[rows]) - force[np.flatnonzero(rows).tolist()]
     solver = ca.nlpsol(
@@ -179,28 +144,48 @@ def fit_model(problem: Problem, data: Measurements, effects=(), fit_rows=None) -
     jacobian, values, names = jacobian[:, keep], values[keep], tuple(names[i] for i in keep)
     model = model.ravel()
     r = measured - model
-    dof = max(int(rows.sum()) - len(values), 1)
     rss = float(r[rows] @ r[rows])
-    J = jacobian[rows]
-    try:
-        covariance = (rss / dof) * np.linalg.inv(J.T @ J)
-        sd = np.sqrt(np.clip(np.diag(covariance), 0, None))
-        correlation = covariance / np.outer(np.where(sd > 0, sd, 1), np.where(sd > 0, sd, 1))
-    except np.linalg.LinAlgError:  # a parameter the data do not determine at all
-        sd = np.full(len(values), np.inf)
-        correlation = np.full((len(values), len(values)), np.nan)
+    n = int(rows.sum())
+    covariance = implicit_covariance(jacobian[rows], None, range(len(values)), (), rss, n)
+    ci95, correlation = intervals(covariance, n - len(values))
+    units = dict(zip(SCALES, ("-", "-"), strict=True)) | {
+        p.name: p.unit for e in effects for p in e.parameters
+    }
     return ModelFit(
         effects=tuple(e.name for e in effects),
         names=names,
         values=values,
-        ci95=stats.t.ppf(0.975, dof) * sd,
+        ci95=ci95,
         correlation=correlation,
-        residual_N=r,
-        model_N=model,
+        residual=r,
+        model=model,
         rss=rss,
-        n=int(rows.sum()),
+        n=n,
         status=status,
+        unit="N",
+        units=tuple(units[name] for name in names),
     )
+
+
+def fit_model(
+    problem: Problem, data: Measurements, effects=(), fit_rows=None, covariance=True, start=None
+):
+    """Least-squares fit of the declared model plus ``effects`` to any measured data.
+
+    Tester cycles are fitted by :func:`fit_cycles`, jump trajectories by
+    :func:`tmpopt.trajectory_fit.fit_trajectories`, jump summaries by
+    :func:`tmpopt.summary_fit.fit_summaries`. ``start`` (parameter name -> value, from a
+    smaller model) is a first starting point where the fit has several.
+    """
+    if data.kind == "tester_cycles":
+        return fit_cycles(problem, data, effects, fit_rows)
+    if data.kind == "jump_trajectories":
+        from tmpopt.trajectory_fit import fit_trajectories
+
+        return fit_trajectories(problem, data, effects, fit_rows, covariance, start)
+    from tmpopt.summary_fit import fit_summaries
+
+    return fit_summaries(problem, data, effects, fit_rows)
 
 
 def fit_baseline(problem: Problem, data: Measurements) -> ModelFit:
@@ -244,45 +229,84 @@ def cycle_efficiency(data: Measurements) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def residual_report(data: Measurements, residual_N: np.ndarray) -> dict[str, float]:
-    """Statistics of a tester-cycle residual that point to a missing effect.
+def residual_report(data: Measurements, residual: np.ndarray) -> dict[str, float]:
+    """Statistics of a residual that point to a missing effect (units of the data).
 
     Returns
     -------
     dict
-        ``rmse_N``, ``nrmse`` (over the measured force range), ``ljung_box_q`` and
-        ``ljung_box_p`` (10 lags), and the correlation of the residual with the
-        velocity (``corr_velocity``), its sign (``corr_velocity_sign``: hysteresis or
-        friction), the compression (``corr_displacement``: a stiffness shape the model
-        lacks) and the cycle index (``corr_cycle``: drift or rate), and the mean
-        residual when loading and unloading [N].
+        ``rmse`` and ``nrmse`` (over the measured range), ``ljung_box_q`` and
+        ``ljung_box_p`` (10 lags, on the whole series), and correlations:
+
+        * tester cycles: with the compression rate (``corr_velocity``: viscous), its
+          sign (``corr_velocity_sign``: hysteresis or friction), the compression
+          (``corr_displacement``: a stiffness shape the model lacks), the cycle
+          (``corr_cycle``: drift or rate), and the mean residual loading and unloading.
+        * trajectories: the residual of the bellow height (y2 - y1) with its rate of
+          extension, the rate's sign, the height itself, and the trial; and the mean
+          height residual while extending and while compressing.
+        * summaries: the RMSE of air-time [s] and clearance [m] separately.
     """
+    r = np.asarray(residual, float)
     frame = data.frame
-    r = np.asarray(residual_N, float)
-    velocity = data.compression_rate_m_s
+    if data.kind == "jump_summaries":
+        n = len(frame)
+        airtime, clearance = r[:n], r[n:]
+        return {
+            "rmse": float(np.sqrt(np.mean(r**2))),
+            "rmse_airtime_s": float(np.sqrt(np.mean(airtime**2))),
+            "rmse_clearance_m": float(np.sqrt(np.mean(clearance**2))),
+        }
 
-    def corr(a):
+    def corr(x, a):
         a = np.asarray(a, float)
-        return float(np.corrcoef(r, a)[0, 1]) if np.std(a) > 0 and np.std(r) > 0 else 0.0
+        ok = np.isfinite(x) & np.isfinite(a)
+        if ok.sum() < 3 or np.std(a[ok]) == 0 or np.std(x[ok]) == 0:
+            return 0.0
+        return float(np.corrcoef(x[ok], a[ok])[0, 1])
 
-    q, p = ljung_box(r)
-    force_range = float(np.ptp(frame.force_N)) or 1.0
-    phase = frame.phase.to_numpy()
+    def mean_where(x, mask):
+        mask = mask & np.isfinite(x)
+        return float(np.mean(x[mask])) if mask.any() else math.nan
+
+    if data.kind == "tester_cycles":
+        velocity = data.compression_rate_m_s
+        q, p = ljung_box(r)
+        phase = frame.phase.to_numpy()
+        rmse = float(np.sqrt(np.mean(r**2)))
+        return {
+            "rmse": rmse,
+            "nrmse": rmse / (float(np.ptp(frame.force_N)) or 1.0),
+            "ljung_box_q": q,
+            "ljung_box_p": p,
+            "corr_velocity": corr(r, velocity),
+            "corr_velocity_sign": corr(r, np.sign(velocity)),
+            "corr_displacement": corr(r, frame.displacement_m),
+            "corr_cycle": corr(r, frame.cycle),
+            "mean_residual_loading_N": mean_where(r, phase == "loading"),
+            "mean_residual_unloading_N": mean_where(r, phase == "unloading"),
+        }
+    n = len(frame)
+    height_residual = r[n:] - r[:n]
+    height = (frame.y2_m - frame.y1_m).to_numpy()
+    rate = np.zeros(n)
+    for _, part in frame.groupby("trial", sort=False):
+        rows = frame.index.get_indexer(part.index)
+        rate[rows] = np.gradient(height[rows], part.time_s.to_numpy())
+    finite = r[np.isfinite(r)]
+    q, p = ljung_box(height_residual[np.isfinite(height_residual)])
+    rmse = float(np.sqrt(np.mean(finite**2)))
     return {
-        "rmse_N": float(np.sqrt(np.mean(r**2))),
-        "nrmse": float(np.sqrt(np.mean(r**2))) / force_range,
+        "rmse": rmse,
+        "nrmse": rmse / (float(np.ptp(frame.y2_m)) or 1.0),
         "ljung_box_q": q,
         "ljung_box_p": p,
-        "corr_velocity": corr(velocity),
-        "corr_velocity_sign": corr(np.sign(velocity)),
-        "corr_displacement": corr(frame.displacement_m),
-        "corr_cycle": corr(frame.cycle),
-        "mean_residual_loading_N": float(np.mean(r[phase == "loading"]))
-        if (phase == "loading").any()
-        else math.nan,
-        "mean_residual_unloading_N": float(np.mean(r[phase == "unloading"]))
-        if (phase == "unloading").any()
-        else math.nan,
+        "corr_velocity": corr(height_residual, rate),
+        "corr_velocity_sign": corr(height_residual, np.sign(rate)),
+        "corr_height": corr(height_residual, height),
+        "corr_trial": corr(height_residual, frame.trial),
+        "mean_height_residual_extending_m": mean_where(height_residual, rate > 0),
+        "mean_height_residual_compressing_m": mean_where(height_residual, rate < 0),
     }
 
 
@@ -296,16 +320,28 @@ CV_GAIN = 0.10
 CONFOUNDED = 0.95
 
 
+def _group_column(data: Measurements) -> str:
+    return "cycle" if data.kind == "tester_cycles" else "trial"
+
+
+def _value_rows(data: Measurements, rows: np.ndarray) -> np.ndarray:
+    """A per-row mask as a mask of the fitted values (trajectories: y1 rows, then y2)."""
+    return np.concatenate([rows, rows]) if data.kind == "jump_trajectories" else rows
+
+
 def cross_validation_rmse(problem: Problem, data: Measurements, effects=()) -> float:
-    """RMSE on each cycle when fitted to all the others (leave one cycle out) [N]."""
-    cycles = data.groups
-    if len(cycles) < 2:
+    """RMSE on each cycle or trial when fitted to all the others (leave one out), in the
+    data's unit; NaN with a single cycle or trial."""
+    groups = data.groups
+    if len(groups) < 2:
         return math.nan
+    column = _group_column(data)
     squared = []
-    for cycle in cycles:
-        held_out = (data.frame.cycle == cycle).to_numpy()
-        fit = fit_model(problem, data, effects, fit_rows=~held_out)
-        squared.append(fit.residual_N[held_out] ** 2)
+    for group in groups:
+        held_out = (data.frame[column] == group).to_numpy()
+        fit = fit_model(problem, data, effects, fit_rows=~held_out, covariance=False)
+        values = fit.residual[_value_rows(data, held_out)]
+        squared.append(values[np.isfinite(values)] ** 2)
     return float(np.sqrt(np.mean(np.concatenate(squared))))
 
 
@@ -333,6 +369,8 @@ class Selection:
     final: ModelFit
     final_cv_rmse_N: float
     notes: tuple[str, ...]
+    consistent_with_noise: bool = True
+    whiteness_test: str = ""
 
     @property
     def selected(self) -> tuple[str, ...]:
@@ -361,56 +399,155 @@ class Selection:
         )
 
 
+def residual_consistent_with_noise(data: Measurements, fit: ModelFit) -> tuple[bool, str]:
+    """Whether a fit's residual looks like measurement noise, and the test that says so.
+
+    Tester cycles and trajectories: the Ljung-Box test (10 lags) on each cycle's or
+    trial's residual series (y1 and y2 separately for trajectories), Bonferroni-combined,
+    at the 1 % level. Jump summaries: the chi-square test of the residuals in standard
+    errors at the 1 % level (a summary has no time series).
+    """
+    if data.kind == "jump_summaries":
+        dof = max(fit.n - fit.k, 1)
+        p = float(stats.chi2.sf(fit.rss, dof))
+        return p >= 0.01, f"chi-square {fit.rss:.3g} on {dof} dof, p = {p:.3g}"
+    column = _group_column(data)
+    series = []
+    n_rows = len(data.frame)
+    for group in data.groups:
+        rows = np.flatnonzero((data.frame[column] == group).to_numpy())
+        offsets = (0, n_rows) if data.kind == "jump_trajectories" else (0,)
+        for offset in offsets:
+            r = fit.residual[rows + offset]
+            series.append(r[np.isfinite(r)])
+    p_values = [ljung_box(r)[1] for r in series if r.size > 11]
+    if not p_values:
+        return True, "too few samples for a whiteness test"
+    p = min(1.0, min(p_values) * len(p_values))
+    return p >= 0.01, f"Ljung-Box (10 lags) over {len(p_values)} series, Bonferroni p = {p:.3g}"
+
+
+def _nuisance(name: str) -> bool:
+    return name.startswith("release_height_trial_")
+
+
+def _parameter_columns(fit: ModelFit, effect) -> list[int]:
+    return [fit.names.index(p.name) for p in effect.parameters if p.name in fit.names]
+
+
+def _candidate_task(task):
+    """Fit one candidate model and its cross-validation (a task for parallel workers)."""
+    problem, data, effects, start = task
+    try:
+        fit = fit_model(problem, data, effects, start=start)
+        return fit, cross_validation_rmse(problem, data, effects), ""
+    except SolveError as exc:
+        return None, math.nan, str(exc)
+
+
+def _ticking(progress, round_, effects):
+    """A run_tasks progress wrapper that reports each finished candidate."""
+
+    def wrap(completions, total):
+        for i, result in completions:
+            progress(f"round {round_}: {effects[i].name}")
+            yield i, result
+
+    return wrap
+
+
 def select_effects(
-    problem: Problem, data: Measurements, candidates=None, max_effects: int = 2
+    problem: Problem,
+    data: Measurements,
+    candidates=None,
+    max_effects: int = 2,
+    progress=None,
+    workers: int = 1,
 ) -> Selection:
     """Forward selection of the effects the declared model lacks.
 
     In each round every applicable candidate is added in turn to the effects selected
     so far and refitted. A candidate is decisive when the AICc falls by at least
-    :data:`AICC_MARGIN` and the leave-one-cycle-out RMSE by at least :data:`CV_GAIN`.
-    The most decisive one is selected, unless its parameters are correlated beyond
-    :data:`CONFOUNDED` with the others', in which case the data cannot tell them apart
-    and the report says so instead of claiming either. None is selected when none is
-    decisive.
+    :data:`AICC_MARGIN` and, where there are several cycles or trials, the
+    leave-one-out RMSE by at least :data:`CV_GAIN`. The most decisive one is selected,
+    unless its parameters are correlated beyond :data:`CONFOUNDED` with the others',
+    in which case the data cannot tell them apart and the report says so instead of
+    claiming either. None is selected when none is decisive. A candidate that would
+    leave no degree of freedom (jump summaries have two values a row) is not tried.
+
+    A second round is only run when the first left a residual that is not noise (or a
+    rival to resolve).
+
+    Parameters
+    ----------
+    progress : callable, optional
+        Called with a short label after each fit (for a progress bar).
+    workers : int
+        Processes over the candidates of a round.
     """
     from tmpopt.effects import LIBRARY
 
     pool = [LIBRARY[name] for name in (candidates or LIBRARY)]
     pool = [e for e in pool if data.kind in e.applies_to]
     baseline = fit_model(problem, data)
-    current, current_cv = baseline, cross_validation_rmse(problem, data)
+    if progress is not None:
+        progress("baseline")
+    baseline_cv = cross_validation_rmse(problem, data)
+    current, current_cv = baseline, baseline_cv
     chosen: list = []
     tried: list[Candidate] = []
     notes: list[str] = []
+    rival, previous = None, (current, current_cv)
     for round_ in range(1, max_effects + 1):
+        if round_ > 1 and rival is None and residual_consistent_with_noise(data, current)[0]:
+            break  # nothing left for another effect to explain
         results = []
+        todo = []
         for effect in (e for e in pool if e not in chosen):
-            try:
-                fit = fit_model(problem, data, [*chosen, effect])
-                cv = cross_validation_rmse(problem, data, [*chosen, effect])
-            except SolveError as exc:
+            if current.k + len(effect.parameters) >= current.n:
                 tried.append(
-                    Candidate(round_, effect.name, None, math.nan, math.nan, False, (), str(exc))
+                    Candidate(
+                        round_, effect.name, None, math.nan, math.nan, False, (),
+                        f"not identifiable: {current.k + len(effect.parameters)} parameters "
+                        f"for {current.n} measured values",
+                    )
+                )  # fmt: skip
+                continue
+            todo.append(effect)
+        start = dict(zip(current.names, map(float, current.values), strict=True))
+        tasks = [(problem, data, (*chosen, effect), start) for effect in todo]
+        outcomes = run_tasks(
+            _candidate_task,
+            tasks,
+            workers=workers,
+            progress=None if progress is None else _ticking(progress, round_, todo),
+        )
+        for effect, (fit, cv, error) in zip(todo, outcomes, strict=True):
+            if fit is None:
+                tried.append(
+                    Candidate(round_, effect.name, None, math.nan, math.nan, False, (), error)
                 )
                 continue
             delta = fit.aicc - current.aicc
             better_cv = math.isnan(current_cv) or cv <= (1 - CV_GAIN) * current_cv
             decisive = delta <= -AICC_MARGIN and better_cv
-            new = range(fit.k - len(effect.parameters), fit.k)
+            new = _parameter_columns(fit, effect)
+            # Confounding with the declared free parameters or another effect; a trial's
+            # release height is a measured initial condition, not a rival explanation.
+            rivals = [j for j in range(fit.k) if j not in new and not _nuisance(fit.names[j])]
             confounded = sorted(
                 {
                     fit.names[j]
                     for i in new
-                    for j in range(fit.k)
-                    if j not in new and abs(fit.correlation[i, j]) > CONFOUNDED
+                    for j in rivals
+                    if abs(fit.correlation[i, j]) > CONFOUNDED
                 }
             )
             message = (
                 "decisive"
                 if decisive
-                else f"not decisive (delta AICc {delta:.1f}, held-out RMSE {cv:.4g} N vs "
-                f"{current_cv:.4g} N)"
+                else f"not decisive (delta AICc {delta:.1f}, held-out RMSE {cv:.4g} {fit.unit} "
+                f"vs {current_cv:.4g} {fit.unit})"
             )
             candidate = Candidate(
                 round_, effect.name, fit, delta, cv, decisive, tuple(confounded), message
@@ -421,8 +558,19 @@ def select_effects(
         if not decisive:
             if round_ == 1:
                 notes.append("no candidate effect is supported decisively: none selected")
+            if rival is not None:
+                # The last effect chosen had a rival nearly as good, and adding the rival
+                # too is not decisive: the data cannot say which of the two it is.
+                dropped = chosen.pop()
+                notes.append(
+                    f"{dropped.name} and {rival} explain the data about equally well (AICc "
+                    f"within {AICC_MARGIN:g} of each other) and together no better: these "
+                    "data cannot tell them apart, so neither is claimed"
+                )
+                current, current_cv = previous
             break
-        best, effect = min(decisive, key=lambda r: r[0].delta_aicc)
+        decisive.sort(key=lambda r: r[0].delta_aicc)
+        best, effect = decisive[0]
         if best.confounded_with:
             notes.append(
                 f"{best.effect} improves the fit decisively but is confounded with "
@@ -430,13 +578,35 @@ def select_effects(
                 "cannot tell them apart, so neither is claimed"
             )
             break
+        close = [r for r in decisive[1:] if r[0].delta_aicc - best.delta_aicc < AICC_MARGIN]
+        rival = close[0][0].effect if close else None
+        previous = (current, current_cv)
         chosen.append(effect)
         current, current_cv = best.fit, best.cv_rmse_N
+    else:
+        if rival is not None:
+            dropped = chosen.pop()
+            notes.append(
+                f"{dropped.name} and {rival} explain the data about equally well (AICc within "
+                f"{AICC_MARGIN:g} of each other): these data cannot tell them apart, so neither "
+                "is claimed"
+            )
+            current, current_cv = previous
+    for c in tried:
+        declared = [n for n in c.confounded_with if n in SCALES]
+        if c.round == 1 and not c.decisive and declared and c.effect not in current.effects:
+            notes.append(
+                f"{c.effect} cannot be told apart from {', '.join(declared)} in these data "
+                f"(correlation above {CONFOUNDED}): a change in it would look like a change in "
+                "the crease stiffness"
+            )
+    consistent, test = residual_consistent_with_noise(data, current)
+    if not consistent:
+        notes.append(
+            f"the residual of the final model is not consistent with noise ({test}): the data "
+            "hold an effect the library does not describe"
+            + (f"; {', '.join(e.name for e in chosen)} only partly explain it" if chosen else "")
+        )
     return Selection(
-        baseline,
-        cross_validation_rmse(problem, data),
-        tuple(tried),
-        current,
-        current_cv,
-        tuple(notes),
+        baseline, baseline_cv, tuple(tried), current, current_cv, tuple(notes), consistent, test
     )

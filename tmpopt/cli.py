@@ -644,78 +644,169 @@ def cmd_sweep(args) -> int:
 
 def cmd_calibrate(args) -> int:
     import pandas as pd
+    from tqdm import tqdm
 
-    from tmpopt import io
-    from tmpopt.calibrate import cycle_efficiency, fit_baseline, residual_report
+    from tmpopt import io, plot
+    from tmpopt.calibrate import cycle_efficiency, select_effects
+    from tmpopt.calibration_report import (
+        claimed_effects,
+        error_of,
+        models_frame,
+        report,
+        write_problem,
+    )
     from tmpopt.data import read_measurements
+    from tmpopt.effects import LIBRARY
+    from tmpopt.errors import ProblemError
 
     problem = _load(args)
     data = read_measurements(args.data)
+    candidates = None
+    if args.candidates:
+        candidates = [c.strip() for c in args.candidates.split(",") if c.strip()]
+        unknown = [c for c in candidates if c not in LIBRARY]
+        if unknown:
+            raise ProblemError(
+                f"unknown effect(s) {', '.join(unknown)}; the library has {', '.join(LIBRARY)}"
+            )
     out = Path(args.out) if args.out else Path("results") / problem.name / "calibration"
-    fit = fit_baseline(problem, data)
-    report = residual_report(data, fit.residual_N)
-    efficiency = cycle_efficiency(data)
-    free = ", ".join(fit.names) or "nothing (calibrate.free: [])"
+    free = ", ".join(problem.calibrate.free) or "nothing (calibrate.free: [])"
     print(
-        f"{problem.name}: baseline fit of {data.path} ({len(data.frame)} samples, "
-        f"{len(data.groups)} cycles), free: {free}"
+        f"{problem.name}: calibrating against {data.path} ({data.kind.replace('_', ' ')}, "
+        f"{len(data.frame)} rows, {len(data.groups)} group(s)); declared parameters free: {free}"
     )
-    for name, value, half in zip(fit.names, fit.values, fit.ci95, strict=True):
-        print(f"  {name:<10s} {value:.5g} +- {half:.2g} (95 %)")
-    if fit.k == 2:
-        print(f"  correlation of the scales {fit.correlation[0, 1]:+.3f}")
-    if fit.k == 2 and abs(fit.correlation[0, 1]) > 0.95:
-        print(
-            "  note: the two scales are nearly confounded in these data: their combination is "
-            "determined, each alone is not (measure the folds separately to pin both)"
-        )
-    for key, value in report.items():
-        print(f"  {key:<26s} {value:.4g}")
-    print(
-        "  efficiency per cycle (Eq. 3.1): " + ", ".join(f"{e:.4f}" for e in efficiency.efficiency)
-    )
-    from tmpopt.calibrate import select_effects
+    with tqdm(desc="fits", unit="model", leave=False) as bar:
 
-    selection = select_effects(problem, data)
+        def tick(label):
+            bar.set_postfix_str(label)
+            bar.update()
+
+        selection = select_effects(
+            problem, data, candidates=candidates, progress=tick, workers=args.workers
+        )
+    final, baseline = selection.final, selection.baseline
+    claimed = claimed_effects(selection)
+    extra = {}
+    if data.kind == "tester_cycles":
+        efficiency = cycle_efficiency(data)
+        extra["efficiency"] = efficiency.to_dict(orient="records")
+    summary = report(problem, data, selection, extra)
+
+    def error_text(error):
+        if isinstance(error, dict):
+            return f"{error['airtime_s'] * 1e3:.2f} ms, {error['clearance_m'] * 1e3:.2f} mm"
+        return f"{error:.4g} {final.unit}"
+
+    rows = [("model", "effects", "error", "AICc", "held-out error", "evidence")]
+    rows.append(
+        (
+            "baseline",
+            "-",
+            error_text(error_of(data, baseline)),
+            f"{baseline.aicc:.1f}",
+            f"{selection.baseline_cv_rmse_N:.4g}",
+            "declared model",
+        )
+    )
+    for c in selection.candidates:
+        rows.append(
+            (
+                f"round {c.round}",
+                c.effect,
+                "-" if c.fit is None else error_text(error_of(data, c.fit)),
+                "-" if c.fit is None else f"{c.fit.aicc:.1f}",
+                f"{c.cv_rmse_N:.4g}",
+                c.message,
+            )
+        )
+    widths = [max(len(str(r[i])) for r in rows) for i in range(5)]
+    for r in rows:
+        print(
+            "  " + "  ".join(str(v).ljust(w) for v, w in zip(r, widths, strict=False)) + "  " + r[5]
+        )
     for note in selection.notes:
-        print(f"  {note}")
-    final = selection.final
-    if selection.selected:
-        print(f"  selected: {', '.join(selection.selected)}")
-        for name, value, half in zip(final.names, final.values, final.ci95, strict=True):
-            print(f"    {name:<14s} {value:.5g} +- {half:.2g} (95 %)")
-    after = float(np.sqrt(np.mean(final.residual_N**2)))
+        print(f"  note: {note}")
+    print(f"  selected: {', '.join(claimed) or 'none'}")
+    for name, value, half, unit in zip(
+        final.names, final.values, final.ci95, final.units or ("",) * final.k, strict=True
+    ):
+        print(f"    {name:<24s} {value:.5g} +- {half:.2g} {unit} (95 %)")
     print(
-        f"  RMSE before {report['rmse_N']:.4g} N, after {after:.4g} N; held-out-cycle RMSE "
-        f"before {selection.baseline_cv_rmse_N:.4g} N, after {selection.final_cv_rmse_N:.4g} N"
+        f"  error before {error_text(summary['error_before'])}, after "
+        f"{error_text(summary['error_after'])}; residual consistent with noise: "
+        f"{'yes' if selection.consistent_with_noise else 'no'} ({selection.whiteness_test})"
     )
-    io.write_csv(out / "candidates.csv", selection.candidates_frame())
-    io.write_csv(out / "selected_fit.csv", final.to_frame())
-    frame = data.frame.assign(
-        model_N=fit.model_N,
-        residual_N=fit.residual_N,
-        selected_model_N=final.model_N,
-        selected_residual_N=final.residual_N,
-    )
-    io.write_csv(out / "fit.csv", fit.to_frame())
-    io.write_csv(out / "residuals.csv", frame)
-    io.write_csv(out / "residual_report.csv", pd.DataFrame([report]))
-    io.write_csv(out / "efficiency.csv", efficiency)
+    written = ["calibration.json", "calibration.csv", "residuals.csv", "fit.png", "residuals.png"]
+    if args.write_problem:
+        if not claimed:
+            print(
+                "  --write-problem: no effect claimed; the file holds the refitted declared model"
+            )
+        note = ", ".join(claimed) or "no effect claimed; declared parameters refitted"
+        left_out = write_problem(args.problem, problem, final, Path(args.write_problem), note)
+        for effect in left_out:
+            print(f"  --write-problem: {effect} has no term in the design model and is left out")
+        summary["written_problem"] = str(args.write_problem)
+        print(f"  wrote {args.write_problem}")
+    if args.predict:
+        from tmpopt.calibration_report import predict_other
+        from tmpopt.problem import load_problem
+
+        other = load_problem(args.predict[0])
+        other_data = read_measurements(args.predict[1])
+        prediction = predict_other(problem, final, other, other_data)
+        summary["prediction"] = prediction
+        print(f"  out of sample: {other.name} predicted with {', '.join(claimed) or 'no effect'}")
+        for label in ("declared_model", "corrected_model"):
+            entry = prediction[label]
+            if "percent_error" in entry:
+                e = entry["percent_error"]
+                print(
+                    f"    {label.replace('_', ' '):<16s} air-time {entry['airtime_s']:.4f} s "
+                    f"({e['airtime_s']:+.1f} %), clearance {entry['clearance_m'] * 1e3:.1f} mm "
+                    f"({e['clearance_m']:+.1f} %)"
+                )
+            else:
+                print(f"    {label.replace('_', ' '):<16s} failed: {entry['message']}")
+    io.write_json(out / "calibration.json", summary)
+    io.write_csv(out / "calibration.csv", models_frame(data, selection))
+    n = len(data.frame)
+    columns = {
+        "model_before": baseline.model,
+        "residual_before": baseline.residual,
+        "model_after": final.model,
+        "residual_after": final.residual,
+    }
+    if data.kind == "tester_cycles":
+        residuals = data.frame.assign(**columns)
+    else:
+        quantity = (
+            ("y1_m", "y2_m") if data.kind == "jump_trajectories" else ("airtime_s", "clearance_m")
+        )
+        frame = data.frame.reset_index(drop=True)
+        parts = []
+        for i, q in enumerate(quantity):
+            part = frame.assign(quantity=q, measured=frame[q].to_numpy())
+            for key, values in columns.items():
+                part[key] = values[i * n : (i + 1) * n]
+            parts.append(part)
+        residuals = pd.concat(parts, ignore_index=True)
+    io.write_csv(out / "residuals.csv", residuals)
+    if data.kind == "tester_cycles":
+        io.write_csv(out / "efficiency.csv", cycle_efficiency(data))
+        written.append("efficiency.csv")
+    ncols = 2 if data.kind == "jump_summaries" else 1
+    fig, axes = plot.new_figure(ncols=ncols)
+    plot.plot_calibration_fit(axes, data, baseline, final, ", ".join(claimed))
+    io.write_figure(out / "fit.png", fig)
+    fig, axes = plot.new_figure(ncols=2, width=10)
+    plot.plot_calibration_residuals(axes, data, baseline, final)
+    io.write_figure(out / "residuals.png", fig)
     io.write_json(
         out / "run.json",
-        io.run_record(
-            args.argv,
-            problem,
-            data=str(data.path),
-            status=fit.status,
-            selected=list(selection.selected),
-            notes=list(selection.notes),
-        ),
+        io.run_record(args.argv, problem, data=str(data.path), selected=list(claimed)),
     )
-    print(
-        f"wrote {out}/fit.csv, residuals.csv, residual_report.csv, efficiency.csv, "
-        "candidates.csv, selected_fit.csv, run.json"
-    )
+    print(f"wrote {out}/" + ", ".join([*written, "run.json"]))
     return 0
 
 
@@ -899,10 +990,35 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=1, help="processes over the values")
     p.set_defaults(func=cmd_sweep)
     p = with_problem(
-        sub.add_parser("calibrate", help="fit the model to tester cycles; analyse the residual"),
+        sub.add_parser(
+            "calibrate",
+            help="fit the model to measurements, find the effect it lacks, report before/after",
+        ),
         default_out="results/<problem name>/calibration/",
     )
-    p.add_argument("data", help="tester-cycle CSV (time_s, displacement_m, force_N[, cycle])")
+    p.add_argument(
+        "data",
+        help="measurement CSV: tester cycles (time_s, displacement_m, force_N), jump "
+        "trajectories (time_s, y1_m, y2_m) or jump summaries (airtime_s, clearance_m)",
+    )
+    p.add_argument(
+        "--candidates",
+        help="comma-separated effects to try (default: every library effect for the data)",
+    )
+    p.add_argument(
+        "--workers", type=int, default=2, help="processes over the candidates (default 2)"
+    )
+    p.add_argument(
+        "--predict",
+        nargs=2,
+        metavar=("OTHER.yaml", "OTHER_JUMPS.csv"),
+        help="out of sample: predict another jumper's jump summaries with the fitted effects",
+    )
+    p.add_argument(
+        "--write-problem",
+        metavar="NEW.yaml",
+        help="write the problem with the fitted parameters, for tmpopt solve/pareto",
+    )
     p.set_defaults(func=cmd_calibrate)
     p = sub.add_parser("reproduce", help="thesis numbers beside tmpopt's")
     p.add_argument("--problems", default="problems", help="folder of the shipped problem files")

@@ -10,7 +10,8 @@ The kind of a file is recognised from its columns (SI units, a header row):
   ``trial``; t = 0 at release; y1, y2 are the heights of the lower and upper masses
   above the platform, so y2 - y1 is the bellow height.
 * **jump summaries** (Table 3.7): ``airtime_s, clearance_m``, optional ``trial``,
-  ``airtime_std_s``, ``clearance_std_m``.
+  ``airtime_std_s``, ``clearance_std_m`` (the spread of single jumps) and ``trials``
+  (how many jumps a row averages; its uncertainty is then std / sqrt(trials)).
 
 Bad data (a missing column, NaN, text in a numeric column, time that does not increase,
 a negative height, values that are obviously millimetres) raises :class:`DataError`
@@ -32,7 +33,10 @@ from tmpopt.errors import DataError
 KINDS = {
     "tester_cycles": (("time_s", "displacement_m", "force_N"), ("cycle",)),
     "jump_trajectories": (("time_s", "y1_m", "y2_m"), ("trial",)),
-    "jump_summaries": (("airtime_s", "clearance_m"), ("trial", "airtime_std_s", "clearance_std_m")),
+    "jump_summaries": (
+        ("airtime_s", "clearance_m"),
+        ("trial", "airtime_std_s", "clearance_std_m", "trials"),
+    ),
 }
 #: Largest plausible value of each length column [m]: a TMP bellow is well under a metre
 #: tall, and a jump of it well under 5 m. Larger values are taken for millimetres.
@@ -141,13 +145,19 @@ def read_measurements(path: str | Path) -> Measurements:
                 f"{path}, line {_line(index)}, column {column}: {value:g} m is implausible "
                 f"for a TMP jumper (millimetres? the column is in metres: {value / 1e3:g})"
             )
-    for column in ("y1_m", "y2_m", "airtime_s", "clearance_m", "airtime_std_s"):
+    for column in ("y1_m", "y2_m", "airtime_s", "clearance_m", "airtime_std_s", "clearance_std_m"):
         if column in frame and (frame[column] < 0).any():
             index = (frame[column] < 0).idxmax()
             raise DataError(
                 f"{path}, line {_line(index)}, column {column}: {frame[column].loc[index]:g} is "
                 "negative; heights, times and spreads cannot be"
             )
+    if "trials" in frame and ((frame.trials < 1) | (frame.trials != np.round(frame.trials))).any():
+        index = ((frame.trials < 1) | (frame.trials != np.round(frame.trials))).idxmax()
+        raise DataError(
+            f"{path}, line {_line(index)}, column trials: {frame.trials.loc[index]:g} is not a "
+            "count of jumps (a whole number >= 1)"
+        )
     if kind == "jump_trajectories" and (frame.y2_m < frame.y1_m).any():
         index = (frame.y2_m < frame.y1_m).idxmax()
         raise DataError(

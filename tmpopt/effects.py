@@ -12,7 +12,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 
 
@@ -43,19 +42,27 @@ class Effect:
     parameters: tuple[Parameter, ...]
     applies_to: tuple[str, ...]
 
-    def force_term(self, values, elastic, rate, direction):
-        """Extra tester force [N] at the samples (symbolic in ``values``).
+    def force_term(self, values, elastic, extension_rate, direction):
+        """Force [N] this effect adds to the bellow force (positive pushes the ends apart).
 
-        ``elastic``: the model's elastic force at the samples; ``rate``: the measured
-        compression rate du/dt [m/s]; ``direction``: its sign (+1 loading, -1 unloading).
+        Symbolic in ``values``. ``elastic``: the model's elastic force; ``extension_rate``:
+        the rate dh/dt at which the bellow lengthens [m/s] (the negative of a tester's
+        compression rate; ``v2 - v1`` in a jump); ``direction``: its sign, +1 extending
+        (unloading), -1 compressing (loading), smoothed in a jump. A dissipative force
+        opposes the extension rate, so the bellow pushes harder while loaded and less
+        while unloading.
         """
         if self.name == "viscous_damping":
-            return values[0] * ca.DM(rate)
+            return -values[0] * extension_rate
         if self.name == "hysteresis":
-            return values[0] * elastic * ca.DM(direction)
+            return -values[0] * elastic * direction
         if self.name == "coulomb_friction":
-            return values[0] * ca.DM(direction)
-        return ca.DM.zeros(len(rate))
+            return -values[0] * direction
+        return 0.0 * elastic
+
+    def mass_share(self, values, declared):
+        """The share of the sheet mass lumped at each end mass [-] (Appendix C: 1)."""
+        return values[0] if self.name == "distributed_mass" else declared
 
     def crease_parameters(self, values, theta_M0, theta_1, theta_2):
         """The crease angles [rad] with this effect's changes (identity for most)."""
@@ -74,7 +81,7 @@ LIBRARY = {
             "viscous_damping",
             "force proportional to the compression rate (Eq. 3.3-3.5)",
             (Parameter("C", 0.0, 0.0, 100.0, "N s/m"),),
-            ("tester_cycles", "jump_trajectories"),
+            ("tester_cycles", "jump_trajectories", "jump_summaries"),
         ),
         Effect(
             "hysteresis",
@@ -96,19 +103,20 @@ LIBRARY = {
                 Parameter("delta_theta_1", 0.0, -15 * _DEG, 15 * _DEG, "rad"),
                 Parameter("delta_theta_2", 0.0, -15 * _DEG, 15 * _DEG, "rad"),
             ),
-            ("tester_cycles", "jump_trajectories"),
+            ("tester_cycles", "jump_trajectories", "jump_summaries"),
         ),
         Effect(
             "rest_angle",
             "plastic set: the resting main-fold angle differs from the declared one",
             (Parameter("delta_theta_M0", 0.0, -20 * _DEG, 20 * _DEG, "rad"),),
-            ("tester_cycles", "jump_trajectories"),
+            ("tester_cycles", "jump_trajectories", "jump_summaries"),
         ),
         Effect(
             "distributed_mass",
-            "a share of the bellow's mass moves with each end mass (jumps only)",
+            "the share of the bellow's sheet mass that moves with each end mass (Appendix C "
+            "lumps all of it at both ends: 1); jumps only",
             (Parameter("mass_share", 1.0, 0.0, 2.0, "-"),),
-            ("jump_trajectories",),
+            ("jump_trajectories", "jump_summaries"),
         ),
     )
 }

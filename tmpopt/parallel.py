@@ -100,7 +100,7 @@ def _completions_in_processes(function, tasks, todo, workers):
         # Ctrl-C or a failed task: drop what has not started, stop the workers now
         # (the results already yielded are kept by the caller's journal).
         pool.shutdown(wait=False, cancel_futures=True)
-        for process in list(getattr(pool, "_processes", {}).values()):
+        for process in list((getattr(pool, "_processes", None) or {}).values()):
             process.terminate()
         raise
     pool.shutdown(wait=True)

@@ -231,3 +231,131 @@ def plot_sweep(axes, points, parameters):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=6)
     return axes
+
+
+def plot_calibration_fit(axes, data, baseline, final, selected: str):
+    """Measured data with the declared (baseline) and the corrected model.
+
+    Tester cycles: force against compression. Trajectories: y1 and y2 against time.
+    Summaries: air-time and clearance per row with their spread.
+    """
+    frame = data.frame
+    label_after = f"corrected ({selected})" if selected else "corrected (no effect selected)"
+    if data.kind == "tester_cycles":
+        (ax,) = np.atleast_1d(axes)[:1]
+        u = frame.displacement_m.to_numpy() * 1e3
+        ax.plot(u, frame.force_N, ".", color="0.6", markersize=2, label="measured")
+        ax.plot(u, baseline.model, color="tab:blue", lw=1, label="declared model (fitted)")
+        ax.plot(u, final.model, color="tab:red", lw=1, ls="--", label=label_after)
+        ax.set_xlabel("compression u [mm]")
+        ax.set_ylabel("force F [N]")
+    elif data.kind == "jump_trajectories":
+        (ax,) = np.atleast_1d(axes)[:1]
+        n = len(frame)
+        for column, offset, name in (("y1_m", 0, "$y_1$"), ("y2_m", n, "$y_2$")):
+            for trial, part in frame.groupby("trial", sort=True):
+                rows = frame.index.get_indexer(part.index)
+                first = trial == frame.trial.min()
+                ax.plot(
+                    part.time_s,
+                    part[column] * 1e3,
+                    ".",
+                    color="0.6",
+                    markersize=3,
+                    label=f"measured {name}" if first else None,
+                )
+                ax.plot(
+                    part.time_s,
+                    baseline.model[offset + rows] * 1e3,
+                    color="tab:blue",
+                    lw=1,
+                    label="declared model (fitted)" if first and offset == 0 else None,
+                )
+                ax.plot(
+                    part.time_s,
+                    final.model[offset + rows] * 1e3,
+                    color="tab:red",
+                    lw=1,
+                    ls="--",
+                    label=label_after if first and offset == 0 else None,
+                )
+        ax.set_xlabel("time from release [s]")
+        ax.set_ylabel("height above the platform [mm]")
+    else:
+        axes = np.atleast_1d(axes)
+        n = len(frame)
+        for ax, column, offset, scale, unit, std in (
+            (axes[0], "airtime_s", 0, 1.0, "s", "airtime_std_s"),
+            (axes[-1], "clearance_m", n, 1e3, "mm", "clearance_std_m"),
+        ):
+            x = np.arange(n)
+            spread = frame[std].to_numpy() * scale if std in frame else None
+            ax.errorbar(
+                x,
+                frame[column] * scale,
+                yerr=spread,
+                fmt="o",
+                color="0.3",
+                capsize=4,
+                label="measured (spread of single jumps)",
+            )
+            ax.plot(
+                x,
+                baseline.model[offset : offset + n] * scale,
+                "s",
+                color="tab:blue",
+                label="declared model",
+            )
+            ax.plot(
+                x, final.model[offset : offset + n] * scale, "D", color="tab:red", label=label_after
+            )
+            ax.set_xticks(x)
+            ax.set_xlabel("row")
+            ax.set_ylabel(f"{column.split('_')[0]} [{unit}]")
+    np.atleast_1d(axes)[0].legend(fontsize=8)
+    return axes
+
+
+def plot_calibration_residuals(axes, data, baseline, final):
+    """The residual of the declared and the corrected model (before and after)."""
+    axes = np.atleast_1d(axes)
+    frame = data.frame
+    if data.kind == "jump_summaries":
+        n = len(frame)
+        x = np.arange(2 * n)
+        labels = [f"air-time {i}" for i in range(n)] + [f"clearance {i}" for i in range(n)]
+        scale = np.concatenate([np.full(n, 1e3), np.full(n, 1e3)])
+        for ax, fit, title in ((axes[0], baseline, "before"), (axes[-1], final, "after")):
+            ax.bar(x, fit.residual * scale, color="tab:blue" if title == "before" else "tab:red")
+            ax.set_xticks(x, labels, rotation=30, fontsize=8)
+            ax.axhline(0, color="k", lw=0.5)
+            ax.set_ylabel("measured - model [ms, mm]")
+            ax.set_title(title)
+        return axes
+    time = frame.time_s.to_numpy()
+    if data.kind == "tester_cycles":
+        series = [(time, 1.0, "residual [N]", slice(0, len(frame)))]
+    else:
+        n = len(frame)
+        series = [
+            (time, 1e3, "residual $y_1$ [mm]", slice(0, n)),
+            (time, 1e3, "residual $y_2$ [mm]", slice(n, 2 * n)),
+        ]
+    for ax, fit, title, color in (
+        (axes[0], baseline, "before: declared model", "tab:blue"),
+        (axes[-1], final, "after: corrected model", "tab:red"),
+    ):
+        for i, (t, scale, label, part) in enumerate(series):
+            ax.plot(
+                t,
+                fit.residual[part] * scale,
+                ".",
+                markersize=2,
+                color=color if i == 0 else "tab:green",
+                label=label,
+            )
+        ax.axhline(0, color="k", lw=0.5)
+        ax.set_xlabel("time [s]")
+        ax.set_title(f"{title}: RMSE {fit.rmse * series[0][1]:.3g}")
+        ax.legend(fontsize=8)
+    return axes
