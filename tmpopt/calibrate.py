@@ -514,7 +514,14 @@ def select_effects(
                 )  # fmt: skip
                 continue
             todo.append(effect)
-        start = dict(zip(current.names, map(float, current.values), strict=True))
+        # From round 2 a candidate also starts at the current model's optimum, so that it
+        # is never worse than the model it extends; in round 1 the baseline's optimum adds
+        # little to the neutral start and would double the fits' time.
+        start = (
+            dict(zip(current.names, map(float, current.values), strict=True))
+            if round_ > 1
+            else None
+        )
         tasks = [(problem, data, (*chosen, effect), start) for effect in todo]
         outcomes = run_tasks(
             _candidate_task,
@@ -601,7 +608,13 @@ def select_effects(
                 "the crease stiffness"
             )
     consistent, test = residual_consistent_with_noise(data, current)
-    if not consistent:
+    undecided = any("neither is claimed" in note for note in notes)
+    if not consistent and undecided:
+        notes.append(
+            f"the residual of the final model is not consistent with noise ({test}): an effect "
+            "is missing, but these data cannot say which (see above)"
+        )
+    elif not consistent:
         notes.append(
             f"the residual of the final model is not consistent with noise ({test}): the data "
             "hold an effect the library does not describe"

@@ -312,7 +312,7 @@ def plot_calibration_fit(axes, data, baseline, final, selected: str):
             ax.set_xticks(x)
             ax.set_xlabel("row")
             ax.set_ylabel(f"{column.split('_')[0]} [{unit}]")
-    np.atleast_1d(axes)[0].legend(fontsize=8)
+    np.atleast_1d(axes)[0].legend(fontsize=8, loc="best")
     return axes
 
 

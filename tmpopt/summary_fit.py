@@ -69,6 +69,26 @@ def _parameter_expressions(problem: Problem, effects, theta) -> dict:
     return values
 
 
+def _simulated_start(problem, effects, starts, bounds):
+    """A start the simulator can jump: the neutral parameters, or else the effects'
+    parameters moved a little into their range (a jumper that reaches full extension
+    without damping, as the linear jumper does from 0.110 m, jumps with a little)."""
+    messages = []
+    free = bounds[:, 0] < bounds[:, 1]
+    for fraction in (0.0, 1e-3, 1e-2, 1e-1):
+        trial = np.where(free[2:], starts[2:] + fraction * (bounds[2:, 1] - starts[2:]), starts[2:])
+        candidate = np.concatenate([starts[:2], trial])
+        simulated = simulate_model(
+            JumpModel.from_problem(changed_problem(problem, effects, candidate)), GUESS_SETTINGS
+        )
+        if simulated.success:
+            return candidate, simulated
+        messages.append(simulated.message)
+    raise SolveError(
+        f"{problem.name}: no start of the fit can be simulated (the declared jump: {messages[0]})"
+    )
+
+
 def _spread(frame, column: str, default: float) -> np.ndarray:
     if column not in frame:
         return np.full(len(frame), default)
@@ -207,13 +227,7 @@ def fit_summaries(problem: Problem, data: Measurements, effects=(), fit_rows=Non
     lbg = np.concatenate([lbg, np.zeros(n_apex)])
     ubg = np.concatenate([ubg, np.full(n_apex, np.inf)])
 
-    start_problem = changed_problem(problem, effects, np.array(starts))
-    simulated = simulate_model(JumpModel.from_problem(start_problem), GUESS_SETTINGS)
-    if not simulated.success:
-        raise SolveError(
-            f"{problem.name}: the declared jump cannot be simulated to start the fit: "
-            f"{simulated.message}"
-        )
+    starts, simulated = _simulated_start(problem, effects, np.array(starts), bounds)
     x0 = guess_from_simulation(nlp, simulated, N, design)
     solution = solver(
         x0=np.concatenate([x0, starts]),

@@ -274,7 +274,9 @@ class _ShootingNLP:
                     "tol": 1e-12,
                     "acceptable_tol": 1e-9,
                     "max_iter": 1000,
-                    "max_wall_time": 15.0,
+                    # A fit that has not converged in 8 s on this machine has not converged in
+                    # any case measured (fold limits from a far start); it is reported failed.
+                    "max_wall_time": 8.0,
                     # Near the bounce at full extension the dynamics are so sensitive that
                     # a full Newton step from a consistent start can put the nodes metres
                     # off; the default filter (10^4 x the start's infeasibility) accepts
