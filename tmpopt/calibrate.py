@@ -96,12 +96,9 @@ def fit_cycles(problem: Problem, data: Measurements, effects=(), fit_rows=None) 
     SolveError
         When IPOPT does not converge.
     """
-    if data.kind != "tester_cycles":
-        raise DataError(f"{data.path}: the baseline fit takes tester cycles, not {data.kind}")
-    effects = tuple(effects)
-    for effect in effects:
-        if data.kind not in effect.applies_to:
-            raise DataError(f"{effect.name} does not apply to {data.kind}")
+    from tmpopt.effects import check_applicable
+
+    effects = check_applicable(data, "tester_cycles", "a tester-cycle fit", effects)
     measured = data.frame.force_N.to_numpy()
     names, x, force, bounds, starts = _model(problem, data, effects)
     rows = np.ones(len(measured), bool) if fit_rows is None else np.asarray(fit_rows, bool)

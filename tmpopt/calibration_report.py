@@ -152,34 +152,14 @@ def models_frame(data: Measurements, selection: Selection) -> pd.DataFrame:
 
 
 def problem_updates(problem: Problem, fit: ModelFit) -> tuple[dict, list[str]]:
-    """Dotted updates that put a fit's parameters into a problem file, and what cannot go in.
+    """Dotted updates that put a fit's parameters into a problem file
+    (:func:`tmpopt.effects.problem_updates`), and the effects that cannot go in:
+    hysteresis and Coulomb friction have no term in the design model."""
+    from tmpopt.effects import problem_updates as updates_for
 
-    Crease scales multiply ``crease.kM_hat``/``kS_hat``; ``C`` adds to
-    ``jumper.damping_Ns_m``; ``mass_share`` sets ``jumper.sheet.mass_share``; the fold
-    limit and rest angle shifts move ``crease.fold_limits_deg``/``theta_M0_deg``.
-    Hysteresis and Coulomb friction have no term in the design model.
-    """
     values = dict(zip(fit.names, map(float, fit.values), strict=True))
-    crease, jumper = problem.crease, problem.jumper
-    model = problem.crease_model()
-    updates: dict = {}
     left_out = [e for e in fit.effects if e in NOT_IN_DESIGN_MODEL]
-    if "kM_scale" in values:
-        updates["crease.kM_hat"] = crease.kM_hat * values["kM_scale"]
-    if "kS_scale" in values:
-        updates["crease.kS_hat"] = crease.kS_hat * values["kS_scale"]
-    if "C" in values and "viscous_damping" in fit.effects:
-        updates["jumper.damping_Ns_m"] = jumper.damping_Ns_m + values["C"]
-    if "mass_share" in values:
-        updates["jumper.sheet.mass_share"] = values["mass_share"]
-    if "delta_theta_1" in values:
-        updates["crease.fold_limits_deg"] = [
-            math.degrees(model.theta_1 + values["delta_theta_1"]),
-            math.degrees(model.theta_2 + values["delta_theta_2"]),
-        ]
-    if "delta_theta_M0" in values:
-        updates["crease.theta_M0_deg"] = math.degrees(model.theta_M0 + values["delta_theta_M0"])
-    return updates, left_out
+    return updates_for(problem, fit.effects, values), left_out
 
 
 def write_problem(source: Path, problem: Problem, fit: ModelFit, target: Path, note: str) -> list:

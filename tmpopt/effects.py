@@ -120,3 +120,53 @@ LIBRARY = {
         ),
     )
 }
+
+
+def check_applicable(data, kind: str, what: str, effects) -> tuple:
+    """The effects as a tuple, once the data are of ``kind`` and every effect applies.
+
+    Raises
+    ------
+    DataError
+        Naming the file and what it holds, or the effect that does not apply.
+    """
+    from tmpopt.errors import DataError
+
+    if data.kind != kind:
+        raise DataError(f"{data.path}: {what} takes {kind.replace('_', ' ')}, not {data.kind}")
+    effects = tuple(effects)
+    for effect in effects:
+        if data.kind not in effect.applies_to:
+            raise DataError(f"{effect.name} does not apply to {data.kind}")
+    return effects
+
+
+def problem_updates(problem, effects, values: dict) -> dict:
+    """Dotted problem-file updates that put fitted values in (see ``--write-problem``).
+
+    ``values`` maps parameter names to values: ``kM_scale``/``kS_scale`` multiply the
+    declared kM_hat/kS_hat; ``C`` adds to ``jumper.damping_Ns_m``; ``mass_share`` sets
+    ``jumper.sheet.mass_share``; the angle shifts move ``crease.fold_limits_deg`` and
+    ``crease.theta_M0_deg``. Effects with no term in the design model add nothing.
+    """
+    import math
+
+    names = set(effects)
+    crease, model, jumper = problem.crease, problem.crease_model(), problem.jumper
+    updates: dict = {}
+    if "kM_scale" in values:
+        updates["crease.kM_hat"] = crease.kM_hat * values["kM_scale"]
+    if "kS_scale" in values:
+        updates["crease.kS_hat"] = crease.kS_hat * values["kS_scale"]
+    if "viscous_damping" in names:
+        updates["jumper.damping_Ns_m"] = jumper.damping_Ns_m + values["C"]
+    if "distributed_mass" in names:
+        updates["jumper.sheet.mass_share"] = values["mass_share"]
+    if "fold_limit" in names:
+        updates["crease.fold_limits_deg"] = [
+            math.degrees(model.theta_1 + values["delta_theta_1"]),
+            math.degrees(model.theta_2 + values["delta_theta_2"]),
+        ]
+    if "rest_angle" in names:
+        updates["crease.theta_M0_deg"] = math.degrees(model.theta_M0 + values["delta_theta_M0"])
+    return updates

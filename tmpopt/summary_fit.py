@@ -34,6 +34,7 @@ from tmpopt.design import (
     guess_from_simulation,
     nlp_parameters,
 )
+from tmpopt.effects import check_applicable, problem_updates
 from tmpopt.errors import DataError, SolveError
 from tmpopt.estimation import ModelFit, as_scipy_sparse, implicit_covariance, intervals
 from tmpopt.jump_nlp import LENGTHS, MM, problem_jump_nlp
@@ -97,31 +98,10 @@ def _spread(frame, column: str, default: float) -> np.ndarray:
 
 
 def changed_problem(problem: Problem, effects, values) -> Problem:
-    """The declared problem with fitted parameter values (for simulation and export)."""
-    import math as m
-
-    crease, jumper = problem.crease, problem.jumper
-    updates = {
-        "crease.kM_hat": crease.kM_hat * float(values[0]),
-        "crease.kS_hat": crease.kS_hat * float(values[1]),
-    }
-    offset = len(SCALES)
-    model = problem.crease_model()
-    for effect in effects:
-        v = [float(x) for x in values[offset : offset + len(effect.parameters)]]
-        offset += len(effect.parameters)
-        if effect.name == "viscous_damping":
-            updates["jumper.damping_Ns_m"] = jumper.damping_Ns_m + v[0]
-        elif effect.name == "distributed_mass":
-            updates["jumper.sheet.mass_share"] = v[0]
-        elif effect.name == "fold_limit":
-            updates["crease.fold_limits_deg"] = [
-                m.degrees(model.theta_1 + v[0]),
-                m.degrees(model.theta_2 + v[1]),
-            ]
-        elif effect.name == "rest_angle":
-            updates["crease.theta_M0_deg"] = m.degrees(model.theta_M0 + v[0])
-    return problem.with_updates(updates)
+    """The declared problem with fitted parameter values (scales first, then the effects')."""
+    names = list(SCALES) + [p.name for e in effects for p in e.parameters]
+    by_name = dict(zip(names, map(float, values), strict=True))
+    return problem.with_updates(problem_updates(problem, [e.name for e in effects], by_name))
 
 
 def fit_summaries(problem: Problem, data: Measurements, effects=(), fit_rows=None) -> ModelFit:
@@ -146,12 +126,7 @@ def fit_summaries(problem: Problem, data: Measurements, effects=(), fit_rows=Non
         ``residual``/``model``: air-time of every row [s], then clearance [m];
         ``rss`` is the chi-square (residuals in standard deviations).
     """
-    if data.kind != "jump_summaries":
-        raise DataError(f"{data.path}: a summary fit takes jump summaries, not {data.kind}")
-    effects = tuple(effects)
-    for effect in effects:
-        if data.kind not in effect.applies_to:
-            raise DataError(f"{effect.name} does not apply to {data.kind}")
+    effects = check_applicable(data, "jump_summaries", "a summary fit", effects)
     frame = data.frame
     n_rows = len(frame)
     rows = np.ones(n_rows, bool) if fit_rows is None else np.asarray(fit_rows, bool)

@@ -32,6 +32,7 @@ from scipy.signal import savgol_filter
 from tmpopt import geometry as geo
 from tmpopt import tmp
 from tmpopt.data import Measurements
+from tmpopt.effects import check_applicable
 from tmpopt.errors import DataError, SolveError
 from tmpopt.estimation import ModelFit, as_scipy_sparse, implicit_covariance, intervals
 from tmpopt.problem import Problem
@@ -383,12 +384,7 @@ def fit_trajectories(
     ------
     DataError, SolveError
     """
-    if data.kind != "jump_trajectories":
-        raise DataError(f"{data.path}: a trajectory fit takes jump trajectories, not {data.kind}")
-    effects = tuple(effects)
-    for effect in effects:
-        if data.kind not in effect.applies_to:
-            raise DataError(f"{effect.name} does not apply to {data.kind}")
+    effects = check_applicable(data, "jump_trajectories", "a trajectory fit", effects)
     frame = data.frame
     in_jump = landing_mask(data)
     rows = in_jump.copy() if fit_rows is None else (np.asarray(fit_rows, bool) & in_jump)
