@@ -173,14 +173,16 @@ def test_interrupted_sweep_keeps_finished_points_and_resumes_to_the_same_front(t
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     partial = out / "partial"
     deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and len(list(partial.glob("*.pkl"))) < 5:
-        time.sleep(0.05)  # the seeding, two screenings, then solves as they finish
+    # Interrupt after the seeding and the two screenings, with the solves still to come.
+    # (Waiting for five tasks let a loaded machine finish the whole run before the signal.)
+    while time.monotonic() < deadline and len(list(partial.glob("*.pkl"))) < 3:
+        time.sleep(0.05)
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr
     assert "interrupted" in stderr and "Traceback" not in stderr
     finished = len(list(partial.glob("*.pkl")))
-    assert finished >= 5
+    assert finished >= 3
     assert (out / "front.csv").read_text() == "previous complete results\n"
 
     resumed = subprocess.run([*args, "--resume"], capture_output=True, text=True, timeout=300)
