@@ -1,15 +1,17 @@
-"""Calibration against tester cycles: the baseline least-squares fit and its residuals.
+"""Closing the loop with measured data (Section 3.4): fit, residual, effect selection.
 
-The first part of closing the loop with measured data (Section 3.4): the declared
-force law of the problem, with scale factors on kM_hat and kS_hat free, is fitted
-to a compression tester's force-displacement log by least squares, as one CasADi
-NLP solved by IPOPT (the model is symbolic in the scales, so the fit is exact and
-its Jacobian gives the confidence intervals). The residual is then examined for
-what the model lacks: whiteness (Ljung-Box), correlation with the velocity and its
-sign, with the compression and with the cycle, loading against unloading, and the
-energy per cycle (the efficiency eta of Eq. 3.1).
-
-The library of candidate effects and their selection build on this.
+* :func:`fit_cycles` fits the declared force law (and candidate effects) to a
+  compression tester's log by least squares, one CasADi NLP solved by IPOPT; the
+  model is algebraic in the parameters, so its Jacobian gives the intervals.
+  :func:`fit_model` dispatches to it, to the trajectory fit
+  (:mod:`tmpopt.trajectory_fit`) or to the summary fit (:mod:`tmpopt.summary_fit`).
+* :func:`residual_report` examines a residual for what the model lacks: whiteness
+  (Ljung-Box), correlation with the velocity and its sign, with the compression or
+  height and with the cycle or trial, loading against unloading;
+  :func:`cycle_efficiency` gives the energy per cycle (eta, Eq. 3.1).
+* :func:`select_effects` tries the library's candidate effects
+  (:mod:`tmpopt.effects`) by forward selection, claiming one only on decisive,
+  unconfounded evidence and saying so when the residual is still not noise.
 """
 
 from __future__ import annotations
@@ -350,7 +352,7 @@ class Candidate:
     effect: str
     fit: ModelFit | None
     delta_aicc: float
-    cv_rmse_N: float
+    cv_rmse: float
     decisive: bool
     confounded_with: tuple[str, ...]
     message: str
@@ -361,10 +363,10 @@ class Selection:
     """The outcome of forward selection: the baseline, every candidate, the final model."""
 
     baseline: ModelFit
-    baseline_cv_rmse_N: float
+    baseline_cv_rmse: float
     candidates: tuple[Candidate, ...]
     final: ModelFit
-    final_cv_rmse_N: float
+    final_cv_rmse: float
     notes: tuple[str, ...]
     consistent_with_noise: bool = True
     whiteness_test: str = ""
@@ -372,28 +374,6 @@ class Selection:
     @property
     def selected(self) -> tuple[str, ...]:
         return self.final.effects
-
-    def candidates_frame(self) -> pd.DataFrame:
-        return pd.DataFrame(
-            [
-                {
-                    "round": c.round,
-                    "effect": c.effect,
-                    "delta_aicc": c.delta_aicc,
-                    "cv_rmse_N": c.cv_rmse_N,
-                    "decisive": c.decisive,
-                    "confounded_with": " ".join(c.confounded_with),
-                    "parameters": ""
-                    if c.fit is None
-                    else "; ".join(
-                        f"{n} = {v:.4g} +- {h:.2g}"
-                        for n, v, h in zip(c.fit.names, c.fit.values, c.fit.ci95, strict=True)
-                    ),
-                    "message": c.message,
-                }
-                for c in self.candidates
-            ]
-        )
 
 
 def residual_consistent_with_noise(data: Measurements, fit: ModelFit) -> tuple[bool, str]:
@@ -586,7 +566,7 @@ def select_effects(
         rival = close[0][0].effect if close else None
         previous = (current, current_cv)
         chosen.append(effect)
-        current, current_cv = best.fit, best.cv_rmse_N
+        current, current_cv = best.fit, best.cv_rmse
     else:
         if rival is not None:
             dropped = chosen.pop()

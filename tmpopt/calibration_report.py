@@ -66,7 +66,7 @@ def report(problem: Problem, data: Measurements, selection: Selection, extra=Non
             "rmse": error_of(data, baseline),
             "nrmse": residual_report(data, baseline.residual).get("nrmse", math.nan),
             "aicc": baseline.aicc,
-            "cv_rmse": selection.baseline_cv_rmse_N,
+            "cv_rmse": selection.baseline_cv_rmse,
             "residual": residual_report(data, baseline.residual),
         },
         "candidates": [
@@ -77,7 +77,7 @@ def report(problem: Problem, data: Measurements, selection: Selection, extra=Non
                 "rmse": math.nan if c.fit is None else error_of(data, c.fit),
                 "aicc": math.nan if c.fit is None else c.fit.aicc,
                 "delta_aicc": c.delta_aicc,
-                "cv_rmse": c.cv_rmse_N,
+                "cv_rmse": c.cv_rmse,
                 "decisive": c.decisive,
                 "confounded_with": list(c.confounded_with),
                 "message": c.message,
@@ -93,8 +93,8 @@ def report(problem: Problem, data: Measurements, selection: Selection, extra=Non
         },
         "error_before": error_of(data, baseline),
         "error_after": error_of(data, final),
-        "cv_error_before": selection.baseline_cv_rmse_N,
-        "cv_error_after": selection.final_cv_rmse_N,
+        "cv_error_before": selection.baseline_cv_rmse,
+        "cv_error_after": selection.final_cv_rmse,
         "residual_after": residual_report(data, final.residual),
         "residual_consistent_with_noise": bool(selection.consistent_with_noise),
         "whiteness_test": selection.whiteness_test,
@@ -133,7 +133,7 @@ def models_frame(data: Measurements, selection: Selection) -> pd.DataFrame:
         return entry
 
     base = selection.baseline
-    rows = [row(0, (), base, 0.0, selection.baseline_cv_rmse_N, False, (), "declared model")]
+    rows = [row(0, (), base, 0.0, selection.baseline_cv_rmse, False, (), "declared model")]
     for c in selection.candidates:
         effects = c.fit.effects if c.fit is not None else (c.effect,)
         rows.append(
@@ -142,7 +142,7 @@ def models_frame(data: Measurements, selection: Selection) -> pd.DataFrame:
                 effects,
                 c.fit,
                 c.delta_aicc,
-                c.cv_rmse_N,
+                c.cv_rmse,
                 c.decisive,
                 c.confounded_with,
                 c.message,

@@ -704,7 +704,7 @@ def cmd_calibrate(args) -> int:
             "-",
             error_text(error_of(data, baseline)),
             f"{baseline.aicc:.1f}",
-            f"{selection.baseline_cv_rmse_N:.4g}",
+            f"{selection.baseline_cv_rmse:.4g}",
             "declared model",
         )
     )
@@ -715,7 +715,7 @@ def cmd_calibrate(args) -> int:
                 c.effect,
                 "-" if c.fit is None else error_text(error_of(data, c.fit)),
                 "-" if c.fit is None else f"{c.fit.aicc:.1f}",
-                f"{c.cv_rmse_N:.4g}",
+                f"{c.cv_rmse:.4g}",
                 c.message,
             )
         )
