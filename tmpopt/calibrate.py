@@ -26,22 +26,19 @@ from scipy import stats
 
 from tmpopt import tmp
 from tmpopt.data import Measurements
+from tmpopt.effects import SCALES, parameter_layout
 from tmpopt.errors import DataError, SolveError
 from tmpopt.estimation import ModelFit, implicit_covariance, intervals
 from tmpopt.parallel import run_tasks
 from tmpopt.problem import Problem
-
-#: Free parameters of the baseline fit: multipliers of the declared crease stiffness.
-SCALES = ("kM_scale", "kS_scale")
-SCALE_BOUNDS = (0.01, 100.0)
 
 
 def _model(problem: Problem, data: Measurements, effects):
     """The tester force at every sample as a CasADi function of the free parameters."""
     geometry, crease = problem.geometry(), problem.crease_model()
     u = data.frame.displacement_m.to_numpy()
-    names = list(SCALES) + [p.name for e in effects for p in e.parameters]
-    x = ca.SX.sym("x", len(names))
+    layout = parameter_layout(problem, effects)
+    x = ca.SX.sym("x", len(layout.names))
     theta_M0, theta_1, theta_2 = crease.theta_M0, crease.theta_1, crease.theta_2
     offset = len(SCALES)
     slices = []
@@ -71,12 +68,7 @@ def _model(problem: Problem, data: Measurements, effects):
     force = elastic
     for effect, values in zip(effects, slices, strict=True):
         force = force + effect.force_term(values, elastic, ca.DM(-rate), ca.DM(-np.sign(rate)))
-    free = set(problem.calibrate.free)
-    bounds = [SCALE_BOUNDS if name in free else (1.0, 1.0) for name in SCALES] + [
-        (p.lower, p.upper) for e in effects for p in e.parameters
-    ]
-    starts = [1.0] * len(SCALES) + [p.start for e in effects for p in e.parameters]
-    return tuple(names), x, force, np.array(bounds), np.array(starts)
+    return layout, x, force
 
 
 def fit_cycles(problem: Problem, data: Measurements, effects=(), fit_rows=None) -> ModelFit:
@@ -102,7 +94,8 @@ def fit_cycles(problem: Problem, data: Measurements, effects=(), fit_rows=None) 
 
     effects = check_applicable(data, "tester_cycles", "a tester-cycle fit", effects)
     measured = data.frame.force_N.to_numpy()
-    names, x, force, bounds, starts = _model(problem, data, effects)
+    layout, x, force = _model(problem, data, effects)
+    bounds, starts = layout.bounds, layout.neutral
     rows = np.ones(len(measured), bool) if fit_rows is None else np.asarray(fit_rows, bool)
     if not (bounds[:, 0] < bounds[:, 1]).any():
         # Nothing to fit (calibrate.free is empty and no effect): the declared model as is.
@@ -134,25 +127,23 @@ def fit_cycles(problem: Problem, data: Measurements, effects=(), fit_rows=None) 
     solution = solver(x0=starts, lbx=bounds[:, 0], ubx=bounds[:, 1])
     status = solver.stats()["return_status"]
     if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
-        raise SolveError(f"the calibration fit ({', '.join(names)}) did not converge: {status}")
+        label = ", ".join(layout.names)
+        raise SolveError(f"the calibration fit ({label}) did not converge: {status}")
     # Report only what was fitted: a scale fixed by calibrate.free is not a parameter.
     keep = np.flatnonzero(bounds[:, 0] < bounds[:, 1])
     values = np.asarray(solution["x"]).ravel()
     model_fn = ca.Function("model", [x], [force, ca.jacobian(force, x)])
     model, jacobian = (np.asarray(v) for v in model_fn(values))
-    jacobian, values, names = jacobian[:, keep], values[keep], tuple(names[i] for i in keep)
+    jacobian, values = jacobian[:, keep], values[keep]
     model = model.ravel()
     r = measured - model
     rss = float(r[rows] @ r[rows])
     n = int(rows.sum())
     covariance = implicit_covariance(jacobian[rows], None, range(len(values)), (), rss, n)
     ci95, correlation = intervals(covariance, n - len(values))
-    units = dict(zip(SCALES, ("-", "-"), strict=True)) | {
-        p.name: p.unit for e in effects for p in e.parameters
-    }
     return ModelFit(
         effects=tuple(e.name for e in effects),
-        names=names,
+        names=tuple(layout.names[i] for i in keep),
         values=values,
         ci95=ci95,
         correlation=correlation,
@@ -162,7 +153,7 @@ def fit_cycles(problem: Problem, data: Measurements, effects=(), fit_rows=None) 
         n=n,
         status=status,
         unit="N",
-        units=tuple(units[name] for name in names),
+        units=tuple(layout.units[i] for i in keep),
     )
 
 
@@ -542,16 +533,6 @@ def select_effects(
         if not decisive:
             if round_ == 1:
                 notes.append("no candidate effect is supported decisively: none selected")
-            if rival is not None:
-                # The last effect chosen had a rival nearly as good, and adding the rival
-                # too is not decisive: the data cannot say which of the two it is.
-                dropped = chosen.pop()
-                notes.append(
-                    f"{dropped.name} and {rival} explain the data about equally well (AICc "
-                    f"within {AICC_MARGIN:g} of each other) and together no better: these "
-                    "data cannot tell them apart, so neither is claimed"
-                )
-                current, current_cv = previous
             break
         decisive.sort(key=lambda r: r[0].delta_aicc)
         best, effect = decisive[0]
@@ -567,15 +548,17 @@ def select_effects(
         previous = (current, current_cv)
         chosen.append(effect)
         current, current_cv = best.fit, best.cv_rmse
-    else:
-        if rival is not None:
-            dropped = chosen.pop()
-            notes.append(
-                f"{dropped.name} and {rival} explain the data about equally well (AICc within "
-                f"{AICC_MARGIN:g} of each other): these data cannot tell them apart, so neither "
-                "is claimed"
-            )
-            current, current_cv = previous
+    if rival is not None:
+        # The last effect chosen had a rival nearly as good, and no later round found a
+        # decisive addition to it (or had no round left to try): the data cannot say
+        # which of the two it is. One place for every way the loop ends.
+        dropped = chosen.pop()
+        notes.append(
+            f"{dropped.name} and {rival} explain the data about equally well (AICc within "
+            f"{AICC_MARGIN:g} of each other) and neither was decisively improved on: these "
+            "data cannot tell them apart, so neither is claimed"
+        )
+        current, current_cv = previous
     for c in tried:
         declared = [n for n in c.confounded_with if n in SCALES]
         if c.round == 1 and not c.decisive and declared and c.effect not in current.effects:

@@ -55,6 +55,7 @@ def report(problem: Problem, data: Measurements, selection: Selection, extra=Non
     """The contents of calibration.json."""
     baseline, final = selection.baseline, selection.final
     unit = {"tester_cycles": "N", "jump_trajectories": "m", "jump_summaries": "s, m"}[data.kind]
+    before = residual_report(data, baseline.residual)
     out = {
         "problem": problem.name,
         "data": str(data.path),
@@ -64,10 +65,10 @@ def report(problem: Problem, data: Measurements, selection: Selection, extra=Non
         "baseline": {
             "parameters": _parameters(baseline),
             "rmse": error_of(data, baseline),
-            "nrmse": residual_report(data, baseline.residual).get("nrmse", math.nan),
+            "nrmse": before.get("nrmse", math.nan),
             "aicc": baseline.aicc,
             "cv_rmse": selection.baseline_cv_rmse,
-            "residual": residual_report(data, baseline.residual),
+            "residual": before,
         },
         "candidates": [
             {

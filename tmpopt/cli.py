@@ -793,7 +793,7 @@ def cmd_calibrate(args) -> int:
         residuals = pd.concat(parts, ignore_index=True)
     io.write_csv(out / "residuals.csv", residuals)
     if data.kind == "tester_cycles":
-        io.write_csv(out / "efficiency.csv", cycle_efficiency(data))
+        io.write_csv(out / "efficiency.csv", efficiency)
         written.append("efficiency.csv")
     ncols = 2 if data.kind == "jump_summaries" else 1
     fig, axes = plot.new_figure(ncols=ncols)

@@ -14,6 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+#: Declared parameters a calibration may free (``calibrate: free:``): multipliers of the
+#: crease stiffness kM_hat and kS_hat, and their bounds when free.
+SCALES = ("kM_scale", "kS_scale")
+SCALE_BOUNDS = (0.01, 100.0)
+
 
 @dataclass(frozen=True)
 class Parameter:
@@ -170,3 +175,42 @@ def problem_updates(problem, effects, values: dict) -> dict:
     if "rest_angle" in names:
         updates["crease.theta_M0_deg"] = math.degrees(model.theta_M0 + values["delta_theta_M0"])
     return updates
+
+
+@dataclass(frozen=True)
+class ParameterLayout:
+    """The parameter vector of a fit: the crease scales, then each effect's parameters.
+
+    Attributes
+    ----------
+    names, units : tuple of str
+    bounds : (k, 2) array
+        A scale is held at 1 unless ``calibrate: free:`` lists it.
+    neutral : (k,) array
+        The declared model exactly: scales 1, the declared sheet-mass share, every other
+        effect at its start (no effect). A fit starts here.
+    """
+
+    names: tuple[str, ...]
+    units: tuple[str, ...]
+    bounds: np.ndarray
+    neutral: np.ndarray
+
+
+def parameter_layout(problem, effects) -> ParameterLayout:
+    """The :class:`ParameterLayout` of a problem with ``effects`` added."""
+    free = set(problem.calibrate.free)
+    parameters = [(e, p) for e in effects for p in e.parameters]
+    declared_share = problem.jumper.sheet.mass_share
+    return ParameterLayout(
+        names=(*SCALES, *(p.name for _, p in parameters)),
+        units=("-", "-", *(p.unit for _, p in parameters)),
+        bounds=np.array(
+            [SCALE_BOUNDS if n in free else (1.0, 1.0) for n in SCALES]
+            + [(p.lower, p.upper) for _, p in parameters]
+        ),
+        neutral=np.array(
+            [1.0, 1.0]
+            + [declared_share if e.name == "distributed_mass" else p.start for e, p in parameters]
+        ),
+    )

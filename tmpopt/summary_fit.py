@@ -34,15 +34,13 @@ from tmpopt.design import (
     guess_from_simulation,
     nlp_parameters,
 )
-from tmpopt.effects import check_applicable, problem_updates
+from tmpopt.effects import SCALES, check_applicable, parameter_layout, problem_updates
 from tmpopt.errors import DataError, SolveError
 from tmpopt.estimation import ModelFit, as_scipy_sparse, implicit_covariance, intervals
 from tmpopt.jump_nlp import LENGTHS, MM, problem_jump_nlp
 from tmpopt.problem import Problem
 from tmpopt.simulate import JumpModel, simulate_model
 
-SCALES = ("kM_scale", "kS_scale")
-SCALE_BOUNDS = (0.01, 100.0)
 #: Uncertainty of a summary without a standard deviation: one video frame at 240 frames/s
 #: for the air-time, 5 mm (a fifth of the 1-inch grid of Section 3.3) for the clearance.
 DEFAULT_AIRTIME_STD_S = 1 / 240
@@ -144,18 +142,8 @@ def fit_summaries(problem: Problem, data: Measurements, effects=(), fit_rows=Non
     design = Design(c=spec.c, d=spec.d, l=spec.l, m=spec.m, alpha_deg=spec.alpha_deg)
     p0 = nlp_parameters(nlp, problem, N, "airtime", NO_EPSILON, ground_margin_m=0.0)
 
-    names = list(SCALES) + [p.name for e in effects for p in e.parameters]
-    units = ["-", "-"] + [p.unit for e in effects for p in e.parameters]
-    free = set(problem.calibrate.free)
-    bounds = np.array(
-        [SCALE_BOUNDS if n in free else (1.0, 1.0) for n in SCALES]
-        + [(p.lower, p.upper) for e in effects for p in e.parameters]
-    )
-    starts = [1.0, 1.0] + [
-        problem.jumper.sheet.mass_share if e.name == "distributed_mass" else p.start
-        for e in effects
-        for p in e.parameters
-    ]
+    layout = parameter_layout(problem, effects)
+    names, units, bounds, starts = layout.names, layout.units, layout.bounds, layout.neutral
     theta = ca.MX.sym("theta", len(names))
     x = ca.MX.sym("x", nlp.variables.size)
     p_expr = ca.MX(ca.DM(p0))

@@ -32,7 +32,7 @@ from scipy.signal import savgol_filter
 from tmpopt import geometry as geo
 from tmpopt import tmp
 from tmpopt.data import Measurements
-from tmpopt.effects import check_applicable
+from tmpopt.effects import SCALES, check_applicable, parameter_layout
 from tmpopt.errors import DataError, SolveError
 from tmpopt.estimation import ModelFit, as_scipy_sparse, implicit_covariance, intervals
 from tmpopt.problem import Problem
@@ -44,9 +44,6 @@ SUBSTEPS = 4
 #: Speed [m/s] over which the sign of the extension rate is smoothed (tanh) for the
 #: direction-dependent effects, so that the dynamics stay differentiable.
 SIGN_SMOOTHING_M_S = 0.05
-#: Bounds of the crease-stiffness scales (as for tester cycles).
-SCALE_BOUNDS = (0.01, 100.0)
-SCALES = ("kM_scale", "kS_scale")
 #: How often the lift-off frame may be moved before the fit gives up.
 MAX_LIFTOFF_MOVES = 12
 
@@ -74,15 +71,13 @@ class _JumpModel:
         geometry, crease = problem.geometry(), problem.crease_model()
         jumper = problem.jumper
         self.effects = tuple(effects)
-        self.names = list(SCALES) + [p.name for e in self.effects for p in e.parameters]
-        self.units = ["-", "-"] + [p.unit for e in self.effects for p in e.parameters]
-        self.free_scales = set(problem.calibrate.free)
+        layout = parameter_layout(problem, self.effects)
+        self.names, self.units, self.neutral = layout.names, layout.units, layout.neutral
+        self._bounds = layout.bounds
         q = ca.SX.sym("q", len(self.names))
         theta_M0, theta_1, theta_2 = crease.theta_M0, crease.theta_1, crease.theta_2
         share = jumper.sheet.mass_share
         offset, slices = len(SCALES), []
-        # The neutral value of each parameter: the declared model exactly.
-        neutral = [1.0, 1.0]
         for effect in self.effects:
             values = q[offset : offset + len(effect.parameters)]
             slices.append(values)
@@ -90,11 +85,6 @@ class _JumpModel:
             angles = effect.crease_parameters(values, theta_M0, theta_1, theta_2)
             theta_M0, theta_1, theta_2 = angles
             share = effect.mass_share(values, share)
-            neutral += [
-                jumper.sheet.mass_share if effect.name == "distributed_mass" else p.start
-                for p in effect.parameters
-            ]
-        self.neutral = np.array(neutral)
         scaled = tmp.Crease(
             kM_hat=crease.kM_hat * q[0],
             kS_hat=crease.kS_hat * q[1],
@@ -136,10 +126,7 @@ class _JumpModel:
 
     def bounds(self) -> np.ndarray:
         """Bounds of q: a scale is held at 1 unless ``calibrate: free:`` lists it."""
-        return np.array(
-            [SCALE_BOUNDS if n in self.free_scales else (1.0, 1.0) for n in SCALES]
-            + [(p.lower, p.upper) for e in self.effects for p in e.parameters]
-        )
+        return self._bounds
 
     def simulate(self, times: np.ndarray, h0: float, q: np.ndarray):
         """The model's own jump on the frames, from rest at bellow height ``h0``.
