@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -116,16 +117,21 @@ def test_verbose_shows_the_traceback_and_the_entry_point_runs():
 
 
 def test_a_closed_output_pipe_still_writes_every_result(tmp_path):
-    # ``tmpopt simulate ... | head -1``: the reader leaves after one line.
+    # ``tmpopt simulate ... | head -0``: the reader is gone before the first line is
+    # printed, so every print meets a closed pipe, however fast the machine is.
     out = tmp_path / "out"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "tmpopt.cli", "simulate", NONLINEAR, "--out", str(out)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-    )
-    proc.stdout.readline()
-    proc.stdout.close()  # the pipe is gone before the summary is printed
-    _, stderr = proc.communicate()
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        proc = subprocess.run(
+            [sys.executable, "-m", "tmpopt.cli", "simulate", NONLINEAR, "--out", str(out)],
+            stdout=write_end,
+            stderr=subprocess.PIPE,
+            timeout=600,
+        )
+    finally:
+        os.close(write_end)
+    stderr = proc.stderr
     assert proc.returncode == 0, stderr.decode()
     assert b"Error" not in stderr
     assert {p.name for p in out.iterdir()} == {

@@ -141,10 +141,11 @@ def test_linear_reference_beside_the_knee(tmp_path):
 
 @pytest.mark.slow
 def test_interrupted_sweep_keeps_finished_points_and_resumes_to_the_same_front(tmp_path):
-    import signal
+    import os
     import subprocess
     import sys
-    import time
+
+    from tmpopt.journal import INTERRUPT_AFTER_ENV
 
     out = tmp_path / "run"
     out.mkdir()
@@ -168,26 +169,27 @@ def test_interrupted_sweep_keeps_finished_points_and_resumes_to_the_same_front(t
         "--screen",
         "300",
         "--workers",
-        "1",
+        "2",
     ]
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # The run sends itself a real SIGINT right after its fifth stored task (the seeding,
+    # the two screenings, two of the air-time solves), whatever the machine's speed; the
+    # other worker's solve is then under way and is lost.
+    interrupted = subprocess.run(
+        args,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env={**os.environ, INTERRUPT_AFTER_ENV: "5"},
+    )
+    assert interrupted.returncode == 130, interrupted.stderr
+    assert "interrupted" in interrupted.stderr and "Traceback" not in interrupted.stderr
     partial = out / "partial"
-    deadline = time.monotonic() + 120
-    # Interrupt after the seeding and the two screenings, with the solves still to come.
-    # (Waiting for five tasks let a loaded machine finish the whole run before the signal.)
-    while time.monotonic() < deadline and len(list(partial.glob("*.pkl"))) < 3:
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGINT)
-    _, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 130, stderr
-    assert "interrupted" in stderr and "Traceback" not in stderr
-    finished = len(list(partial.glob("*.pkl")))
-    assert finished >= 3
+    assert len(list(partial.glob("*.pkl"))) == 5
     assert (out / "front.csv").read_text() == "previous complete results\n"
 
-    resumed = subprocess.run([*args, "--resume"], capture_output=True, text=True, timeout=300)
+    resumed = subprocess.run([*args, "--resume"], capture_output=True, text=True, timeout=600)
     assert resumed.returncode == 0, resumed.stderr
-    assert f"resuming: {finished} finished tasks" in resumed.stdout
+    assert "resuming: 5 finished tasks" in resumed.stdout
     assert not partial.exists()  # removed once the results are written
     uninterrupted = _run_cli(tmp_path / "clean", "--workers", "1")
     assert (out / "front.csv").read_bytes() == uninterrupted

@@ -49,7 +49,7 @@ def _resolve_with_bounds(problem, point, change):
     lbx, ubx = _design_bounds(problem, nlp)
     lbg, ubg = nlp.constraints.bounds()
     change(nlp, lbx, ubx, lbg)
-    moved = nlp.solver(
+    moved = nlp.warm_solver(
         x0=point.warm.x,
         lam_x0=point.warm.lam_x,
         lam_g0=point.warm.lam_g,

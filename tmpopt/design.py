@@ -21,6 +21,7 @@ import numpy as np
 import pandas as pd
 
 from tmpopt import geometry as geo
+from tmpopt import ipopt
 from tmpopt.errors import ProblemError
 from tmpopt.jump_nlp import (
     LENGTHS,
@@ -44,9 +45,11 @@ from tmpopt.simulate import (
 from tmpopt.tmp import Geometry
 
 #: IPOPT statuses whose point is a (local) optimum.
-CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+CONVERGED = ipopt.CONVERGED
 #: Epsilon value that switches the epsilon constraint off.
 NO_EPSILON = -1e3
+#: A design meets its epsilon bound when it falls short by less than this [m or s].
+EPSILON_REACHED_TOL = 1e-7
 #: Integration of a start design's jump, which only shapes IPOPT's initial guess: looser
 #: than the reference and without the kink restarts (about 3x faster).
 GUESS_SETTINGS = SimulationSettings(rtol=1e-9, atol=1e-11, sample_dt_s=0.01, restart_at_kinks=False)
@@ -108,6 +111,8 @@ class DesignPoint:
     max_defect: float
     grazing_margin_m: float
     message: str
+    #: How far the design falls short of the epsilon bound (elastic bound's slack) [m or s].
+    epsilon_shortfall: float = 0.0
     warm: WarmStart | None = field(default=None, repr=False, compare=False)
     simulation: JumpResult | None = field(default=None, repr=False, compare=False)
 
@@ -119,6 +124,11 @@ class DesignPoint:
     def success(self) -> bool:
         """Converged and verified."""
         return self.converged and self.verified
+
+    @property
+    def reaches_epsilon(self) -> bool:
+        """Whether the design meets its epsilon bound (always, without one)."""
+        return self.epsilon_shortfall <= EPSILON_REACHED_TOL
 
     def value(self, objective: str | None = None) -> float:
         """The verified objective value (air-time [s] or clearance [m])."""
@@ -281,13 +291,20 @@ def guess_from_simulation(nlp: JumpNLP, result: JumpResult, N: int, design: Desi
 # --- solving --------------------------------------------------------------------------------
 
 
-def _design_bounds(problem: Problem, nlp: JumpNLP) -> tuple[np.ndarray, np.ndarray]:
-    """The NLP's variable bounds with the problem's design bounds (mm and radians) filled in."""
+def _design_bounds(
+    problem: Problem, nlp: JumpNLP, epsilon: float = NO_EPSILON
+) -> tuple[np.ndarray, np.ndarray]:
+    """The NLP's variable bounds with the problem's design bounds (mm and radians) filled in.
+
+    Without an epsilon bound its elastic slack is held at zero, so that it takes no part.
+    """
     lbx, ubx = nlp.variables.bounds()
     lower, upper = _bounds_array(problem)  # c, d, l, m [m], alpha [deg]
     for target, source in ((lbx, lower), (ubx, upper)):
         target[nlp.variables.index("lengths_mm")] = source[:4] * MM
         target[nlp.variables.index("alpha")] = math.radians(source[4])
+    if epsilon <= NO_EPSILON:
+        ubx[nlp.variables.index("epsilon_slack_milli")] = 0.0
     return lbx, ubx
 
 
@@ -373,15 +390,16 @@ def solve_point(
 
 
 def _solve(nlp: JumpNLP, problem, N, objective, epsilon, x0, warm: WarmStart | None):
-    lbx, ubx = _design_bounds(problem, nlp)
+    lbx, ubx = _design_bounds(problem, nlp, epsilon)
     lbg, ubg = nlp.constraints.bounds()
     p = nlp_parameters(nlp, problem, N, objective, epsilon)
     args = {"x0": x0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
     if warm is not None:
         args.update(lam_x0=warm.lam_x, lam_g0=warm.lam_g)
+    solver = nlp.solver if warm is None else nlp.warm_solver
     t0 = time.perf_counter()
-    solution = nlp.solver(**args)
-    return solution, nlp.solver.stats(), time.perf_counter() - t0
+    solution = solver(**args)
+    return solution, solver.stats(), time.perf_counter() - t0
 
 
 def _failed_point(N, objective, start_index, epsilon, grid, design, message) -> DesignPoint:
@@ -415,7 +433,7 @@ def _evaluate(
     # IPOPT relaxes bounds by 1e-8 relative while it iterates; project the answer back so a
     # reported design never sits outside its bounds (the shift is below a nanometre, and the
     # simulator verifies the projected design).
-    lbx, ubx = _design_bounds(problem, nlp)
+    lbx, ubx = _design_bounds(problem, nlp, epsilon)
     x = np.clip(np.asarray(solution["x"]).ravel(), lbx, ubx)
     p = nlp_parameters(nlp, problem, N, objective, epsilon)
     blocks = nlp.variables.unpack(x)
@@ -430,6 +448,8 @@ def _evaluate(
     out = nlp.outputs(x, p)
     nlp_airtime, nlp_clearance = float(out[0]), float(out[1])
     max_defect = float(out[3])
+    # The elastic epsilon bound's slack: how far the design falls short of epsilon.
+    shortfall = float(out[4]) if epsilon > NO_EPSILON else 0.0
     status = stats["return_status"]
     simulation = simulate_design(problem, N, design)
     tol = problem.solver
@@ -447,7 +467,8 @@ def _evaluate(
         if objective == "clearance":
             clearance_gap = abs(sim_clearance - nlp_clearance)
         else:
-            clearance_gap = max(epsilon - sim_clearance, 0.0) if epsilon > NO_EPSILON else 0.0
+            reached = epsilon - shortfall  # the bound the NLP's design meets
+            clearance_gap = max(reached - sim_clearance, 0.0) if epsilon > NO_EPSILON else 0.0
             if epsilon <= NO_EPSILON:
                 nlp_clearance = math.nan  # not a clearance the NLP computed: no error to report
         verified = airtime_gap <= tol.verify_airtime_s and clearance_gap <= tol.verify_clearance_m
@@ -457,8 +478,14 @@ def _evaluate(
             else f"not verified: air-time differs by {airtime_gap:.2e} s, clearance by "
             f"{clearance_gap * 1e3:.3f} mm"
         )
-    if status not in CONVERGED:
-        message = f"IPOPT: {status}"
+    if verified and shortfall > EPSILON_REACHED_TOL:
+        unit, scale = ("mm", 1e3) if objective == "airtime" else ("ms", 1e3)
+        message = (
+            f"verified, but epsilon is out of reach from this start: the design falls short "
+            f"of it by {shortfall * scale:.4f} {unit}"
+        )
+    if not ipopt.converged(status):
+        message = ipopt.status_message(status, problem.solver.max_wall_time_s)
     return DesignPoint(
         N=N,
         design=design,
@@ -479,6 +506,7 @@ def _evaluate(
         max_defect=max_defect,
         grazing_margin_m=grazing,
         message=message,
+        epsilon_shortfall=shortfall,
         warm=WarmStart(
             nlp.grid,
             x,

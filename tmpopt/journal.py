@@ -9,6 +9,10 @@ back and runs only what is missing. A task's key is a hash of its pickled argume
 
 The journal lives in ``<output folder>/partial/`` and is removed once the run has
 written its results.
+
+For tests, the environment variable :data:`INTERRUPT_AFTER_ENV` makes the process send
+itself SIGINT right after it has stored that many results: a real Ctrl-C through the
+same code path, at a point in the run that does not depend on the machine's speed.
 """
 
 from __future__ import annotations
@@ -17,9 +21,14 @@ import hashlib
 import os
 import pickle
 import shutil
+import signal
 import tempfile
 from pathlib import Path
 from typing import Any
+
+#: Test hook: a whole number K in this variable interrupts the process (SIGINT to itself)
+#: right after its K-th stored result.
+INTERRUPT_AFTER_ENV = "TMPOPT_INTERRUPT_AFTER_TASKS"
 
 
 class Journal:
@@ -33,6 +42,9 @@ class Journal:
 
     def __init__(self, folder: str | Path):
         self.folder = Path(folder)
+        self._stored = 0
+        hook = os.environ.get(INTERRUPT_AFTER_ENV, "").strip()
+        self._interrupt_after = int(hook) if hook else None
 
     @staticmethod
     def key(stage: str, task: Any) -> str:
@@ -62,6 +74,9 @@ class Journal:
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise
+        self._stored += 1
+        if self._stored == self._interrupt_after:
+            os.kill(os.getpid(), signal.SIGINT)
 
     def __len__(self) -> int:
         return len(list(self.folder.glob("*.pkl"))) if self.folder.exists() else 0

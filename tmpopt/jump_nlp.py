@@ -33,19 +33,28 @@ Segments
   exact objective or epsilon bound (maximising ``y1`` at a free time maximises
   its maximum). Landing is ``y1 = 0`` at the end; ``y1 >= 0`` on the rise and
   ``y1 >= margin * min(1, (t_land - t) / ramp)`` on the descent.
+
+The epsilon bound is elastic: ``other objective + slack >= epsilon`` with ``slack >= 0``
+and ``EPSILON_PENALTY * slack`` in the objective. The penalty is exact (the slack is
+zero at the optimum) wherever the bound can be met, since it exceeds the bound's price
+(about 6.5 s of air-time per metre of clearance on the thesis's front). Where the
+branch of the start cannot reach epsilon, the solve still converges, to the branch's
+nearest point, with the slack saying by how much it falls short; a hard bound would
+instead leave IPOPT's multipliers diverging, with seconds of MUMPS refactorisation an
+iteration (measured on a sweep that had reached the end of a branch).
 """
 
 from __future__ import annotations
 
 import functools
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
 
 from tmpopt import geometry as geo
-from tmpopt import tmp
+from tmpopt import ipopt, tmp
 from tmpopt.collocation import Blocks, RadauScheme, collocate
 
 #: Decision lengths are in millimetres so that all variables are of order 1-100.
@@ -60,6 +69,9 @@ MAX_SPEED = 50.0
 GEOMETRY_SLACK_MM = 1e-6
 #: Upper bound of every time and time scale [s].
 MAX_TIME = 5.0
+#: Price of the elastic epsilon bound's slack, in objective units per unit of the other
+#: objective (s/m when air-time is maximised, m/s for clearance).
+EPSILON_PENALTY = 1000.0
 
 
 @dataclass(frozen=True)
@@ -121,11 +133,13 @@ class JumpNLP:
     grid : Grid
     scheme : RadauScheme
     solver : casadi.Function
-        ``nlpsol`` with inputs x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0.
+        ``nlpsol`` with inputs x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0, for a start
+        from a simulated trajectory (a cold start).
     variables, parameters, constraints : Blocks
         Named layouts of the decision, parameter and constraint vectors.
     outputs : casadi.Function
-        ``(x, p) -> (airtime, clearance, y1 at every flight point, max defect)``.
+        ``(x, p) -> (airtime, clearance, y1 at every flight point, max defect,
+        epsilon slack)``.
     constraint_values : casadi.Function
         ``(x, p) -> g``, to say which named constraint a point violates.
     build_time_s : float
@@ -140,6 +154,19 @@ class JumpNLP:
     outputs: ca.Function
     constraint_values: ca.Function
     build_time_s: float
+    problem: dict = field(repr=False, compare=False, default_factory=dict)
+    solver_options: dict = field(repr=False, compare=False, default_factory=dict)
+    _warm: dict = field(repr=False, compare=False, default_factory=dict)
+
+    @property
+    def warm_solver(self) -> ca.Function:
+        """The same NLP with IPOPT's warm start (:data:`tmpopt.ipopt.WARM_START`), for a
+        start from a neighbouring solution and its multipliers; built on first use."""
+        if "solver" not in self._warm:
+            options = dict(self.solver_options)
+            options["ipopt"] = {**options["ipopt"], **ipopt.WARM_START}
+            self._warm["solver"] = ca.nlpsol("tmp_jump_design_warm", "ipopt", self.problem, options)
+        return self._warm["solver"]
 
 
 def _model(P: Blocks, V: Blocks, stiffening: bool):
@@ -192,9 +219,9 @@ def build_jump_nlp(
     max_iter : int
         IPOPT's iteration limit.
     max_wall_time_s : float
-        IPOPT's wall-time limit per solve [s]. A converging solve takes well under
-        a second; a locally infeasible one (an epsilon beyond reach) can spend
-        minutes in IPOPT's restoration phase, and this bounds it.
+        IPOPT's wall-time limit per solve [s]: a guard against a hang, far above any
+        solve (they take well under a second). ``max_iter`` decides when a solve has
+        failed, so that results do not depend on the machine's speed.
     force_law : callable, optional
         ``force_law(geometry, crease)`` returning an object with
         ``force_times_cos_at(theta_M)``; the TMP law of :class:`tmpopt.tmp.ForceLaw`
@@ -308,9 +335,14 @@ def build_jump_nlp(
         np.inf,
     )
     G.expression("landing", y1_descent[:, -1])
+    # The slack is a variable in milli-units (mm or ms), so that its price and its bound's
+    # multiplier are of order 1 like the rest of the NLP.
+    slack = V.symbol("epsilon_slack_milli", lb=0.0, ub=np.inf, init=0.0) / MM
     G.expression(
         "epsilon",
-        maximize_airtime * (clearance - epsilon) + (1 - maximize_airtime) * (airtime - epsilon),
+        maximize_airtime * (clearance - epsilon)
+        + (1 - maximize_airtime) * (airtime - epsilon)
+        + slack,
         0,
         np.inf,
     )
@@ -326,33 +358,22 @@ def build_jump_nlp(
     com_flight_time = (v_com0 + ca.sqrt(v_com0**2 + 2 * g * ca.fmax(y_com0 - y_com_rest, 0))) / g
     surrogate = P.symbol("surrogate")  # 1: maximise com_flight_time instead
     exact = maximize_airtime * airtime + (1 - maximize_airtime) * clearance
-    objective = -((1 - surrogate) * exact + surrogate * com_flight_time)
+    objective = -((1 - surrogate) * exact + surrogate * com_flight_time) + EPSILON_PENALTY * slack
     x, p, gvec = V.vector(), P.vector(), G.vector()
-    solver = ca.nlpsol(
-        "tmp_jump_design",
-        "ipopt",
-        {"x": x, "p": p, "f": objective, "g": gvec},
-        {
-            "print_time": False,
-            "ipopt": {
-                "print_level": 0,
-                "sb": "yes",
-                "tol": tol,
-                "max_iter": max_iter,
-                "max_wall_time": max_wall_time_s,
-                # Measured on the shipped problems: the adaptive barrier update needs 3-10x
-                # fewer iterations than the monotone default on this NLP.
-                "mu_strategy": "adaptive",
-            },
-        },
+    problem = {"x": x, "p": p, "f": objective, "g": gvec}
+    # Measured on the shipped problems: the adaptive barrier update needs 3-10x fewer
+    # iterations than the monotone default on this NLP.
+    options = ipopt.options(
+        tol=tol, max_iter=max_iter, max_wall_time_s=max_wall_time_s, mu_strategy="adaptive"
     )
+    solver = ca.nlpsol("tmp_jump_design", "ipopt", problem, options)
     defects = ca.vertcat(pre.defects, rise.defects, descent.defects)
     outputs = ca.Function(
         "jump_outputs",
         [x, p],
-        [airtime, clearance, y1, ca.mmax(ca.fabs(defects))],
+        [airtime, clearance, y1, ca.mmax(ca.fabs(defects)), slack],
         ["x", "p"],
-        ["airtime", "clearance", "y1", "max_defect"],
+        ["airtime", "clearance", "y1", "max_defect", "epsilon_slack"],
     )
     return JumpNLP(
         grid=grid,
@@ -364,6 +385,8 @@ def build_jump_nlp(
         outputs=outputs,
         constraint_values=ca.Function("jump_constraints", [x, p], [gvec], ["x", "p"], ["g"]),
         build_time_s=time.perf_counter() - start,
+        problem=problem,
+        solver_options=options,
     )
 
 

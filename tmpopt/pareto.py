@@ -228,7 +228,9 @@ class ParetoResult:
 
 def _outcome(point: DesignPoint, epsilon: float) -> eps_method.Outcome:
     """Classify a design solve for the epsilon method."""
-    if point.success:
+    if point.success and not point.reaches_epsilon:
+        status, message = eps_method.INFEASIBLE, point.message
+    elif point.success:
         status, message = eps_method.OPTIMAL, point.message
     elif point.ipopt_status == "Infeasible_Problem_Detected":
         status = eps_method.INFEASIBLE
@@ -472,6 +474,8 @@ def trace_front(
             if e.feasible and e.N == N
         ]
         tasks.extend((problem, N, chain, seeds) for chain in chains)
+    if tasks:  # the chains warm-start: build that solver once, before any fork
+        problem_jump_nlp(problem, Grid.from_problem(problem)).warm_solver  # noqa: B018
     chained = run_tasks(
         _chain_task, tasks, workers, bar("epsilon chains"), scheduler, journal, "chain"
     )

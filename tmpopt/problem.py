@@ -223,7 +223,10 @@ class SolverSpec(_Spec):
     ground_margin_ramp_s: Positive = 0.02
     tol: Positive = 1e-8
     max_iter: Annotated[int, BeforeValidator(_not_bool), AfterValidator(_interval_count)] = 1000
-    max_wall_time_s: Positive = 20.0
+    #: A guard against a hang only: ``max_iter`` decides when a solve has failed, so that
+    #: the same problem gives the same answer on a fast or a busy machine. A solve that
+    #: reaches this limit is reported as such.
+    max_wall_time_s: Positive = 600.0
     max_refinements: Annotated[int, BeforeValidator(_not_bool), AfterValidator(_non_negative)] = 2
     verify_airtime_s: Positive = 1e-4
     verify_clearance_m: Positive = 1e-4

@@ -48,9 +48,11 @@ def resolve_with_multipliers(problem: Problem, point: DesignPoint, p: np.ndarray
     solution (with ``lam_p``), the parameter vector and the NLP."""
     nlp = problem_jump_nlp(problem, point.warm.grid)
     p = nlp_parameters(nlp, problem, point.N, point.objective, point.epsilon) if p is None else p
-    lbx, ubx = _design_bounds(problem, nlp)
+    lbx, ubx = _design_bounds(problem, nlp, point.epsilon)
     lbg, ubg = nlp.constraints.bounds()
-    solution = nlp.solver(
+    # IPOPT's warm start from the optimum's own primal-dual point: the re-solve stays on it
+    # (a cold re-solve wanders by ~1e-7 s, too much for derivatives of order 1e-5 s).
+    solution = nlp.warm_solver(
         x0=point.warm.x,
         lam_x0=point.warm.lam_x,
         lam_g0=point.warm.lam_g,
@@ -103,7 +105,7 @@ def sensitivities(problem: Problem, point: DesignPoint) -> pd.DataFrame:
         )
     # Bounds: IPOPT's lam_x is > 0 at an active upper bound, < 0 at a lower one; moving the
     # bound outwards by one unit gains |lam_x| of -f, i.e. of the objective.
-    lbx, ubx = _design_bounds(problem, nlp)
+    lbx, ubx = _design_bounds(problem, nlp, point.epsilon)
     x = np.asarray(solution["x"]).ravel()
     lengths = nlp.variables.index("lengths_mm")
     alpha = nlp.variables.index("alpha").start

@@ -151,7 +151,7 @@ def fit_summaries(problem: Problem, data: Measurements, effects=(), fit_rows=Non
         index = nlp.parameters.index(key)
         p_expr[index.start] = expr
     g = nlp.constraint_values(x, p_expr)
-    model_airtime, model_clearance, y1, _ = nlp.outputs(x, p_expr)
+    model_airtime, model_clearance, y1, _, _ = nlp.outputs(x, p_expr)
     apex = ca.vec(model_clearance - y1)
     z_a = (model_airtime - ca.DM(airtime)) / ca.DM(sa)
     z_c = (model_clearance - ca.DM(clearance)) / ca.DM(sc)
@@ -181,6 +181,9 @@ def fit_summaries(problem: Problem, data: Measurements, effects=(), fit_rows=Non
     lbx[nlp.variables.index("lengths_mm")] = ubx[nlp.variables.index("lengths_mm")] = lengths
     alpha = math.radians(design.alpha_deg)
     lbx[nlp.variables.index("alpha")] = ubx[nlp.variables.index("alpha")] = alpha
+    # No epsilon bound in a fit: its elastic slack is held at zero.
+    slack = nlp.variables.index("epsilon_slack_milli")
+    lbx[slack] = ubx[slack] = 0.0
     lbg, ubg = nlp.constraints.bounds()
     # The design is the one measured: the fabrication constraints do not bind a fit.
     for name in ("eq_2_13", "eq_2_14", "epsilon"):

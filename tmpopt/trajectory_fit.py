@@ -46,6 +46,11 @@ SUBSTEPS = 4
 SIGN_SMOOTHING_M_S = 0.05
 #: How often the lift-off frame may be moved before the fit gives up.
 MAX_LIFTOFF_MOVES = 12
+#: IPOPT iterations of one fit before it counts as not converged.
+MAX_ITERATIONS = 600
+#: A guard against a hang only, far above any fit (they take seconds): an iteration limit
+#: decides convergence, never the clock.
+WALL_TIME_SAFETY_NET_S = 600.0
 
 
 def landing_mask(data: Measurements) -> np.ndarray:
@@ -261,10 +266,12 @@ class _ShootingNLP:
                     "sb": "yes",
                     "tol": 1e-12,
                     "acceptable_tol": 1e-9,
-                    "max_iter": 1000,
-                    # A fit that has not converged in 8 s on this machine has not converged in
-                    # any case measured (fold limits from a far start); it is reported failed.
-                    "max_wall_time": 8.0,
+                    # An iteration limit, not a clock, decides when a fit has failed, so the
+                    # answer does not depend on the machine's speed: the slowest converged fit
+                    # of the test cases took 591 iterations; the ones that do not converge
+                    # (fold limits from a far start) wander for thousands.
+                    "max_iter": MAX_ITERATIONS,
+                    "max_wall_time": WALL_TIME_SAFETY_NET_S,
                     # Near the bounce at full extension the dynamics are so sensitive that
                     # a full Newton step from a consistent start can put the nodes metres
                     # off; the default filter (10^4 x the start's infeasibility) accepts
