@@ -25,7 +25,8 @@ import numpy as np
 import pandas as pd
 
 import tmpopt
-from tmpopt import io, tmp
+from tmpopt.model import forcelaw
+from tmpopt.runtime import files
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -48,7 +49,7 @@ def tester_file(path: Path) -> None:
         t = np.linspace(0.0, duration, 500)
         u = 0.100 * (1 - np.abs(2 * t / duration - 1))
         s = math.sin(crease.theta_M0) - u / (geometry.N * geometry.d)
-        elastic = np.asarray(tmp.force(s, geometry, crease), float).ravel()
+        elastic = np.asarray(forcelaw.force(s, geometry, crease), float).ravel()
         force = elastic * (1 + 0.05 * np.sign(np.gradient(u, t))) + 0.01 * rng.standard_normal(
             t.size
         )
@@ -59,7 +60,7 @@ def tester_file(path: Path) -> None:
 
 
 def trajectory_file(path: Path, problem_path: Path) -> None:
-    from tmpopt.simulate import SimulationSettings, simulate
+    from tmpopt.numerics.simulate import SimulationSettings, simulate
 
     problem = tmpopt.load_problem(problem_path).with_updates({"jumper.damping_Ns_m": 0.0657})
     result = simulate(problem, SimulationSettings(rtol=1e-11, atol=1e-13))
@@ -71,7 +72,7 @@ def trajectory_file(path: Path, problem_path: Path) -> None:
 def run(section: str, problem: Path, data: Path, out: Path) -> None:
     began = time.perf_counter()
     done = subprocess.run(
-        [sys.executable, "-m", "tmpopt.cli", "calibrate", str(problem), str(data)]
+        [sys.executable, "-m", "tmpopt", "calibrate", str(problem), str(data)]
         + ["--out", str(out)],
         capture_output=True,
         text=True,
@@ -102,7 +103,7 @@ def main() -> None:
         free.write_text(problem.read_text().replace("calibrate: {free: []}", ""))
         trajectory_file(folder / "trajectory.csv", free)
         run("trajectory", free, folder / "trajectory.csv", folder / "trajectory")
-    io.write_csv(ROOT / "results" / "benchmarks" / "calibrate.csv", pd.DataFrame(rows))
+    files.write_csv(ROOT / "results" / "benchmarks" / "calibrate.csv", pd.DataFrame(rows))
     print("wrote results/benchmarks/calibrate.csv")
 
 

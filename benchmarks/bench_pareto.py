@@ -29,11 +29,11 @@ import numpy as np
 import pandas as pd
 
 import tmpopt
-from tmpopt import epsilon as eps_method
-from tmpopt import io
-from tmpopt.nsga2 import run_nsga2
-from tmpopt.parallel import default_workers
-from tmpopt.pareto import _seed_front, hypervolume_reference
+from tmpopt.design import epsilon as eps_method
+from tmpopt.design.nsga2 import run_nsga2
+from tmpopt.design.pareto import _seed_front, hypervolume_reference
+from tmpopt.runtime import files
+from tmpopt.runtime.parallel import default_workers
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEM = ROOT / "problems" / "thesis_optimum.yaml"
@@ -48,7 +48,7 @@ def record(section: str, name: str, value: float, unit: str) -> None:
 def run_pareto(out: Path) -> float:
     began = time.perf_counter()
     subprocess.run(
-        [sys.executable, "-m", "tmpopt.cli", "pareto", str(PROBLEM), "--out", str(out)],
+        [sys.executable, "-m", "tmpopt", "pareto", str(PROBLEM), "--out", str(out)],
         check=True,
         capture_output=True,
     )
@@ -105,7 +105,7 @@ def main() -> None:
     record("compare", "time ratio NSGA-II / whole pareto command", nsga2.wall_time_s / wall, "x")
 
     out = ROOT / "results" / "benchmarks" / "pareto.csv"
-    io.write_csv(out, pd.DataFrame(rows))
+    files.write_csv(out, pd.DataFrame(rows))
     print(f"wrote {out.relative_to(ROOT)}")
 
 

@@ -23,10 +23,13 @@ import numpy as np
 import pandas as pd
 
 import tmpopt
-from tmpopt import io
-from tmpopt.design import Design, solve_design, solve_point, start_designs
-from tmpopt.jump_nlp import Grid, build_jump_nlp, problem_jump_nlp
-from tmpopt.nsga2 import run_nsga2
+from tmpopt.design.nsga2 import run_nsga2
+from tmpopt.design.optimum import solve_design
+from tmpopt.design.solve import solve_point
+from tmpopt.design.starts import start_designs
+from tmpopt.model.design import Design
+from tmpopt.numerics.jump_nlp import Grid, build_jump_nlp, problem_jump_nlp
+from tmpopt.runtime import files
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEM = ROOT / "problems" / "thesis_optimum.yaml"
@@ -101,7 +104,7 @@ def main() -> None:
             [
                 sys.executable,
                 "-m",
-                "tmpopt.cli",
+                "tmpopt",
                 "solve",
                 str(PROBLEM),
                 "--starts",
@@ -162,7 +165,7 @@ def main() -> None:
         record("headline", f"NSGA-II time / {name}", nsga.wall_time_s / measured(name), "x")
 
     out = ROOT / "results" / "benchmarks" / "solve.csv"
-    io.write_csv(out, pd.DataFrame(rows))
+    files.write_csv(out, pd.DataFrame(rows))
     print(f"wrote {out}")
 
 

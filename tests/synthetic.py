@@ -15,9 +15,9 @@ import numpy as np
 import pandas as pd
 from scipy.integrate import solve_ivp
 
-from tmpopt import tmp
-from tmpopt.data import read_measurements
-from tmpopt.simulate import SimulationSettings, simulate
+from tmpopt.calibration.data import read_measurements
+from tmpopt.model import forcelaw
+from tmpopt.numerics.simulate import SimulationSettings, simulate
 
 #: The video of Section 3.3: 240 frames per second, tracking noise ~0.5 mm.
 FPS = 240
@@ -53,8 +53,8 @@ def integrated_trajectory(
     m1, m2 = problem.masses()
     g = problem.jumper.g
     full = geometry.N * geometry.d
-    force = tmp.force_function(crease.stiffening)
-    p = tmp.pack_parameters(geometry, crease)
+    force = forcelaw.force_function(crease.stiffening)
+    p = forcelaw.pack_parameters(geometry, crease)
 
     def bellow(h, v_rel):
         elastic = float(force(h / full, p)[0])

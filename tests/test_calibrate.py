@@ -10,9 +10,9 @@ import pandas as pd
 import pytest
 
 import tmpopt
-from tmpopt import tmp
-from tmpopt.calibrate import cycle_efficiency, fit_baseline, ljung_box, residual_report
-from tmpopt.data import read_measurements
+from tmpopt.calibration.data import read_measurements
+from tmpopt.calibration.selection import cycle_efficiency, fit_baseline, ljung_box, residual_report
+from tmpopt.model import forcelaw
 
 from .conftest import PROBLEMS
 
@@ -32,7 +32,7 @@ def synthetic_cycles(
     the motion, a load-cell drift of ``drift`` newtons over the whole test (outside the
     library); white noise [N]. Three cycles to 100 mm at three rates."""
     geometry, crease = problem.geometry(), problem.crease_model()
-    scaled = tmp.Crease(
+    scaled = forcelaw.Crease(
         crease.kM_hat * kM_scale,
         crease.kS_hat * kS_scale,
         crease.theta_M0,
@@ -46,7 +46,7 @@ def synthetic_cycles(
         t = np.linspace(0.0, duration, 301)
         u = 0.100 * (1 - np.abs(2 * t / duration - 1))
         s = math.sin(crease.theta_M0) - u / (geometry.N * geometry.d)
-        elastic = np.asarray(tmp.force(s, geometry, scaled), float).ravel()
+        elastic = np.asarray(forcelaw.force(s, geometry, scaled), float).ravel()
         rate = np.gradient(u, t)
         direction = np.sign(rate)
         force = (
@@ -172,7 +172,7 @@ CYCLE_CASES = {
 @pytest.mark.slow
 @pytest.mark.parametrize("effect", list(CYCLE_CASES))
 def test_an_undeclared_effect_is_found_in_tester_cycles(problem, tmp_path, effect):
-    from tmpopt.calibrate import select_effects
+    from tmpopt.calibration.selection import select_effects
 
     free, arguments, updates, truth = CYCLE_CASES[effect]
     declared = problem if free is None else problem.with_updates({"calibrate.free": free})
@@ -195,7 +195,7 @@ def test_an_undeclared_effect_is_found_in_tester_cycles(problem, tmp_path, effec
 
 @pytest.mark.slow
 def test_two_effects_at_once_are_both_found(problem, tmp_path):
-    from tmpopt.calibrate import select_effects
+    from tmpopt.calibration.selection import select_effects
 
     data = synthetic_cycles(
         problem, tmp_path, 1.0, 1.0, loss=0.05, viscous=20.0, noise=TESTER_NOISE_N, seed=2
@@ -209,7 +209,7 @@ def test_two_effects_at_once_are_both_found(problem, tmp_path):
 
 @pytest.mark.slow
 def test_a_drift_outside_the_library_is_not_forced_onto_an_effect(problem, tmp_path):
-    from tmpopt.calibrate import select_effects
+    from tmpopt.calibration.selection import select_effects
 
     data = synthetic_cycles(problem, tmp_path, 1.0, 1.0, drift=0.1, noise=TESTER_NOISE_N, seed=3)
     selection = select_effects(problem, data, workers=2)
@@ -219,7 +219,7 @@ def test_a_drift_outside_the_library_is_not_forced_onto_an_effect(problem, tmp_p
 
 @pytest.mark.slow
 def test_selection_claims_nothing_in_clean_data(problem, tmp_path):
-    from tmpopt.calibrate import select_effects
+    from tmpopt.calibration.selection import select_effects
 
     data = synthetic_cycles(problem, tmp_path, 1.1, 0.95, noise=0.01, seed=5)
     selection = select_effects(problem, data, workers=2)

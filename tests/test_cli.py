@@ -9,8 +9,8 @@ import sys
 import pandas as pd
 import pytest
 
-from tmpopt import io
 from tmpopt.cli import main
+from tmpopt.runtime import files
 
 from .conftest import PROBLEMS
 
@@ -101,14 +101,14 @@ def test_atomic_write_keeps_old_file_when_the_writer_fails(tmp_path):
         raise RuntimeError("disk on fire")
 
     with pytest.raises(RuntimeError):
-        io.atomic_write(target, broken)
+        files.atomic_write(target, broken)
     assert target.read_text() == "old\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["table.csv"]
 
 
 def test_verbose_shows_the_traceback_and_the_entry_point_runs():
     proc = subprocess.run(
-        [sys.executable, "-m", "tmpopt.cli", "-v", "simulate", "missing.yaml"],
+        [sys.executable, "-m", "tmpopt", "-v", "simulate", "missing.yaml"],
         capture_output=True,
         text=True,
     )
@@ -124,7 +124,7 @@ def test_a_closed_output_pipe_still_writes_every_result(tmp_path):
     os.close(read_end)
     try:
         proc = subprocess.run(
-            [sys.executable, "-m", "tmpopt.cli", "simulate", NONLINEAR, "--out", str(out)],
+            [sys.executable, "-m", "tmpopt", "simulate", NONLINEAR, "--out", str(out)],
             stdout=write_end,
             stderr=subprocess.PIPE,
             timeout=600,

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from tmpopt.calibration.data import read_measurements
 from tmpopt.cli import main
-from tmpopt.data import read_measurements
 from tmpopt.errors import DataError
 
 

@@ -12,17 +12,14 @@ import pytest
 from scipy.optimize import brentq
 
 import tmpopt
-from tmpopt import geometry as geo
 from tmpopt.cli import main
-from tmpopt.design import (
-    NO_EPSILON,
-    Design,
-    guess_from_simulation,
-    nlp_parameters,
-    solve_design,
-    solve_point,
-)
-from tmpopt.jump_nlp import MM, Grid, build_jump_nlp
+from tmpopt.design.nlp_inputs import guess_from_simulation, nlp_parameters
+from tmpopt.design.optimum import solve_design
+from tmpopt.design.points import NO_EPSILON
+from tmpopt.design.solve import solve_point
+from tmpopt.model import geometry as geo
+from tmpopt.model.design import Design
+from tmpopt.numerics.jump_nlp import MM, Grid, build_jump_nlp
 
 from .conftest import PROBLEMS
 
@@ -277,7 +274,7 @@ def test_solve_command_writes_design_table(tmp_path):
 
 
 def test_nsga2_baseline_is_seeded_and_respects_constraints(thesis_problem):
-    from tmpopt.nsga2 import run_nsga2
+    from tmpopt.design.nsga2 import run_nsga2
 
     first = run_nsga2(thesis_problem, population=10, evaluations=30, seed=3)
     again = run_nsga2(thesis_problem, population=10, evaluations=30, seed=3)
@@ -303,8 +300,8 @@ def test_multistart_reports_every_local_optimum(thesis_problem):
 def test_solve_design_resumes_from_its_journal_without_solving_again(
     thesis_problem, tmp_path, monkeypatch
 ):
-    from tmpopt import design as design_module
-    from tmpopt.journal import Journal
+    from tmpopt.design import optimum as design_module
+    from tmpopt.runtime.journal import Journal
 
     problem = thesis_problem.with_updates({"design.N": [10, 10]})
     journal = Journal(tmp_path / "partial")

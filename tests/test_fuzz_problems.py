@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from tmpopt.cli import main
-from tmpopt.problem import Problem
+from tmpopt.model.problem import Problem
 
 from .conftest import PROBLEMS
 
@@ -175,8 +175,8 @@ table_mutations = st.one_of(
 )
 @given(mutation=table_mutations)
 def test_corrupted_linear_fit_tables_name_the_column(mutation, tmp_path):
+    from tmpopt.design.linear_reference import read_fitted_design
     from tmpopt.errors import DataError
-    from tmpopt.linear_fit import read_fitted_design
 
     kind, column, value = mutation
     table = FIT_TABLE.copy().astype(object)

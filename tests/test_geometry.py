@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from tmpopt import geometry as geo
-from tmpopt.tmp import Geometry
+from tmpopt.model import geometry as geo
+from tmpopt.model.forcelaw import Geometry
 
 NONLINEAR = Geometry(N=8, c=0.0211, d=0.0342, l=0.0399, m=0.0232, alpha=math.radians(30))
 

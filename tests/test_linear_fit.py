@@ -12,8 +12,7 @@ import pytest
 
 import tmpopt
 from tmpopt.cli import main
-from tmpopt.design import Design
-from tmpopt.linear_fit import (
+from tmpopt.design.linear_fit import (
     THESIS_DESIGNS,
     energy_ratio,
     evaluate_fit,
@@ -22,6 +21,7 @@ from tmpopt.linear_fit import (
     solve_fit,
     tmp_forces,
 )
+from tmpopt.model.design import Design
 
 from .conftest import PROBLEMS
 
@@ -38,7 +38,7 @@ def problem():
 @pytest.mark.parametrize("norm", ["l1", "linf", "l2"])
 def test_a_target_that_is_a_tmp_is_fitted_exactly(problem, norm):
     ideal = ideal_spring(problem)
-    assert not tmpopt.geometry.check_design(KNOWN.geometry(8))
+    assert not KNOWN.violations()
     target = tmp_forces(8, KNOWN, linear_crease(problem), ideal.displacements_m)
     own = replace(ideal, target_N=target)
     start = Design(0.030, 0.030, 0.030, 0.030, 50.0)
@@ -124,7 +124,7 @@ def test_fit_linear_command_beats_the_thesis_designs(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_solve_with_linear_reference_simulates_the_fitted_tmp(tmp_path):
-    from tmpopt.linear_fit import linear_reference_problem
+    from tmpopt.design.linear_reference import linear_reference_problem
 
     fit_out, solve_out = tmp_path / "fit", tmp_path / "solve"
     narrow = ["--set", "design.N=[8, 8]"]

@@ -8,10 +8,10 @@ import pandas as pd
 import pytest
 
 import tmpopt
-from tmpopt import epsilon as eps_method
 from tmpopt.cli import main
-from tmpopt.design import solve_design
-from tmpopt.pareto import FRONT_COLUMNS, trace_front
+from tmpopt.design import epsilon as eps_method
+from tmpopt.design.optimum import solve_design
+from tmpopt.design.pareto import FRONT_COLUMNS, trace_front
 
 from .conftest import PROBLEMS
 
@@ -145,7 +145,7 @@ def test_interrupted_sweep_keeps_finished_points_and_resumes_to_the_same_front(t
     import subprocess
     import sys
 
-    from tmpopt.journal import INTERRUPT_AFTER_ENV
+    from tmpopt.runtime.journal import INTERRUPT_AFTER_ENV
 
     out = tmp_path / "run"
     out.mkdir()
@@ -153,7 +153,7 @@ def test_interrupted_sweep_keeps_finished_points_and_resumes_to_the_same_front(t
     args = [
         sys.executable,
         "-m",
-        "tmpopt.cli",
+        "tmpopt",
         "pareto",
         str(THESIS),
         "--out",

@@ -6,7 +6,7 @@ import pytest
 
 import tmpopt
 from tmpopt import ProblemError
-from tmpopt.problem import parse_assignment
+from tmpopt.model.problem import parse_assignment
 
 from .conftest import PROBLEMS
 

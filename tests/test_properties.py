@@ -9,14 +9,19 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tmpopt import geometry as geo
-from tmpopt import tmp
-from tmpopt.simulate import JumpModel, SimulationSettings, mechanical_energy, simulate_model
+from tmpopt.model import forcelaw
+from tmpopt.model import geometry as geo
+from tmpopt.numerics.simulate import (
+    JumpModel,
+    SimulationSettings,
+    mechanical_energy,
+    simulate_model,
+)
 
-CREASE = tmp.Crease(0.0186, 0.0946, math.radians(60), math.radians(38), math.radians(70))
+CREASE = forcelaw.Crease(0.0186, 0.0946, math.radians(60), math.radians(38), math.radians(70))
 
 designs = st.builds(
-    lambda N, c, d, l, m, alpha: tmp.Geometry(N, c, d, l, m, math.radians(alpha)),
+    lambda N, c, d, l, m, alpha: forcelaw.Geometry(N, c, d, l, m, math.radians(alpha)),
     st.integers(6, 10),
     st.floats(0.02, 0.04),
     st.floats(0.02, 0.04),
@@ -29,8 +34,8 @@ designs = st.builds(
 @settings(max_examples=200, deadline=None)
 @given(designs)
 def test_force_is_finite_monotone_and_zero_at_rest(geometry):
-    fn = tmp.force_function()
-    p = tmp.pack_parameters(geometry, CREASE)
+    fn = forcelaw.force_function()
+    p = forcelaw.pack_parameters(geometry, CREASE)
     # From folding ratio 0.9 (theta_M = 9 deg) to 99.9 % of full extension.
     s = np.linspace(math.sin(math.radians(9)), 0.999, 400)
     F = np.asarray(fn.map(s.size)(s, p)[0]).ravel()

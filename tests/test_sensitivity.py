@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 
 import tmpopt
-from tmpopt.design import _design_bounds, screened_starts, solve_point
-from tmpopt.sensitivity import resolve_with_multipliers, sensitivities
+from tmpopt.design.nlp_inputs import design_bounds
+from tmpopt.design.sensitivity import resolve_with_multipliers, sensitivities
+from tmpopt.design.solve import solve_point
+from tmpopt.design.starts import screened_starts
 
 from .conftest import PROBLEMS
 
@@ -46,7 +48,7 @@ def test_parameter_sensitivities_match_central_differences(optimum, name):
 
 def _resolve_with_bounds(problem, point, change):
     solution, p, nlp = resolve_with_multipliers(problem, point)
-    lbx, ubx = _design_bounds(problem, nlp)
+    lbx, ubx = design_bounds(problem, nlp)
     lbg, ubg = nlp.constraints.bounds()
     change(nlp, lbx, ubx, lbg)
     moved = nlp.warm_solver(

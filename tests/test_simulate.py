@@ -11,9 +11,14 @@ import numpy as np
 import pytest
 
 import tmpopt
-from tmpopt import geometry as geo
-from tmpopt import tmp
-from tmpopt.simulate import JumpModel, SimulationSettings, mechanical_energy, simulate_model
+from tmpopt.model import forcelaw
+from tmpopt.model import geometry as geo
+from tmpopt.numerics.simulate import (
+    JumpModel,
+    SimulationSettings,
+    mechanical_energy,
+    simulate_model,
+)
 
 REFERENCE = json.loads((Path(__file__).parent / "reference" / "design_md_values.json").read_text())
 
@@ -78,7 +83,7 @@ def test_liftoff_happens_when_the_bellow_pulls_with_the_lower_weight(nonlinear_p
     prejump = result.trajectory.phase == "prejump"
     assert result.trajectory.time_s[prejump][-1] == result.liftoff_time_s
     h = result.trajectory.y2_m[prejump][-1]
-    F = float(tmp.force(h / model.full_height, model.geometry, model.crease))
+    F = float(forcelaw.force(h / model.full_height, model.geometry, model.crease))
     assert F == pytest.approx(-model.m1 * model.g, rel=1e-8)
 
 
@@ -130,10 +135,10 @@ def test_summary_frame_has_documented_columns(nonlinear_result):
 def test_energy_is_conserved_where_the_jump_crosses_the_fold_limits_many_times():
     # Found by the property test before the simulator restarted at the fold-limit kinks of
     # the force law: one DOP853 step across theta_M = 70 deg lost 1.8e-6 of the energy.
-    geometry = tmp.Geometry(
+    geometry = forcelaw.Geometry(
         9, 0.02361444305387889, 0.03007426706145723, 0.02361444305387889, 0.02, 0.6343130981293016
     )
-    crease = tmp.Crease(0.0186, 0.0946, math.radians(60), math.radians(38), math.radians(70))
+    crease = forcelaw.Crease(0.0186, 0.0946, math.radians(60), math.radians(38), math.radians(70))
     m1, m2 = geo.end_masses(geometry, (0.017713, 0.017615), 0.000127, 1383.9952, 1.0)
     model = JumpModel(
         geometry=geometry,
@@ -155,7 +160,7 @@ def test_energy_is_conserved_where_the_jump_crosses_the_fold_limits_many_times()
 def test_restarts_at_kinks_keep_the_solution_and_always_progress():
     # x'' = -x from x = 1: x = cos t, restarted 80 times, some just below the turning
     # points where a step can cross a kink twice (the case the event offset guards).
-    from tmpopt.simulate import _integrate_across_kinks
+    from tmpopt.numerics.simulate import _integrate_across_kinks
 
     def oscillator(t, x):
         return np.array([x[1], -x[0]])

@@ -9,10 +9,10 @@ import pandas as pd
 import pytest
 
 import tmpopt
-from tmpopt.data import read_measurements
-from tmpopt.effects import LIBRARY
-from tmpopt.simulate import SimulationSettings, simulate
-from tmpopt.summary_fit import fit_summaries
+from tmpopt.calibration.data import read_measurements
+from tmpopt.calibration.effects import LIBRARY
+from tmpopt.calibration.summaries import fit_summaries
+from tmpopt.numerics.simulate import SimulationSettings, simulate
 
 from .conftest import PROBLEMS
 
@@ -67,7 +67,7 @@ def test_damping_is_recovered_from_summaries(problem, tmp_path):
 def test_two_numbers_cannot_tell_damping_from_a_lighter_bellow(problem, tmp_path):
     """Damping and a smaller moving mass both lower air-time and clearance; one jumper's
     two averages cannot tell them apart, and the report says so instead of claiming one."""
-    from tmpopt.calibrate import select_effects
+    from tmpopt.calibration.selection import select_effects
 
     jump = simulate(problem.with_updates({"jumper.damping_Ns_m": 0.0657}))
     data = summaries(tmp_path / "j.csv", jump.airtime_s, jump.clearance_m, 0.014, 0.0143)

@@ -13,7 +13,7 @@ import pytest
 
 import tmpopt
 from tmpopt.cli import main
-from tmpopt.sweep import base_design, default_values, run_sweep
+from tmpopt.design.sweep import base_design, default_values, run_sweep
 
 from .conftest import PROBLEMS
 

@@ -12,20 +12,22 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from tmpopt import tmp
+from tmpopt.model import forcelaw
 
 REFERENCE = json.loads((Path(__file__).parent / "reference" / "design_md_values.json").read_text())
 
-FIG22 = tmp.Geometry(N=8, c=0.03, d=0.03, l=0.03, m=0.03, alpha=math.radians(40))
-FIG22_CREASE = tmp.Crease(
+FIG22 = forcelaw.Geometry(N=8, c=0.03, d=0.03, l=0.03, m=0.03, alpha=math.radians(40))
+FIG22_CREASE = forcelaw.Crease(
     kM_hat=0.005,
     kS_hat=0.005,
     theta_M0=math.radians(60),
     theta_1=math.radians(38),
     theta_2=math.radians(70),
 )
-NONLINEAR = tmp.Geometry(N=8, c=0.0211, d=0.0342, l=0.0399, m=0.0232, alpha=math.radians(30))
-NONLINEAR_CREASE = tmp.Crease(0.0186, 0.0946, math.radians(60), math.radians(38), math.radians(70))
+NONLINEAR = forcelaw.Geometry(N=8, c=0.0211, d=0.0342, l=0.0399, m=0.0232, alpha=math.radians(30))
+NONLINEAR_CREASE = forcelaw.Crease(
+    0.0186, 0.0946, math.radians(60), math.radians(38), math.radians(70)
+)
 
 
 def hand_force(u, N, c, d, l, m, alpha_deg, kM_hat, kS_hat, thM0_deg, th1_deg, th2_deg, mff=1.0):
@@ -63,8 +65,8 @@ def hand_force(u, N, c, d, l, m, alpha_deg, kM_hat, kS_hat, thM0_deg, th1_deg, t
 
 
 def model_force(u, geometry, crease):
-    s = tmp.fold_state_from_displacement(u, geometry, crease.theta_M0)
-    return tmp.force_components(s, geometry, crease)
+    s = forcelaw.fold_state_from_displacement(u, geometry, crease.theta_M0)
+    return forcelaw.force_components(s, geometry, crease)
 
 
 @pytest.mark.parametrize(
@@ -74,7 +76,9 @@ def model_force(u, geometry, crease):
 )
 @pytest.mark.parametrize("mff", [1.0, 0.4])
 def test_force_matches_equations_by_hand(u, mff):
-    crease = tmp.Crease(0.0186, 0.0946, math.radians(60), math.radians(38), math.radians(70), mff)
+    crease = forcelaw.Crease(
+        0.0186, 0.0946, math.radians(60), math.radians(38), math.radians(70), mff
+    )
     F_main, F_sub = model_force(u, NONLINEAR, crease)
     expected = hand_force(u, 8, 0.0211, 0.0342, 0.0399, 0.0232, 30, 0.0186, 0.0946, 60, 38, 70, mff)
     assert float(F_main) == pytest.approx(expected[1], rel=1e-12, abs=1e-12)
@@ -89,12 +93,12 @@ def test_hand_cases_cover_all_three_stiffening_regions():
 
 
 def test_force_is_zero_at_rest_and_pushes_when_compressed():
-    F_rest = tmp.force(math.sin(math.radians(60)), NONLINEAR, NONLINEAR_CREASE)
+    F_rest = forcelaw.force(math.sin(math.radians(60)), NONLINEAR, NONLINEAR_CREASE)
     assert abs(float(F_rest)) < 1e-14
-    s_compressed = tmp.fold_state_from_displacement(0.05, NONLINEAR, NONLINEAR_CREASE.theta_M0)
-    s_extended = tmp.fold_state_from_displacement(-0.02, NONLINEAR, NONLINEAR_CREASE.theta_M0)
-    assert float(tmp.force(s_compressed, NONLINEAR, NONLINEAR_CREASE)) > 0
-    assert float(tmp.force(s_extended, NONLINEAR, NONLINEAR_CREASE)) < 0
+    s_compressed = forcelaw.fold_state_from_displacement(0.05, NONLINEAR, NONLINEAR_CREASE.theta_M0)
+    s_extended = forcelaw.fold_state_from_displacement(-0.02, NONLINEAR, NONLINEAR_CREASE.theta_M0)
+    assert float(forcelaw.force(s_compressed, NONLINEAR, NONLINEAR_CREASE)) > 0
+    assert float(forcelaw.force(s_extended, NONLINEAR, NONLINEAR_CREASE)) < 0
 
 
 def test_design_md_reference_forces():
@@ -102,8 +106,8 @@ def test_design_md_reference_forces():
         ("nonlinear", NONLINEAR, NONLINEAR_CREASE),
         (
             "linear",
-            tmp.Geometry(N=8, c=0.034, d=0.0216, l=0.0317, m=0.0391, alpha=math.radians(50)),
-            tmp.Crease(0.0946, 0.0186, math.radians(60), math.radians(38), math.radians(70)),
+            forcelaw.Geometry(N=8, c=0.034, d=0.0216, l=0.0317, m=0.0391, alpha=math.radians(50)),
+            forcelaw.Crease(0.0946, 0.0186, math.radians(60), math.radians(38), math.radians(70)),
         ),
     ):
         ref = REFERENCE[key]["force_at_0.110_N"]
@@ -112,7 +116,7 @@ def test_design_md_reference_forces():
 
 
 def test_figure_2_2_crease_lengths():
-    main, sub = tmp.crease_lengths(FIG22)
+    main, sub = forcelaw.crease_lengths(FIG22)
     assert float(main) * 1e3 == pytest.approx(90.0, abs=1e-9)
     # The thesis quotes 46.6 mm; d / sin(40 deg) = 46.67 mm.
     assert float(sub) * 1e3 == pytest.approx(46.6, abs=0.1)
@@ -128,38 +132,40 @@ def test_stiffening_factor_equals_piecewise_sec2():
             expected = 1 / math.cos(math.pi * (theta - th2) / (2 * math.pi - 3.5 * th2)) ** 2
         else:
             expected = 1.0
-        assert float(tmp.stiffening_factor(theta, th1, th2)) == pytest.approx(expected, rel=1e-13)
+        assert float(forcelaw.stiffening_factor(theta, th1, th2)) == pytest.approx(
+            expected, rel=1e-13
+        )
 
 
 def test_stiffening_is_c1_at_both_limits():
     th1, th2 = math.radians(38), math.radians(70)
     theta = ca.SX.sym("theta")
-    k = tmp.stiffening_factor(theta, th1, th2)
+    k = forcelaw.stiffening_factor(theta, th1, th2)
     dk = ca.Function("dk", [theta], [ca.jacobian(k, theta)])
     for limit in (th1, th2):
         left, right = float(dk(limit - 1e-9)), float(dk(limit + 1e-9))
         assert abs(left - right) < 1e-6
-        assert float(tmp.stiffening_factor(limit, th1, th2)) == pytest.approx(1.0)
+        assert float(forcelaw.stiffening_factor(limit, th1, th2)) == pytest.approx(1.0)
 
 
 def test_symbolic_force_has_no_nan_where_if_else_would():
     # The upper-branch sec^2 is singular near 12.5 deg; the branch-free form must stay finite.
-    fn = tmp.force_function()
-    p = tmp.pack_parameters(NONLINEAR, NONLINEAR_CREASE)
+    fn = forcelaw.force_function()
+    p = forcelaw.pack_parameters(NONLINEAR, NONLINEAR_CREASE)
     s_values = np.sin(np.radians(np.linspace(5, 89.9, 2000)))
     F = np.asarray(fn.map(s_values.size)(s_values, p)[0]).ravel()
     assert np.all(np.isfinite(F))
     s = ca.SX.sym("s")
-    grad = ca.Function("g", [s], [ca.jacobian(tmp.force(s, NONLINEAR, NONLINEAR_CREASE), s)])
+    grad = ca.Function("g", [s], [ca.jacobian(forcelaw.force(s, NONLINEAR, NONLINEAR_CREASE), s)])
     assert math.isfinite(float(grad(math.sin(math.radians(12.5)))))
 
 
 def test_casadi_function_agrees_with_direct_numeric_evaluation():
-    fn = tmp.force_function()
-    p = tmp.pack_parameters(FIG22, FIG22_CREASE)
+    fn = forcelaw.force_function()
+    p = forcelaw.pack_parameters(FIG22, FIG22_CREASE)
     for s in (0.3, 0.5, 0.8, 0.95):
         F, F_main, F_sub, _ = (float(v) for v in fn(s, p))
-        main, sub = tmp.force_components(s, FIG22, FIG22_CREASE)
+        main, sub = forcelaw.force_components(s, FIG22, FIG22_CREASE)
         assert F_main == pytest.approx(float(main), rel=1e-14)
         assert F_sub == pytest.approx(float(sub), rel=1e-14)
         assert F == pytest.approx(float(main) + float(sub), rel=1e-14)
@@ -168,11 +174,11 @@ def test_casadi_function_agrees_with_direct_numeric_evaluation():
 def test_jacobian_matches_finite_differences():
     u = ca.SX.sym("u")
     design = ca.SX.sym("x", 5)  # c, d, l, m, alpha
-    geometry = tmp.Geometry(
+    geometry = forcelaw.Geometry(
         N=8, c=design[0], d=design[1], l=design[2], m=design[3], alpha=design[4]
     )
-    s = tmp.fold_state_from_displacement(u, geometry, NONLINEAR_CREASE.theta_M0)
-    F = tmp.force(s, geometry, NONLINEAR_CREASE)
+    s = forcelaw.fold_state_from_displacement(u, geometry, NONLINEAR_CREASE.theta_M0)
+    F = forcelaw.force(s, geometry, NONLINEAR_CREASE)
     args = ca.vertcat(u, design)
     f = ca.Function("f", [args], [F])
     J = ca.Function("J", [args], [ca.jacobian(F, args)])
@@ -189,7 +195,7 @@ def test_jacobian_matches_finite_differences():
 @pytest.mark.parametrize("u_end", [0.132, 0.05, -0.03])
 @pytest.mark.parametrize("stiffening", [True, False])
 def test_closed_form_energy_matches_quadrature_of_force(u_end, stiffening):
-    crease = tmp.Crease(
+    crease = forcelaw.Crease(
         0.0186, 0.0946, math.radians(60), math.radians(38), math.radians(70), 0.4, stiffening
     )
 
@@ -199,26 +205,28 @@ def test_closed_form_energy_matches_quadrature_of_force(u_end, stiffening):
     by_quadrature, _ = quad(
         F, 0.0, u_end, epsabs=1e-13, epsrel=1e-12, limit=200, points=[0.0, u_end]
     )
-    s = tmp.fold_state_from_displacement(u_end, NONLINEAR, crease.theta_M0)
-    closed = float(tmp.stored_energy(s, NONLINEAR, crease))
+    s = forcelaw.fold_state_from_displacement(u_end, NONLINEAR, crease.theta_M0)
+    closed = float(forcelaw.stored_energy(s, NONLINEAR, crease))
     assert closed == pytest.approx(by_quadrature, rel=1e-9)
     assert closed > 0
 
 
 def test_main_fold_factor_scales_only_the_main_fold_term():
     s = 0.5
-    full = tmp.force_components(s, NONLINEAR, NONLINEAR_CREASE)
-    crease = tmp.Crease(0.0186, 0.0946, math.radians(60), math.radians(38), math.radians(70), 0.4)
-    scaled = tmp.force_components(s, NONLINEAR, crease)
+    full = forcelaw.force_components(s, NONLINEAR, NONLINEAR_CREASE)
+    crease = forcelaw.Crease(
+        0.0186, 0.0946, math.radians(60), math.radians(38), math.radians(70), 0.4
+    )
+    scaled = forcelaw.force_components(s, NONLINEAR, crease)
     assert float(scaled[0]) == pytest.approx(0.4 * float(full[0]), rel=1e-14)
     assert float(scaled[1]) == pytest.approx(float(full[1]), rel=1e-14)
 
 
 def test_kink_fold_states_are_where_a_fold_angle_meets_a_limit():
-    geometry = tmp.Geometry(9, 0.0236, 0.0300, 0.0236, 0.020, 0.6343)
-    crease = tmp.Crease(0.0186, 0.0946, math.radians(60), math.radians(38), math.radians(70))
-    kinks = tmp.kink_fold_states(geometry, crease)
-    angles = [tmp.fold_angles(s, geometry.alpha) for s in kinks]
+    geometry = forcelaw.Geometry(9, 0.0236, 0.0300, 0.0236, 0.020, 0.6343)
+    crease = forcelaw.Crease(0.0186, 0.0946, math.radians(60), math.radians(38), math.radians(70))
+    kinks = forcelaw.kink_fold_states(geometry, crease)
+    angles = [forcelaw.fold_angles(s, geometry.alpha) for s in kinks]
     hits = sorted(
         round(math.degrees(float(getattr(a, name))), 9)
         for a in angles
@@ -228,7 +236,7 @@ def test_kink_fold_states_are_where_a_fold_angle_meets_a_limit():
     )
     assert hits == [38.0, 38.0, 70.0, 70.0]  # each fold meets each limit once
     assert np.all(np.diff(kinks) > 0)
-    unstiffened = tmp.Crease(
+    unstiffened = forcelaw.Crease(
         0.0186, 0.0946, math.radians(60), math.radians(38), math.radians(70), stiffening=False
     )
-    assert tmp.kink_fold_states(geometry, unstiffened).size == 0
+    assert forcelaw.kink_fold_states(geometry, unstiffened).size == 0

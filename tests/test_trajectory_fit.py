@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 import tmpopt
-from tmpopt.calibrate import select_effects
-from tmpopt.trajectory_fit import fit_trajectories
+from tmpopt.calibration.selection import select_effects
+from tmpopt.calibration.trajectories import fit_trajectories
 
 from .conftest import PROBLEMS
 from .synthetic import VIDEO_NOISE_M, integrated_trajectory, simulated_trajectory
@@ -145,8 +145,8 @@ def test_a_held_out_trial_is_predicted_from_its_measured_release_height(problem,
     from its first frame's bellow height (a second method), to the shooting's accuracy."""
     import pandas as pd
 
-    from tmpopt.data import read_measurements
-    from tmpopt.simulate import SimulationSettings, simulate
+    from tmpopt.calibration.data import read_measurements
+    from tmpopt.numerics.simulate import SimulationSettings, simulate
 
     first = simulated_trajectory(problem, tmp_path / "a.csv", seed=2).frame
     second = simulated_trajectory(problem, tmp_path / "b.csv", seed=3).frame
@@ -178,7 +178,7 @@ def test_a_held_out_trial_is_predicted_from_its_measured_release_height(problem,
 def test_a_trajectory_too_short_to_fit_is_refused(problem, tmp_path):
     import pandas as pd
 
-    from tmpopt.data import read_measurements
+    from tmpopt.calibration.data import read_measurements
 
     path = tmp_path / "short.csv"
     pd.DataFrame({"time_s": [0.0, 0.004], "y1_m": [0.0, 0.0], "y2_m": [0.127, 0.128]}).to_csv(

@@ -1,0 +1,152 @@
+"""``tmpopt calibrate``: fit the model to measurements, find the effect it lacks, report."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from tmpopt.cli import options
+from tmpopt.cli.common import load_problem, output_folder, progress_bar
+
+
+def register(sub) -> None:
+    """Add the command to the parser."""
+    p = options.problem(
+        sub.add_parser(
+            "calibrate",
+            help="fit the model to measurements, find the effect it lacks, report before/after",
+        ),
+        default_out="results/<problem name>/calibration/",
+    )
+    p.add_argument(
+        "data",
+        help="measurement CSV: tester cycles (time_s, displacement_m, force_N), jump "
+        "trajectories (time_s, y1_m, y2_m) or jump summaries (airtime_s, clearance_m)",
+    )
+    p.add_argument(
+        "--candidates",
+        help="comma-separated effects to try (default: every library effect for the data)",
+    )
+    options.workers(p, 2, "the candidates")
+    p.add_argument(
+        "--predict",
+        nargs=2,
+        metavar=("OTHER.yaml", "OTHER_JUMPS.csv"),
+        help="out of sample: predict another jumper's jump summaries with the fitted effects",
+    )
+    p.add_argument(
+        "--write-problem",
+        metavar="NEW.yaml",
+        help="write the problem with the fitted parameters, for tmpopt solve/pareto",
+    )
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    """Calibrate and write calibration.json/.csv, residuals.csv, the figures, run.json."""
+    from tmpopt.calibration.data import read_measurements
+    from tmpopt.calibration.effects import parse_candidates
+    from tmpopt.calibration.report import (
+        candidate_rows,
+        claimed_effects,
+        error_text,
+        models_frame,
+        report,
+        residuals_frame,
+        write_problem,
+    )
+    from tmpopt.calibration.selection import cycle_efficiency, select_effects
+    from tmpopt.report import plot
+    from tmpopt.runtime import files
+
+    problem = load_problem(args)
+    data = read_measurements(args.data)
+    candidates = parse_candidates(args.candidates)
+    out = output_folder(problem, args.out, "calibration")
+    free = ", ".join(problem.calibrate.free) or "nothing (calibrate.free: [])"
+    print(
+        f"{problem.name}: calibrating against {data.path} ({data.kind.replace('_', ' ')}, "
+        f"{len(data.frame)} rows, {len(data.groups)} group(s)); declared parameters free: {free}"
+    )
+    selection = select_effects(
+        problem, data, candidates=candidates, progress=progress_bar, workers=args.workers
+    )
+    final, baseline = selection.final, selection.baseline
+    claimed = claimed_effects(selection)
+    extra = {}
+    if data.kind == "tester_cycles":
+        efficiency = cycle_efficiency(data)
+        extra["efficiency"] = efficiency.to_dict(orient="records")
+    summary = report(problem, data, selection, extra)
+    rows = candidate_rows(data, selection)
+    widths = [max(len(str(r[i])) for r in rows) for i in range(5)]
+    for r in rows:
+        print(
+            "  " + "  ".join(str(v).ljust(w) for v, w in zip(r, widths, strict=False)) + "  " + r[5]
+        )
+    for note in selection.notes:
+        print(f"  note: {note}")
+    print(f"  selected: {', '.join(claimed) or 'none'}")
+    for name, value, half, unit in zip(
+        final.names, final.values, final.ci95, final.units or ("",) * final.k, strict=True
+    ):
+        print(f"    {name:<24s} {value:.5g} +- {half:.2g} {unit} (95 %)")
+    print(
+        f"  error before {error_text(summary['error_before'], final.unit)}, after "
+        f"{error_text(summary['error_after'], final.unit)}; residual consistent with noise: "
+        f"{'yes' if selection.consistent_with_noise else 'no'} ({selection.whiteness_test})"
+    )
+    written = ["calibration.json", "calibration.csv", "residuals.csv", "fit.png", "residuals.png"]
+    if args.write_problem:
+        if not claimed:
+            print(
+                "  --write-problem: no effect claimed; the file holds the refitted declared model"
+            )
+        note = ", ".join(claimed) or "no effect claimed; declared parameters refitted"
+        left_out = write_problem(args.problem, problem, final, Path(args.write_problem), note)
+        for effect in left_out:
+            print(f"  --write-problem: {effect} has no term in the design model and is left out")
+        summary["written_problem"] = str(args.write_problem)
+        print(f"  wrote {args.write_problem}")
+    if args.predict:
+        summary["prediction"] = _predict(args, problem, final, claimed)
+    files.write_json(out / "calibration.json", summary)
+    files.write_csv(out / "calibration.csv", models_frame(data, selection))
+    files.write_csv(out / "residuals.csv", residuals_frame(data, baseline, final))
+    if data.kind == "tester_cycles":
+        files.write_csv(out / "efficiency.csv", efficiency)
+        written.append("efficiency.csv")
+    ncols = 2 if data.kind == "jump_summaries" else 1
+    fig, axes = plot.new_figure(ncols=ncols)
+    plot.plot_calibration_fit(axes, data, baseline, final, ", ".join(claimed))
+    files.write_figure(out / "fit.png", fig)
+    fig, axes = plot.new_figure(ncols=2, width=10)
+    plot.plot_calibration_residuals(axes, data, baseline, final)
+    files.write_figure(out / "residuals.png", fig)
+    files.write_json(
+        out / "run.json",
+        files.run_record(args.argv, problem, data=str(data.path), selected=list(claimed)),
+    )
+    print(f"wrote {out}/" + ", ".join([*written, "run.json"]))
+    return 0
+
+
+def _predict(args, problem, final, claimed) -> dict:
+    from tmpopt.calibration.data import read_measurements
+    from tmpopt.calibration.report import predict_other
+    from tmpopt.model.problem import load_problem as load
+
+    other = load(args.predict[0])
+    prediction = predict_other(problem, final, other, read_measurements(args.predict[1]))
+    print(f"  out of sample: {other.name} predicted with {', '.join(claimed) or 'no effect'}")
+    for label in ("declared_model", "corrected_model"):
+        entry = prediction[label]
+        if "percent_error" in entry:
+            e = entry["percent_error"]
+            print(
+                f"    {label.replace('_', ' '):<16s} air-time {entry['airtime_s']:.4f} s "
+                f"({e['airtime_s']:+.1f} %), clearance {entry['clearance_m'] * 1e3:.1f} mm "
+                f"({e['clearance_m']:+.1f} %)"
+            )
+        else:
+            print(f"    {label.replace('_', ' '):<16s} failed: {entry['message']}")
+    return prediction

@@ -1,0 +1,78 @@
+"""Options that several commands share, each defined once (every command keeps its own
+default where it has one)."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def problem(parser: argparse.ArgumentParser, default_out: str = "results/<problem name>/"):
+    """The problem file, ``--out`` and ``--set``."""
+    parser.add_argument("problem", help="YAML problem file")
+    parser.add_argument("--out", help=f"output folder (default {default_out})")
+    overrides(parser)
+    return parser
+
+
+def overrides(parser: argparse.ArgumentParser) -> None:
+    """``--set KEY=VALUE`` (repeatable)."""
+    parser.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a problem key, e.g. --set tmp.N=10 (repeatable)",
+    )
+
+
+def workers(parser: argparse.ArgumentParser, default: int | None, what: str) -> None:
+    """``--workers W``: local processes; ``default`` None means the available cores."""
+    shown = "cores" if default is None else str(default)
+    parser.add_argument(
+        "--workers", type=int, default=default, help=f"processes over {what} (default {shown})"
+    )
+
+
+def seed(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--seed S``."""
+    parser.add_argument("--seed", type=int, default=0, help=f"seed of {what} (default 0)")
+
+
+def resume(parser: argparse.ArgumentParser) -> None:
+    """``--resume``: continue from the task journal of an interrupted run."""
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue an interrupted run from the finished tasks in OUT/partial/",
+    )
+
+
+def scheduler(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--scheduler ADDRESS``: a Dask scheduler to run on."""
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help=f"run {what} on a Dask scheduler, e.g. tcp://host:8786 (tmpopt[cluster])",
+    )
+
+
+def linear_reference(parser: argparse.ArgumentParser, beside: str) -> None:
+    """``--linear-reference LINEAR_FIT.csv``."""
+    parser.add_argument(
+        "--linear-reference",
+        metavar="LINEAR_FIT.csv",
+        help=f"also simulate the best fitted linear TMP of a tmpopt fit-linear table beside "
+        f"{beside} (Table 3.8)",
+    )
+
+
+def screening(parser: argparse.ArgumentParser, starts: int, what: str = "") -> None:
+    """``--starts K`` and ``--screen S`` of the design NLP (``what``: e.g. " for the ends")."""
+    parser.add_argument(
+        "--starts", type=int, default=starts, help=f"NLP starts per N{what} (default {starts})"
+    )
+    parser.add_argument(
+        "--screen",
+        type=int,
+        default=300,
+        help="designs screened per N to choose the starts (default 300; 0: no screen)",
+    )

@@ -1,0 +1,134 @@
+"""``tmpopt pareto``: the air-time / clearance front (NSGA-II seeds, epsilon sweep)."""
+
+from __future__ import annotations
+
+from tmpopt.cli import options
+from tmpopt.cli.common import load_problem, open_journal, output_folder, progress_bar
+from tmpopt.cli.jump_files import check_linear_reference, write_linear_reference
+
+
+def register(sub) -> None:
+    """Add the command to the parser."""
+    p = options.problem(
+        sub.add_parser("pareto", help="air-time / clearance front (NSGA-II seeds + epsilon sweep)"),
+        default_out="results/<problem name>/pareto/",
+    )
+    p.add_argument("--points", type=int, default=21, help="clearance bounds swept (default 21)")
+    options.seed(p, "NSGA-II and the start screening")
+    options.workers(p, None, "the solves")
+    options.scheduler(p, "the NLP solves")
+    p.add_argument("--population", type=int, default=40, help="NSGA-II population (default 40)")
+    p.add_argument("--generations", type=int, default=20, help="NSGA-II generations (default 20)")
+    options.screening(p, starts=1, what=" for the two ends")
+    options.linear_reference(p, "the knee of the front")
+    options.resume(p)
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    """Trace the front and write front.csv, sweep.csv, summary.csv, the figure, run.json."""
+    from tmpopt.design.pareto import trace_front
+    from tmpopt.errors import SolveError
+    from tmpopt.numerics.simulate import (
+        JumpModel,
+        SimulationSettings,
+        simulate_design,
+        simulate_model,
+    )
+    from tmpopt.report import plot
+    from tmpopt.runtime import files
+
+    problem = load_problem(args)
+    check_linear_reference(args)
+    # Its own folder: tmpopt solve writes run.json and the jump beside its design.csv.
+    out = output_folder(problem, args.out, "pareto")
+    journal = open_journal(out, args.resume)
+    result = trace_front(
+        problem,
+        journal=journal,
+        points=args.points,
+        seed=args.seed,
+        population=args.population,
+        generations=args.generations,
+        starts=args.starts,
+        screen=args.screen,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=progress_bar,
+    )
+    summary = result.summary_frame()
+    _print_front(problem, result, summary, args.seed)
+    reference = simulate_model(
+        JumpModel.from_problem(problem), SimulationSettings.from_problem(problem)
+    )
+    marker = (
+        (
+            f"the problem's tmp design (N = {problem.tmp.N})",
+            reference.airtime_s,
+            reference.clearance_m,
+        )
+        if reference.success
+        else None
+    )
+    fig, axes = plot.new_figure(ncols=2, width=11.0)
+    plot.plot_front(axes, result, marker, title=problem.name)
+    files.write_csv(out / "front.csv", result.front_frame())
+    files.write_csv(out / "sweep.csv", result.sweep_frame())
+    files.write_csv(out / "nsga2_evaluations.csv", result.nsga2.to_frame())
+    files.write_csv(out / "summary.csv", summary)
+    files.write_figure(out / "front.png", fig)
+    record = files.run_record(
+        args.argv,
+        problem,
+        seed=args.seed,
+        points=args.points,
+        statuses=[e.outcome.status for e in result.sweep],
+        stage_times_s=result.stage_times_s,
+    )
+    if not result.front:
+        files.write_json(out / "run.json", {**record, "status": "no verified front point"})
+        raise SolveError(f"{problem.name}: no point of the front verified (see {out}/sweep.csv)")
+    files.write_json(out / "run.json", {**record, "status": "ok"})
+    journal.clear()
+    print(
+        f"wrote {out}/front.csv, sweep.csv, summary.csv, nsga2_evaluations.csv, front.png, run.json"
+    )
+    if args.linear_reference:
+        entry = result.front[result.knee if result.knee is not None else 0]
+        design = entry.point.design
+        label = "knee of the front" if result.knee is not None else "air-time end of the front"
+        simulation = simulate_design(problem, entry.N, design)
+        write_linear_reference(
+            out, problem, entry.N, design, simulation, label, args.linear_reference
+        )
+    return 0
+
+
+def _print_front(problem, result, summary, seed) -> None:
+    counts = summary.iloc[0].fillna(0)
+    print(
+        f"{problem.name}: air-time / clearance front, {len(result.epsilons)} clearance bounds "
+        f"x {len({e.N for e in result.sweep})} values of N, seed {seed}, "
+        f"{sum(result.stage_times_s.values()):.1f} s wall"
+    )
+    print(
+        f"  sweep: {counts.optimal:.0f} optimal, {counts.infeasible_epsilon:.0f} infeasible "
+        f"epsilon, {counts.solver_failed:.0f} solver failures, {counts.not_verified:.0f} not "
+        f"verified ({counts.evaluations_or_solves:.0f} NLP solves)"
+    )
+    named = [("air-time end", 0), ("clearance end", -1)] if result.front else []
+    if result.knee is not None:
+        named.append(("knee", result.knee))
+    for label, index in named:
+        entry = result.front[index]
+        p = entry.point
+        print(
+            f"  {label:<13s} N={entry.N:<3d} air-time {p.airtime_s:.5f} s  clearance "
+            f"{p.clearance_m * 1e3:.2f} mm"
+        )
+    print(
+        f"  hypervolume (reference {result.reference[0]:.4f} s, "
+        f"{result.reference[1] * 1e3:.2f} mm): epsilon front {result.hypervolume_epsilon:.4e} "
+        f"s m ({len(result.front)} points), NSGA-II front {result.hypervolume_nsga2:.4e} s m "
+        f"({len(result.nsga2_front)} points, {len(result.nsga2.evaluations)} evaluations)"
+    )

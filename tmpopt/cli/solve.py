@@ -1,0 +1,161 @@
+"""``tmpopt solve``: the design optimum over every N (collocation NLP, or NSGA-II)."""
+
+from __future__ import annotations
+
+from tmpopt.cli import options
+from tmpopt.cli.common import load_problem, open_journal, output_folder, progress_bar
+from tmpopt.cli.jump_files import (
+    check_linear_reference,
+    write_linear_reference,
+    write_selected_jump,
+)
+
+
+def register(sub) -> None:
+    """Add the command to the parser."""
+    p = options.problem(sub.add_parser("solve", help="optimise the design (collocation + IPOPT)"))
+    p.add_argument("--objective", choices=("airtime", "clearance"), help="default: the problem's")
+    p.add_argument(
+        "--method",
+        choices=("collocation", "nsga2"),
+        default="collocation",
+        help="collocation NLP (default) or the thesis's NSGA-II over the simulator",
+    )
+    options.screening(p, starts=3)
+    options.seed(p, "the start designs / NSGA-II")
+    options.workers(p, None, "the solves")
+    p.add_argument("--population", type=int, default=100, help="NSGA-II population")
+    p.add_argument("--evaluations", type=int, default=2500, help="NSGA-II evaluations")
+    options.linear_reference(p, "the optimum, compressed as far as the optimum")
+    p.add_argument(
+        "--sensitivity",
+        action="store_true",
+        help="write sensitivity.csv: the optimum's derivatives by every model parameter and "
+        "the prices of its active bounds and of Eq. 2.13/2.14",
+    )
+    options.resume(p)
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    """Solve the design problem and write design.csv, the optimum's jump and run.json."""
+    from tmpopt.design.optimum import solve_design
+    from tmpopt.errors import SolveError
+    from tmpopt.runtime import files
+
+    problem = load_problem(args)
+    objective = args.objective or problem.objective
+    out = output_folder(problem, args.out)
+    if args.method == "nsga2":
+        return _run_nsga2(args, problem, objective, out)
+    check_linear_reference(args)
+    journal = open_journal(out, args.resume)
+    result = solve_design(
+        problem,
+        objective,
+        starts=args.starts,
+        screen=args.screen,
+        seed=args.seed,
+        workers=args.workers,
+        progress=progress_bar,
+        journal=journal,
+    )
+    print(
+        f"{problem.name}: maximise {objective} by collocation + IPOPT "
+        f"({len(result.points)} solves, {result.wall_time_s:.2f} s wall)"
+    )
+    for N, point in sorted(result.best_per_N().items()):
+        mark = "*" if point is result.selected else " "
+        print(
+            f" {mark} N={N:<3d} air-time {point.airtime_s:.5f} s  clearance "
+            f"{point.clearance_m * 1e3:7.2f} mm  grazing margin "
+            f"{point.grazing_margin_m * 1e3:6.2f} mm  ({point.iterations} iterations, "
+            f"{point.solve_time_s:.2f} s)"
+        )
+    for point in (p for p in result.points if not p.success):
+        print(f"   N={point.N:<3d} start {point.start_index}: {point.message}")
+    files.write_csv(out / "design.csv", result.to_frame())
+    record = files.run_record(
+        args.argv,
+        problem,
+        objective=objective,
+        seed=args.seed,
+        statuses=[p.ipopt_status for p in result.points],
+    )
+    if result.selected is None:
+        files.write_json(out / "run.json", {**record, "status": "no verified design"})
+        raise SolveError(
+            f"{problem.name}: no solve converged to a verified design (see {out}/design.csv)"
+        )
+    best = result.selected
+    write_selected_jump(out, problem, best.N, best.design, best.simulation)
+    journal.clear()
+    if args.linear_reference:
+        write_linear_reference(
+            out,
+            problem,
+            best.N,
+            best.design,
+            best.simulation,
+            "nonlinear optimum",
+            args.linear_reference,
+        )
+    if args.sensitivity:
+        _write_sensitivity(out, problem, best)
+    files.write_json(out / "run.json", {**record, "status": "ok"})
+    d = best.design
+    print(
+        f"selected: N={best.N}, c={d.c * 1e3:.2f} mm, d={d.d * 1e3:.2f} mm, l={d.l * 1e3:.2f} mm, "
+        f"m={d.m * 1e3:.2f} mm, alpha={d.alpha_deg:.2f} deg: air-time {best.airtime_s:.5f} s, "
+        f"clearance {best.clearance_m * 1e3:.2f} mm (verified by simulation)"
+    )
+    print(f"wrote {out}/design.csv, trajectory.csv, jump.png, run.json")
+    return 0
+
+
+def _write_sensitivity(out, problem, best) -> None:
+    """The optimum's sensitivities (IPOPT multipliers) in sensitivity.csv."""
+    from tmpopt.design.sensitivity import sensitivities
+    from tmpopt.runtime import files
+
+    table = sensitivities(problem, best)
+    files.write_csv(out / "sensitivity.csv", table)
+    print(f"sensitivities of the optimal {table.objective.iloc[0]} (of the collocated NLP):")
+    for _, row in table[table.active].iterrows():
+        print(f"  {row['kind']:<10s} {row['name']:<22s} {row.derivative:+.4g} per {row.unit}")
+    print(f"wrote {out}/sensitivity.csv")
+
+
+def _run_nsga2(args, problem, objective, out) -> int:
+    from tmpopt.design.nsga2 import best_designs, run_nsga2
+    from tmpopt.errors import SolveError
+    from tmpopt.runtime import files
+
+    result = run_nsga2(
+        problem,
+        population=args.population,
+        evaluations=args.evaluations,
+        seed=args.seed,
+        progress=progress_bar,
+    )
+    best = best_designs(problem, result, objective)
+    files.write_csv(out / "design.csv", best.table)
+    files.write_csv(out / "nsga2_evaluations.csv", result.to_frame())
+    print(
+        f"{problem.name}: NSGA-II over the simulator, {len(result.evaluations)} evaluations, "
+        f"seed {args.seed}, {result.wall_time_s:.1f} s"
+    )
+    if best.selected_N is None:
+        raise SolveError(f"{problem.name}: NSGA-II found no feasible design")
+    design, simulation = best.designs[best.selected_N]
+    write_selected_jump(out, problem, best.selected_N, design, simulation)
+    files.write_json(
+        out / "run.json",
+        files.run_record(args.argv, problem, method="nsga2", seed=args.seed, objective=objective),
+    )
+    print(
+        f"best: N={best.selected_N}, air-time {simulation.airtime_s:.5f} s, clearance "
+        f"{simulation.clearance_m * 1e3:.2f} mm"
+    )
+    print(f"wrote {out}/design.csv, nsga2_evaluations.csv, trajectory.csv, jump.png, run.json")
+    return 0

@@ -1,0 +1,136 @@
+"""The outcome of a design solve: one (N, start) optimum, and a whole run over N."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from tmpopt.model.design import Design, nan_design_dict
+from tmpopt.numerics import ipopt
+from tmpopt.numerics.jump_nlp import Grid
+from tmpopt.numerics.simulate import JumpResult
+
+#: Epsilon value that switches the epsilon constraint off.
+NO_EPSILON = -1e3
+#: A design meets its epsilon bound when it falls short by less than this [m or s].
+EPSILON_REACHED_TOL = 1e-7
+
+
+@dataclass(frozen=True)
+class WarmStart:
+    """A previous NLP solution (primal and dual) on the same grid."""
+
+    grid: Grid
+    x: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+
+
+@dataclass(frozen=True)
+class DesignPoint:
+    """One solved (or failed) design NLP.
+
+    ``airtime_s`` and ``clearance_m`` are the simulator's values at the optimal
+    design (the verified truth); ``nlp_*`` are the collocation values.
+    """
+
+    N: int
+    design: Design | None
+    objective: str
+    start_index: int
+    epsilon: float
+    airtime_s: float
+    clearance_m: float
+    nlp_airtime_s: float
+    nlp_clearance_m: float
+    verified: bool
+    ipopt_status: str
+    iterations: int
+    solve_time_s: float
+    build_time_s: float
+    degree: int
+    intervals_flight: int
+    max_defect: float
+    grazing_margin_m: float
+    message: str
+    #: How far the design falls short of the epsilon bound (elastic bound's slack) [m or s].
+    epsilon_shortfall: float = 0.0
+    warm: WarmStart | None = field(default=None, repr=False, compare=False)
+    simulation: JumpResult | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def converged(self) -> bool:
+        return ipopt.converged(self.ipopt_status)
+
+    @property
+    def success(self) -> bool:
+        """Converged and verified."""
+        return self.converged and self.verified
+
+    @property
+    def reaches_epsilon(self) -> bool:
+        """Whether the design meets its epsilon bound (always, without one)."""
+        return self.epsilon_shortfall <= EPSILON_REACHED_TOL
+
+    def value(self, objective: str | None = None) -> float:
+        """The verified objective value (air-time [s] or clearance [m])."""
+        return self.airtime_s if (objective or self.objective) == "airtime" else self.clearance_m
+
+    def to_row(self) -> dict:
+        design = self.design.as_dict() if self.design else nan_design_dict()
+        return {
+            "N": self.N,
+            **design,
+            "objective": self.objective,
+            "start": self.start_index,
+            "airtime_s": self.airtime_s,
+            "clearance_m": self.clearance_m,
+            "nlp_airtime_s": self.nlp_airtime_s,
+            "nlp_clearance_m": self.nlp_clearance_m,
+            "airtime_error_s": abs(self.nlp_airtime_s - self.airtime_s),
+            "clearance_error_m": abs(self.nlp_clearance_m - self.clearance_m),
+            "grazing_margin_m": self.grazing_margin_m,
+            "verified": self.verified,
+            "success": self.success,
+            "ipopt_status": self.ipopt_status,
+            "iterations": self.iterations,
+            "solve_time_s": self.solve_time_s,
+            "degree": self.degree,
+            "intervals_flight": self.intervals_flight,
+            "max_defect": self.max_defect,
+            "message": self.message,
+        }
+
+
+@dataclass(frozen=True)
+class DesignResult:
+    """All local optima of a design run and the selected one."""
+
+    objective: str
+    points: tuple[DesignPoint, ...]
+    selected: DesignPoint | None
+    wall_time_s: float
+
+    @property
+    def success(self) -> bool:
+        return self.selected is not None
+
+    def best_per_N(self) -> dict[int, DesignPoint]:
+        best: dict[int, DesignPoint] = {}
+        for point in self.points:
+            if point.success and (point.N not in best or point.value() > best[point.N].value()):
+                best[point.N] = point
+        return best
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row per (N, start) solve, with ``best_for_N`` and ``selected`` marks."""
+        best = {id(p) for p in self.best_per_N().values()}
+        rows = []
+        for point in self.points:
+            row = point.to_row()
+            row["best_for_N"] = id(point) in best
+            row["selected"] = point is self.selected
+            rows.append(row)
+        return pd.DataFrame(rows)

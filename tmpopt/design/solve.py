@@ -1,0 +1,238 @@
+"""One design NLP: solve from a start, verify by simulation, refine the grid if needed.
+
+IPOPT optimises the geometry and the two-phase trajectory together
+(:mod:`tmpopt.numerics.jump_nlp`) for one N. Every optimum is re-simulated by the
+event-detecting simulator; it counts as *verified* only when air-time and clearance
+agree within the problem's tolerances (1e-4 s, 0.1 mm). A solution that does not verify
+is re-solved on a grid with twice the intervals, up to ``solver.max_refinements`` times,
+and otherwise reported as not verified.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from tmpopt.design.nlp_inputs import (
+    GUESS_SETTINGS,
+    design_bounds,
+    guess_from_simulation,
+    nlp_parameters,
+)
+from tmpopt.design.points import EPSILON_REACHED_TOL, NO_EPSILON, DesignPoint, WarmStart
+from tmpopt.model.design import Design
+from tmpopt.model.problem import Problem
+from tmpopt.numerics import ipopt
+from tmpopt.numerics.jump_nlp import MM, Grid, JumpNLP, problem_jump_nlp
+from tmpopt.numerics.simulate import JumpModel, JumpResult, simulate_design, simulate_model
+
+
+def solve_point(
+    problem: Problem,
+    N: int,
+    objective: str,
+    start: Design,
+    *,
+    start_index: int = 0,
+    epsilon: float = NO_EPSILON,
+    warm: WarmStart | None = None,
+    grid: Grid | None = None,
+) -> DesignPoint:
+    """Solve the design NLP for one N from one start, verify, refine if needed.
+
+    Parameters
+    ----------
+    problem : Problem
+    N : int
+    objective : {"airtime", "clearance"}
+    start : Design
+        Start design; the simulator's jump at it is the initial trajectory.
+    start_index : int
+        Label of the start in reports.
+    epsilon : float
+        Lower bound of the other objective (clearance [m] when maximising air-time,
+        air-time [s] when maximising clearance); :data:`NO_EPSILON` for none.
+    warm : WarmStart, optional
+        A neighbouring solution on the same grid, used instead of the simulation;
+        if IPOPT fails from it, the solve is repeated from the simulation.
+    grid : Grid, optional
+        Defaults to the problem's ``solver:`` section.
+
+    Returns
+    -------
+    DesignPoint
+        Failures (no jump at the start, IPOPT not converged, not verified) are
+        returned with ``success`` False and a message.
+    """
+    grid = grid or Grid.from_problem(problem)
+    settings = problem.solver
+    seed: tuple[Design, JumpResult] | None = None
+
+    def simulated_seed():
+        result = simulate_model(JumpModel.from_design(problem, N, start), GUESS_SETTINGS)
+        return (start, result) if result.success else None
+
+    point = None
+    for _ in range(settings.max_refinements + 1):
+        nlp = problem_jump_nlp(problem, grid)
+        attempts = [warm] if warm is not None and warm.grid == grid else []
+        attempts.append(None)  # None: start from the simulated trajectory
+        for warm_start in attempts:
+            if warm_start is None:
+                seed = seed or simulated_seed()
+                if seed is None:
+                    return _failed_point(
+                        N,
+                        objective,
+                        start_index,
+                        epsilon,
+                        grid,
+                        start,
+                        "the start design does not complete a jump in the simulator",
+                    )
+                x0 = guess_from_simulation(nlp, seed[1], N, seed[0])
+            else:
+                x0 = warm_start.x
+            solution, stats, elapsed = _solve(nlp, problem, N, objective, epsilon, x0, warm_start)
+            point = _evaluate(
+                problem, nlp, N, objective, start_index, epsilon, solution, stats, elapsed
+            )
+            if point.converged:
+                break
+        if point.success or not point.converged or point.simulation is None:
+            return point
+        # Converged but not verified: re-solve on a grid with twice the intervals, from the
+        # simulated jump of the design found (inside the model's domain by construction).
+        grid, warm = grid.refined(), None
+        seed = (point.design, point.simulation)
+    return point
+
+
+def _solve(nlp: JumpNLP, problem, N, objective, epsilon, x0, warm: WarmStart | None):
+    lbx, ubx = design_bounds(problem, nlp, epsilon)
+    lbg, ubg = nlp.constraints.bounds()
+    p = nlp_parameters(nlp, problem, N, objective, epsilon)
+    args = {"x0": x0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+    if warm is not None:
+        args.update(lam_x0=warm.lam_x, lam_g0=warm.lam_g)
+    solver = nlp.solver if warm is None else nlp.warm_solver
+    t0 = time.perf_counter()
+    solution = solver(**args)
+    return solution, solver.stats(), time.perf_counter() - t0
+
+
+def _failed_point(N, objective, start_index, epsilon, grid, design, message) -> DesignPoint:
+    nan = math.nan
+    return DesignPoint(
+        N=N,
+        design=design,
+        objective=objective,
+        start_index=start_index,
+        epsilon=epsilon,
+        airtime_s=nan,
+        clearance_m=nan,
+        nlp_airtime_s=nan,
+        nlp_clearance_m=nan,
+        verified=False,
+        ipopt_status="not_solved",
+        iterations=0,
+        solve_time_s=0.0,
+        build_time_s=0.0,
+        degree=grid.degree,
+        intervals_flight=grid.intervals_flight,
+        max_defect=nan,
+        grazing_margin_m=nan,
+        message=message,
+    )
+
+
+def _evaluate(
+    problem, nlp, N, objective, start_index, epsilon, solution, stats, elapsed
+) -> DesignPoint:
+    # IPOPT relaxes bounds by 1e-8 relative while it iterates; project the answer back so a
+    # reported design never sits outside its bounds (the shift is below a nanometre, and the
+    # simulator verifies the projected design).
+    lbx, ubx = design_bounds(problem, nlp, epsilon)
+    x = np.clip(np.asarray(solution["x"]).ravel(), lbx, ubx)
+    p = nlp_parameters(nlp, problem, N, objective, epsilon)
+    blocks = nlp.variables.unpack(x)
+    lengths = blocks["lengths_mm"].ravel() / MM
+    design = Design(
+        c=float(lengths[0]),
+        d=float(lengths[1]),
+        l=float(lengths[2]),
+        m=float(lengths[3]),
+        alpha_deg=math.degrees(float(blocks["alpha"].ravel()[0])),
+    )
+    out = nlp.outputs(x, p)
+    nlp_airtime, nlp_clearance = float(out[0]), float(out[1])
+    max_defect = float(out[3])
+    # The elastic epsilon bound's slack: how far the design falls short of epsilon.
+    shortfall = float(out[4]) if epsilon > NO_EPSILON else 0.0
+    status = stats["return_status"]
+    simulation = simulate_design(problem, N, design)
+    tol = problem.solver
+    if not simulation.success:
+        verified = False
+        message = f"the simulator does not confirm the design: {simulation.message}"
+        sim_airtime = sim_clearance = grazing = math.nan
+    else:
+        sim_airtime, sim_clearance = simulation.airtime_s, simulation.clearance_m
+        grazing = simulation.grazing_margin_m
+        airtime_gap = abs(sim_airtime - nlp_airtime)
+        # The NLP's clearance is y1 at the free apex time: the true maximum only when the
+        # clearance is what is optimised. With air-time as the objective the apex split is
+        # free, and the NLP guarantees only max y1 >= y1(t_apex) >= epsilon.
+        if objective == "clearance":
+            clearance_gap = abs(sim_clearance - nlp_clearance)
+        else:
+            reached = epsilon - shortfall  # the bound the NLP's design meets
+            clearance_gap = max(reached - sim_clearance, 0.0) if epsilon > NO_EPSILON else 0.0
+            if epsilon <= NO_EPSILON:
+                nlp_clearance = math.nan  # not a clearance the NLP computed: no error to report
+        verified = airtime_gap <= tol.verify_airtime_s and clearance_gap <= tol.verify_clearance_m
+        message = (
+            "verified"
+            if verified
+            else f"not verified: air-time differs by {airtime_gap:.2e} s, clearance by "
+            f"{clearance_gap * 1e3:.3f} mm"
+        )
+    if verified and shortfall > EPSILON_REACHED_TOL:
+        unit, scale = ("mm", 1e3) if objective == "airtime" else ("ms", 1e3)
+        message = (
+            f"verified, but epsilon is out of reach from this start: the design falls short "
+            f"of it by {shortfall * scale:.4f} {unit}"
+        )
+    if not ipopt.converged(status):
+        message = ipopt.status_message(status, problem.solver.max_wall_time_s)
+    return DesignPoint(
+        N=N,
+        design=design,
+        objective=objective,
+        start_index=start_index,
+        epsilon=epsilon,
+        airtime_s=sim_airtime,
+        clearance_m=sim_clearance,
+        nlp_airtime_s=nlp_airtime,
+        nlp_clearance_m=nlp_clearance,
+        verified=verified,
+        ipopt_status=status,
+        iterations=int(stats.get("iter_count", 0)),
+        solve_time_s=elapsed,
+        build_time_s=nlp.build_time_s,
+        degree=nlp.grid.degree,
+        intervals_flight=nlp.grid.intervals_flight,
+        max_defect=max_defect,
+        grazing_margin_m=grazing,
+        message=message,
+        epsilon_shortfall=shortfall,
+        warm=WarmStart(
+            nlp.grid,
+            x,
+            np.asarray(solution["lam_x"]).ravel(),
+            np.asarray(solution["lam_g"]).ravel(),
+        ),
+        simulation=simulation if simulation.success else None,
+    )

@@ -1,0 +1,137 @@
+"""Fabrication constraints, heights, compression and masses of a TMP jumper.
+
+Generic over floats and CasADi expressions like :mod:`tmpopt.tmp`. Lengths in
+metres, angles in radians, masses in kilograms.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from tmpopt.model.forcelaw import Geometry
+
+#: Minimum main-fold margin of Eq. 2.14 [m].
+MAIN_FOLD_MARGIN_M = 0.01
+
+
+def crease_conflict_margin(geometry: Geometry):
+    """Left side of Eq. 2.13, ``2 l - d cot(alpha) + 2 m cos(alpha)`` [m].
+
+    Non-negative when the crease lines of the unit cell do not conflict.
+    """
+    g = geometry
+    return 2 * g.l - g.d / ca.tan(g.alpha) + 2 * g.m * ca.cos(g.alpha)
+
+
+def main_fold_margin(geometry: Geometry):
+    """Eq. 2.14 as a margin, ``l - d / (2 tan(alpha)) - 0.01 m`` [m].
+
+    Eq. 2.14 reads ``d / (2 tan(alpha)) - l <= -0.01 m``; this margin is
+    non-negative exactly when it holds.
+    """
+    g = geometry
+    return g.l - g.d / (2 * ca.tan(g.alpha)) - MAIN_FOLD_MARGIN_M
+
+
+@dataclass(frozen=True)
+class ConstraintViolation:
+    """One violated fabrication constraint.
+
+    Attributes
+    ----------
+    equation : str
+        "2.13" or "2.14".
+    description : str
+        The constraint as printed in the thesis.
+    margin_m : float
+        The (negative) margin by which it is violated [m].
+    """
+
+    equation: str
+    description: str
+    margin_m: float
+
+    def message(self) -> str:
+        """A one-line explanation with the size of the violation."""
+        return f"violates Eq. {self.equation} ({self.description}) by {-self.margin_m * 1e3:.3g} mm"
+
+
+def check_design(geometry: Geometry) -> list[ConstraintViolation]:
+    """Which of the fabrication constraints 2.13 and 2.14 a numeric design violates.
+
+    Parameters
+    ----------
+    geometry : Geometry
+        A design with numeric values.
+
+    Returns
+    -------
+    list of ConstraintViolation
+        Empty when the design satisfies both.
+    """
+    checks = (
+        ("2.13", "2 l - d cot(alpha) + 2 m cos(alpha) >= 0", crease_conflict_margin(geometry)),
+        ("2.14", "d / (2 tan(alpha)) - l <= -0.01 m", main_fold_margin(geometry)),
+    )
+    return [
+        ConstraintViolation(equation, text, float(margin))
+        for equation, text, margin in checks
+        if float(margin) < 0
+    ]
+
+
+def rest_height(geometry: Geometry, theta_M0):
+    """Resting bellow height ``N d sin(theta_M0)`` [m]."""
+    return geometry.N * geometry.d * ca.sin(theta_M0)
+
+
+def full_extension_height(geometry: Geometry):
+    """Bellow height at full extension ``N d`` (theta_M = 90 deg) [m]."""
+    return geometry.N * geometry.d
+
+
+def final_main_fold_angle(folding_ratio):
+    """Final main-fold angle from the folding ratio, Eq. 2.7 [rad]."""
+    return ca.pi / 2 * (1 - folding_ratio)
+
+
+def compression_from_folding_ratio(geometry: Geometry, theta_M0, folding_ratio):
+    """Compression ``u`` that reaches the folding ratio FR (Eq. 2.7) [m].
+
+    ``u = N d (sin(theta_M0) - sin(theta_Mf))`` with ``theta_Mf = 90 deg (1 - FR)``.
+    """
+    return (
+        geometry.N * geometry.d * (ca.sin(theta_M0) - ca.sin(final_main_fold_angle(folding_ratio)))
+    )
+
+
+def folding_ratio_from_compression(geometry: Geometry, theta_M0, u):
+    """Folding ratio reached at compression ``u`` (inverse of Eq. 2.7) [-]."""
+    theta_Mf = ca.asin(ca.sin(theta_M0) - u / (geometry.N * geometry.d))
+    return 1 - theta_Mf / (ca.pi / 2)
+
+
+def sheet_mass(geometry: Geometry, thickness_m, density_kg_m3):
+    """Mass of the PET sheet of the bellow [kg] (Appendix C).
+
+    ``thickness * density * 2 (c + l + m) d N``: two sheets (front and back),
+    each of unit-cell area (c + l + m) d per cell.
+    """
+    g = geometry
+    return thickness_m * density_kg_m3 * 2 * (g.c + g.l + g.m) * g.d * g.N
+
+
+def end_masses(geometry: Geometry, attached_kg, thickness_m, density_kg_m3, mass_share):
+    """Lumped end masses ``m_i = attached_i + share * sheet mass`` [kg] (Appendix C).
+
+    Appendix C lumps the whole sheet mass at each end (``mass_share = 1``).
+
+    Returns
+    -------
+    m1, m2 : float or casadi expression
+        Lower and upper end masses [kg].
+    """
+    sheet = sheet_mass(geometry, thickness_m, density_kg_m3)
+    return attached_kg[0] + mass_share * sheet, attached_kg[1] + mass_share * sheet

@@ -1,0 +1,146 @@
+"""Running independent tasks: in order, in forked local processes, or on a Dask cluster.
+
+Every sweep in tmpopt (N values, start designs, epsilon chains) is a list of
+independent tasks whose results are wanted in task order. The three back-ends
+give the same results; only where the work runs differs.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+
+from tmpopt.errors import ProblemError
+from tmpopt.runtime.progress import silent
+
+
+def default_workers() -> int:
+    """Worker processes to use: the cores this process may run on."""
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except AttributeError:
+        return max(os.cpu_count() or 1, 1)
+
+
+def run_tasks(
+    function: Callable,
+    tasks: Sequence,
+    workers: int = 1,
+    progress=None,
+    scheduler: str | None = None,
+    journal=None,
+    stage: str = "tasks",
+    description: str | None = None,
+) -> list:
+    """``[function(t) for t in tasks]``, possibly in parallel, in task order.
+
+    Parameters
+    ----------
+    function : callable
+        A module-level function (it is pickled for other processes).
+    tasks : sequence
+    workers : int
+        Local worker processes; 1 runs in this process. Forked workers inherit
+        the solvers the parent has already built.
+    progress : tmpopt.runtime.progress.ProgressFactory, optional
+        Shows the tasks still to run as their results arrive.
+    scheduler : str, optional
+        Address of a Dask distributed scheduler (``tcp://host:8786``) to run on
+        instead of local processes; needs the ``tmpopt[cluster]`` extra.
+    journal : tmpopt.journal.Journal, optional
+        Each result is stored in it as it arrives, and tasks it already holds are
+        not run again (``--resume``).
+    stage : str
+        Name of this task list in the journal's keys.
+    description : str, optional
+        The progress bar's label (default: ``stage``).
+
+    Returns
+    -------
+    list
+        The results, in the order of ``tasks``.
+    """
+    tasks = list(tasks)
+    results: list = [None] * len(tasks)
+    keys = [journal.key(stage, task) for task in tasks] if journal is not None else []
+    todo = []
+    for i in range(len(tasks)):
+        found, result = journal.get(keys[i]) if journal is not None else (False, None)
+        if found:
+            results[i] = result
+        else:
+            todo.append(i)
+
+    def finished(i, result):
+        results[i] = result
+        if journal is not None:
+            journal.put(keys[i], result)
+
+    if not todo:
+        return results
+    if scheduler is not None:
+        completions = _completions_on_dask(function, tasks, todo, scheduler)
+    elif workers <= 1 or len(todo) <= 1:
+        completions = ((i, function(tasks[i])) for i in todo)
+    else:
+        completions = _completions_in_processes(function, tasks, todo, workers)
+    bar = (progress or silent)(description or stage, len(todo))
+    try:
+        for i, result in completions:
+            finished(i, result)
+            bar.update()
+    finally:
+        bar.close()
+    return results
+
+
+def _completions_in_processes(function, tasks, todo, workers):
+    """``(index, result)`` pairs as forked workers finish them."""
+    context = multiprocessing.get_context("fork")
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=context)
+    try:
+        futures = {pool.submit(function, tasks[i]): i for i in todo}
+        for future in as_completed(futures):
+            yield futures[future], future.result()
+    except BaseException:
+        # Ctrl-C or a failed task: drop what has not started, stop the workers now
+        # (the results already yielded are kept by the caller's journal).
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in list((getattr(pool, "_processes", None) or {}).values()):
+            process.terminate()
+        raise
+    pool.shutdown(wait=True)
+
+
+def _completions_on_dask(function, tasks, todo, address):
+    from distributed import as_completed as dask_completed
+
+    with connect(address) as client:
+        # pure=False: equal tasks are still separate work; each result keeps its position.
+        futures = client.map(function, [tasks[i] for i in todo], pure=False)
+        position = {future.key: i for future, i in zip(futures, todo, strict=True)}
+        for future in dask_completed(futures):
+            yield position[future.key], future.result()
+
+
+#: Seconds to wait for a Dask scheduler to answer.
+CONNECT_TIMEOUT_S = 10
+
+
+def connect(address: str):
+    """A Dask ``Client`` of the scheduler at ``address``; a ProblemError if there is none.
+
+    Call it before long work to fail fast on a mistyped address.
+    """
+    try:
+        from distributed import Client
+    except ImportError as exc:
+        raise ProblemError(
+            "--scheduler needs dask.distributed: pip install 'tmpopt[cluster]'"
+        ) from exc
+    try:
+        return Client(address, timeout=CONNECT_TIMEOUT_S)
+    except OSError as exc:
+        raise ProblemError(f"cannot reach the Dask scheduler at {address}: {exc}") from exc
