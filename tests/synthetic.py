@@ -16,7 +16,7 @@ import pandas as pd
 from scipy.integrate import solve_ivp
 
 from tmpopt.calibration.data import read_measurements
-from tmpopt.model import forcelaw
+from tmpopt.model import compiled
 from tmpopt.numerics.simulate import SimulationSettings, simulate
 
 #: The video of Section 3.3: 240 frames per second, tracking noise ~0.5 mm.
@@ -53,8 +53,8 @@ def integrated_trajectory(
     m1, m2 = problem.masses()
     g = problem.jumper.g
     full = geometry.N * geometry.d
-    force = forcelaw.force_function(crease.stiffening)
-    p = forcelaw.pack_parameters(geometry, crease)
+    force = compiled.force_function(crease.stiffening)
+    p = compiled.pack_parameters(geometry, crease)
 
     def bellow(h, v_rel):
         elastic = float(force(h / full, p)[0])

@@ -9,7 +9,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tmpopt.model import forcelaw
+from tmpopt.model import compiled, forcelaw
 from tmpopt.model import geometry as geo
 from tmpopt.numerics.simulate import (
     JumpModel,
@@ -34,8 +34,8 @@ designs = st.builds(
 @settings(max_examples=200, deadline=None)
 @given(designs)
 def test_force_is_finite_monotone_and_zero_at_rest(geometry):
-    fn = forcelaw.force_function()
-    p = forcelaw.pack_parameters(geometry, CREASE)
+    fn = compiled.force_function()
+    p = compiled.pack_parameters(geometry, CREASE)
     # From folding ratio 0.9 (theta_M = 9 deg) to 99.9 % of full extension.
     s = np.linspace(math.sin(math.radians(9)), 0.999, 400)
     F = np.asarray(fn.map(s.size)(s, p)[0]).ravel()

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from tmpopt.model import forcelaw
+from tmpopt.model import compiled, forcelaw
 
 REFERENCE = json.loads((Path(__file__).parent / "reference" / "design_md_values.json").read_text())
 
@@ -150,8 +150,8 @@ def test_stiffening_is_c1_at_both_limits():
 
 def test_symbolic_force_has_no_nan_where_if_else_would():
     # The upper-branch sec^2 is singular near 12.5 deg; the branch-free form must stay finite.
-    fn = forcelaw.force_function()
-    p = forcelaw.pack_parameters(NONLINEAR, NONLINEAR_CREASE)
+    fn = compiled.force_function()
+    p = compiled.pack_parameters(NONLINEAR, NONLINEAR_CREASE)
     s_values = np.sin(np.radians(np.linspace(5, 89.9, 2000)))
     F = np.asarray(fn.map(s_values.size)(s_values, p)[0]).ravel()
     assert np.all(np.isfinite(F))
@@ -161,8 +161,8 @@ def test_symbolic_force_has_no_nan_where_if_else_would():
 
 
 def test_casadi_function_agrees_with_direct_numeric_evaluation():
-    fn = forcelaw.force_function()
-    p = forcelaw.pack_parameters(FIG22, FIG22_CREASE)
+    fn = compiled.force_function()
+    p = compiled.pack_parameters(FIG22, FIG22_CREASE)
     for s in (0.3, 0.5, 0.8, 0.95):
         F, F_main, F_sub, _ = (float(v) for v in fn(s, p))
         main, sub = forcelaw.force_components(s, FIG22, FIG22_CREASE)
@@ -225,7 +225,7 @@ def test_main_fold_factor_scales_only_the_main_fold_term():
 def test_kink_fold_states_are_where_a_fold_angle_meets_a_limit():
     geometry = forcelaw.Geometry(9, 0.0236, 0.0300, 0.0236, 0.020, 0.6343)
     crease = forcelaw.Crease(0.0186, 0.0946, math.radians(60), math.radians(38), math.radians(70))
-    kinks = forcelaw.kink_fold_states(geometry, crease)
+    kinks = compiled.kink_fold_states(geometry, crease)
     angles = [forcelaw.fold_angles(s, geometry.alpha) for s in kinks]
     hits = sorted(
         round(math.degrees(float(getattr(a, name))), 9)
@@ -239,4 +239,4 @@ def test_kink_fold_states_are_where_a_fold_angle_meets_a_limit():
     unstiffened = forcelaw.Crease(
         0.0186, 0.0946, math.radians(60), math.radians(38), math.radians(70), stiffening=False
     )
-    assert forcelaw.kink_fold_states(geometry, unstiffened).size == 0
+    assert compiled.kink_fold_states(geometry, unstiffened).size == 0

@@ -33,7 +33,7 @@ import numpy as np
 import pandas as pd
 
 from tmpopt.errors import ProblemError, SolveError
-from tmpopt.model import forcelaw
+from tmpopt.model import compiled, forcelaw
 from tmpopt.model import geometry as geo
 from tmpopt.model.design import Design
 from tmpopt.model.problem import Problem
@@ -99,8 +99,8 @@ def tmp_forces(N: int, design: Design, crease: forcelaw.Crease, displacements_m)
     """A TMP's force at compressions ``displacements_m`` from its resting height [N]."""
     geometry = design.geometry(N)
     s = math.sin(crease.theta_M0) - np.asarray(displacements_m) / (N * design.d)
-    fn = forcelaw.force_function(bool(crease.stiffening))
-    p = forcelaw.pack_parameters(geometry, crease)
+    fn = compiled.force_function(bool(crease.stiffening))
+    p = compiled.pack_parameters(geometry, crease)
     return np.asarray(fn.map(s.size)(s, p)[0]).ravel()
 
 

@@ -1,4 +1,4 @@
-"""Problem files: the YAML schema, its validation and the frozen ``Problem``.
+"""Problem files: reading, validating and the frozen ``Problem``.
 
 A problem file describes one TMP jumper (geometry, crease model, masses,
 compression) and, for design commands, the bounds of the free parameters.
@@ -13,274 +13,30 @@ import copy
 import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Any, Literal
 
 import yaml
-from pydantic import (
-    AfterValidator,
-    BaseModel,
-    BeforeValidator,
-    ConfigDict,
-    ValidationError,
-    model_validator,
-)
+from pydantic import ValidationError
 
 from tmpopt.errors import ProblemError
 from tmpopt.model import geometry as geo
+from tmpopt.model.fields import Spec
 from tmpopt.model.forcelaw import Crease, Geometry
-
-# --- field validators: each raises ValueError with the text that follows the key path ------
-
-
-def _not_bool(value):
-    # YAML reads yes/no/true/false as booleans, and pydantic would take them as 1 and 0
-    # (a fuzz test found theta_M0_deg: true accepted as 1 degree).
-    if isinstance(value, bool):
-        raise ValueError(f"must be a number, got {value!r}")
-    return value
-
-
-def _positive(value: float) -> float:
-    if not math.isfinite(value) or value <= 0:
-        raise ValueError(f"must be a positive number, got {value!r}")
-    return value
-
-
-def _non_negative(value: float) -> float:
-    if not math.isfinite(value) or value < 0:
-        raise ValueError(f"must be zero or positive, got {value!r}")
-    return value
-
-
-def _length(value: float) -> float:
-    _positive(value)
-    if value >= 1.0:
-        raise ValueError(
-            f"must be a length in metres below 1 m, got {value!r} "
-            f"(millimetres? write {value / 1e3:g})"
-        )
-    return value
-
-
-def _acute_angle(value: float) -> float:
-    if not math.isfinite(value) or not 0 < value < 90:
-        raise ValueError(f"must be an angle in (0, 90) degrees, got {value!r}")
-    return value
-
-
-def _cell_count(value: int) -> int:
-    if value < 2:
-        raise ValueError(f"must be a whole number of unit cells >= 2, got {value!r}")
-    return value
-
-
-def _unit_interval(value: float) -> float:
-    if not math.isfinite(value) or not 0 < value < 1:
-        raise ValueError(f"must be in (0, 1), got {value!r}")
-    return value
-
-
-def _increasing_pair(pair: tuple) -> tuple:
-    if not pair[0] <= pair[1]:
-        raise ValueError(f"must be [lower, upper] with lower <= upper, got {list(pair)!r}")
-    return pair
-
-
-def _strictly_increasing_limits(pair: tuple) -> tuple:
-    if not pair[0] < pair[1]:
-        raise ValueError(f"must be [theta_1, theta_2] with theta_1 < theta_2, got {list(pair)!r}")
-    return pair
-
-
-Positive = Annotated[float, BeforeValidator(_not_bool), AfterValidator(_positive)]
-NonNegative = Annotated[float, BeforeValidator(_not_bool), AfterValidator(_non_negative)]
-Length = Annotated[float, BeforeValidator(_not_bool), AfterValidator(_length)]
-AcuteAngleDeg = Annotated[float, BeforeValidator(_not_bool), AfterValidator(_acute_angle)]
-CellCount = Annotated[int, BeforeValidator(_not_bool), AfterValidator(_cell_count)]
-UnitInterval = Annotated[float, BeforeValidator(_not_bool), AfterValidator(_unit_interval)]
-
-
-class _Spec(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
-
-
-class TMPSpec(_Spec):
-    """The bellow geometry (Figure 2.1): N [-], lengths [m], alpha [deg]."""
-
-    N: CellCount
-    c: Length
-    d: Length
-    l: Length  # noqa: E741 - the thesis's name
-    m: Length
-    alpha_deg: AcuteAngleDeg
-
-
-class CreaseSpec(_Spec):
-    """Crease stiffness per unit length [N/rad], rest angle and fold limits [deg]."""
-
-    kM_hat: Positive
-    kS_hat: Positive
-    theta_M0_deg: AcuteAngleDeg = 60.0
-    fold_limits_deg: Annotated[
-        tuple[AcuteAngleDeg, AcuteAngleDeg], AfterValidator(_strictly_increasing_limits)
-    ] = (38.0, 70.0)
-    main_fold_factor: Positive = 1.0
-    stiffening: bool = True
-
-
-class SheetSpec(_Spec):
-    """The PET sheet whose mass is lumped at the ends (Appendix C)."""
-
-    thickness_m: Length = 0.000127
-    density_kg_m3: Positive = 1383.9952
-    mass_share: NonNegative = 1.0
-
-
-class JumperSpec(_Spec):
-    """End masses [kg], sheet, viscous damping C [N s/m] and gravity [m/s^2]."""
-
-    attached_mass_kg: tuple[Positive, Positive]
-    sheet: SheetSpec = SheetSpec()
-    damping_Ns_m: NonNegative = 0.0
-    g: Positive = 9.81
-
-
-class CompressionSpec(_Spec):
-    """How far the bellow is compressed before release: a folding ratio or a displacement."""
-
-    folding_ratio: UnitInterval | None = None
-    displacement_m: Length | None = None
-
-    @model_validator(mode="after")
-    def _exactly_one(self):
-        given = [k for k in ("folding_ratio", "displacement_m") if getattr(self, k) is not None]
-        if len(given) != 1:
-            raise ValueError(
-                "give exactly one of folding_ratio or displacement_m, got "
-                + (" and ".join(given) if given else "neither")
-            )
-        return self
-
-
-def _bounds(validator):
-    return Annotated[tuple[validator, validator], AfterValidator(_increasing_pair)]
-
-
-class DesignBounds(_Spec):
-    """Bounds of the free design parameters (Table 2.2 by default)."""
-
-    N: _bounds(CellCount) = (6, 10)
-    c: _bounds(Length) = (0.020, 0.040)
-    d: _bounds(Length) = (0.020, 0.040)
-    l: _bounds(Length) = (0.020, 0.040)  # noqa: E741
-    m: _bounds(Length) = (0.020, 0.040)
-    alpha_deg: _bounds(AcuteAngleDeg) = (30.0, 70.0)
-
-
-class SimulationSpec(_Spec):
-    """Settings of the event-detecting simulator.
-
-    At rtol 1e-10 a property test found a design (N = 9, alpha = 30 deg) whose energy
-    drifted by 1.1e-6 relative over one bounce near full extension; rtol 1e-11 holds it
-    to 3e-8 at about 15 % more time.
-    """
-
-    rtol: Annotated[float, BeforeValidator(_not_bool), AfterValidator(_unit_interval)] = 1e-11
-    atol: Positive = 1e-13
-    max_time_s: Positive = 5.0
-    sample_dt_s: Positive = 0.0005
-
-
-def _degree(value: int) -> int:
-    if not 1 <= value <= 9:
-        raise ValueError(f"must be a collocation degree from 1 to 9, got {value!r}")
-    return value
-
-
-def _interval_count(value: int) -> int:
-    if not 1 <= value <= 100_000:
-        raise ValueError(f"must be a number of intervals from 1 to 100000, got {value!r}")
-    return value
-
-
-class SolverSpec(_Spec):
-    """Settings of the collocation design NLP (``tmpopt solve``).
-
-    ``intervals_flight`` is split evenly between the rise to the apex and the
-    descent. The flight rings at a period of about 0.08 s, so the default 200
-    degree-3 intervals give about 25 intervals per period.
-    """
-
-    degree: Annotated[int, BeforeValidator(_not_bool), AfterValidator(_degree)] = 3
-    intervals_prejump: Annotated[
-        int, BeforeValidator(_not_bool), AfterValidator(_interval_count)
-    ] = 20
-    intervals_flight: Annotated[
-        int, BeforeValidator(_not_bool), AfterValidator(_interval_count)
-    ] = 200
-    max_fold_state: UnitInterval = 0.999
-    min_ground_margin_m: NonNegative = 0.001
-    ground_margin_ramp_s: Positive = 0.02
-    tol: Positive = 1e-8
-    max_iter: Annotated[int, BeforeValidator(_not_bool), AfterValidator(_interval_count)] = 1000
-    #: A guard against a hang only: ``max_iter`` decides when a solve has failed, so that
-    #: the same problem gives the same answer on a fast or a busy machine. A solve that
-    #: reaches this limit is reported as such.
-    max_wall_time_s: Positive = 600.0
-    max_refinements: Annotated[int, BeforeValidator(_not_bool), AfterValidator(_non_negative)] = 2
-    verify_airtime_s: Positive = 1e-4
-    verify_clearance_m: Positive = 1e-4
-
-
-class StartSpec(_Spec):
-    """A start design for the NLP (N comes from the enumeration)."""
-
-    c: Length
-    d: Length
-    l: Length  # noqa: E741
-    m: Length
-    alpha_deg: AcuteAngleDeg
-
-
-def _sample_count(value: int) -> int:
-    if not 2 <= value <= 100_000:
-        raise ValueError(f"must be a number of samples from 2 to 100000, got {value!r}")
-    return value
-
-
-class LinearFitSpec(_Spec):
-    """The linear-TMP fit of Section 2.5 (Eq. 2.15), for ``tmpopt fit-linear``.
-
-    The problem's own ``tmp``, ``crease`` and ``compression`` are the nonlinear
-    reference; the ideal linear spring has its final force and displacement. The
-    linear TMP gets this crease stiffness (Section 2.5: weak sub-folds, stiff main
-    folds) and the problem's fold limits, and its design searches ``design:``.
-    """
-
-    kM_hat: Positive = 0.0946
-    kS_hat: Positive = 0.0186
-    samples: Annotated[int, BeforeValidator(_not_bool), AfterValidator(_sample_count)] = 2000
-    norm: Literal["l1", "l2", "linf"] = "l1"
-    #: None: the reference's compression (Section 2.5); otherwise this displacement [m].
-    final_displacement_m: Positive | None = None
-    #: The linear TMP's fold state at the final displacement stays at or above this, so the
-    #: whole sampled range is inside the model's domain (s = 0 is folded flat).
-    min_fold_state: UnitInterval = 0.05
-
-
-class CalibrateSpec(_Spec):
-    """What ``tmpopt calibrate`` may change of the declared model.
-
-    ``free`` lists the declared parameters fitted to the data: ``kM_scale`` and
-    ``kS_scale`` multiply the crease stiffness. ``free: []`` fixes them all (e.g. when the
-    crease stiffness was measured separately, Section 3.1.2); the candidate effects'
-    parameters are always free.
-    """
-
-    free: tuple[Literal["kM_scale", "kS_scale"], ...] = ("kM_scale", "kS_scale")
-
-
-class Problem(_Spec):
+from tmpopt.model.schema import (
+    CalibrateSpec,
+    CompressionSpec,
+    CreaseSpec,
+    DesignBounds,
+    JumperSpec,
+    LinearFitSpec,
+    SimulationSpec,
+    SolverSpec,
+    StartSpec,
+    TMPSpec,
+)
+
+
+class Problem(Spec):
     """A validated, frozen TMP jumper problem.
 
     Build it with :func:`load_problem` or :func:`problem_from_dict`; the

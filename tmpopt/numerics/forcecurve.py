@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from tmpopt.model import forcelaw
+from tmpopt.model import compiled, forcelaw
 from tmpopt.model.problem import Problem
 
 
@@ -93,10 +93,10 @@ def force_curve(
     u_final = problem.compression_m() if final_displacement_m is None else final_displacement_m
     u = np.linspace(0.0, u_final, n_samples)
     s = np.asarray(forcelaw.fold_state_from_displacement(u, geometry, crease.theta_M0), dtype=float)
-    p = forcelaw.pack_parameters(geometry, crease)
+    p = compiled.pack_parameters(geometry, crease)
 
     def evaluate(stiffening: bool):
-        fn = forcelaw.force_function(stiffening).map(n_samples)
+        fn = compiled.force_function(stiffening).map(n_samples)
         return [np.asarray(v, dtype=float).ravel() for v in fn(s, p)]
 
     F, F_main, F_sub, energy = evaluate(crease.stiffening)

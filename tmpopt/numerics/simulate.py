@@ -33,7 +33,7 @@ import pandas as pd
 from scipy.integrate import OdeSolution, solve_ivp
 
 from tmpopt.errors import SolveError
-from tmpopt.model import forcelaw
+from tmpopt.model import compiled, forcelaw
 from tmpopt.model import geometry as geo
 from tmpopt.model.problem import Problem
 
@@ -116,7 +116,7 @@ class JumpModel:
 
     def parameters(self) -> np.ndarray:
         """The parameter vector of the compiled dynamics functions."""
-        force_p = forcelaw.pack_parameters(self.geometry, self.crease)
+        force_p = compiled.pack_parameters(self.geometry, self.crease)
         return np.array([*force_p, self.m1, self.m2, self.damping, self.g], dtype=float)
 
     @property
@@ -321,9 +321,9 @@ def _dynamics_functions(stiffening: bool = True) -> tuple[ca.Function, ca.Functi
     also return the bellow force, the fold state and the stored energy; the
     pre-jump one returns the ground reaction on m1.
     """
-    p = ca.SX.sym("p", len(forcelaw.PARAMETER_NAMES) + 4)
-    geometry, crease = forcelaw.unpack_parameters(p[: len(forcelaw.PARAMETER_NAMES)], stiffening)
-    m1, m2, C, g = (p[len(forcelaw.PARAMETER_NAMES) + i] for i in range(4))
+    p = ca.SX.sym("p", len(compiled.PARAMETER_NAMES) + 4)
+    geometry, crease = compiled.unpack_parameters(p[: len(compiled.PARAMETER_NAMES)], stiffening)
+    m1, m2, C, g = (p[len(compiled.PARAMETER_NAMES) + i] for i in range(4))
     full = geo.full_extension_height(geometry)
 
     law = forcelaw.ForceLaw(geometry, crease)
@@ -492,7 +492,7 @@ def _integrate_across_kinks(
 def _kinks(model: JumpModel, settings: SimulationSettings) -> np.ndarray:
     if not settings.restart_at_kinks:
         return np.zeros(0)
-    return forcelaw.kink_fold_states(model.geometry, model.crease)
+    return compiled.kink_fold_states(model.geometry, model.crease)
 
 
 def _domain_events(fold_state_of):
@@ -867,8 +867,8 @@ def mechanical_energy(model: JumpModel, traj: Trajectory) -> np.ndarray:
     for an exact solution of Eq. 3.3-3.5 (and of Eq. 2.10-2.12 with C = 0).
     """
     s = (traj.y2_m - traj.y1_m) / model.full_height
-    p = forcelaw.pack_parameters(model.geometry, model.crease)
-    energy = _as_array(forcelaw.force_function(bool(model.crease.stiffening)).map(s.size)(s, p)[3])
+    p = compiled.pack_parameters(model.geometry, model.crease)
+    energy = _as_array(compiled.force_function(bool(model.crease.stiffening)).map(s.size)(s, p)[3])
     return (
         0.5 * model.m1 * traj.v1_m_s**2
         + 0.5 * model.m2 * traj.v2_m_s**2

@@ -3,17 +3,18 @@
 Each row evaluates one quantity of the design document with tmpopt's model,
 under both main-fold factors (1.0 as printed in Eq. 2.1; 0.4 as in the code of
 Appendix A). Nothing is tuned: where the numbers differ, the report shows it.
-The thesis values below are copied from the tables named in each row.
+The cases, with the thesis values copied from the tables they name, are data:
+``reproduction_cases.yaml`` beside this module.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
+import yaml
 
 from tmpopt.errors import SolveError
 from tmpopt.model import forcelaw
@@ -24,219 +25,86 @@ from tmpopt.numerics.forcecurve import force_curve
 from tmpopt.numerics.simulate import simulate
 from tmpopt.runtime.progress import silent
 
-#: Compression of the bellow in the experiments of Chapter 3 [m].
-EXPERIMENT_DISPLACEMENT_M = 0.110
+#: The cases, one per reproduced quantity (data, not code).
+CASES_FILE = Path(__file__).with_name("reproduction_cases.yaml")
 MAIN_FOLD_FACTORS = (1.0, 0.4)
 
 
 @dataclass(frozen=True)
 class Case:
-    """One reproduced quantity: where it is printed, its value, and how tmpopt gets it."""
+    """One reproduced quantity: where it is printed, its value, and how tmpopt gets it.
+
+    ``spec`` holds the evaluator's name (``evaluate``) and its arguments, as written in
+    :data:`CASES_FILE`.
+    """
 
     source: str
     case: str
     quantity: str
     unit: str
     thesis: float
-    compute: Callable[[float], float]
+    spec: dict
     note: str = ""
 
-
-def _variant(base: Problem, mff: float, **updates) -> Problem:
-    return base.with_updates({"crease.main_fold_factor": mff, **updates})
-
-
-def _jump(base: Problem, quantity: str, scale: float = 1.0, **updates):
-    def compute(mff: float) -> float:
-        return getattr(simulate(_variant(base, mff, **updates)), quantity) * scale
-
-    return compute
+    def compute(self, problems_dir: Path, main_fold_factor: float) -> float:
+        """tmpopt's value under one main-fold factor."""
+        problem = load_problem(Path(problems_dir) / self.spec["problem"]).with_updates(
+            {"crease.main_fold_factor": main_fold_factor, **self.spec.get("updates", {})}
+        )
+        return EVALUATORS[self.spec["evaluate"]](problem, self.spec)
 
 
-def _curve(base: Problem, quantity: str, **updates):
-    def compute(mff: float) -> float:
-        return getattr(force_curve(_variant(base, mff, **updates)), quantity)
-
-    return compute
+def _jump(problem: Problem, spec: dict) -> float:
+    return getattr(simulate(problem), spec["result"]) * spec.get("scale", 1.0)
 
 
-def _damping_from_efficiency(base: Problem, efficiency: float):
-    def compute(mff: float) -> float:
-        problem = _variant(base, mff, compression={"displacement_m": EXPERIMENT_DISPLACEMENT_M})
-        m1, m2 = problem.masses()
-        curve = force_curve(problem)
-        return equivalent_damping(
-            m1, m2, curve.linear_stiffness_N_m, efficiency=efficiency
-        ).damping_Ns_m
-
-    return compute
+def _force_curve(problem: Problem, spec: dict) -> float:
+    return getattr(force_curve(problem), spec["result"])
 
 
-def _figure_2_2_lengths():
-    g = forcelaw.Geometry(N=8, c=0.03, d=0.03, l=0.03, m=0.03, alpha=math.radians(40))
-    main, sub = forcelaw.crease_lengths(g)
-    return float(main) * 1e3, float(sub) * 1e3
+def _equivalent_damping(problem: Problem, spec: dict) -> float:
+    m1, m2 = problem.masses()
+    stiffness = force_curve(problem).linear_stiffness_N_m
+    return equivalent_damping(m1, m2, stiffness, efficiency=spec["efficiency"]).damping_Ns_m
 
 
-def build_cases(problems_dir: str | Path) -> list[Case]:
-    """All reproduced quantities, using the shipped problem files as the base designs."""
-    problems_dir = Path(problems_dir)
-    optimum = load_problem(problems_dir / "thesis_optimum.yaml")
-    nonlinear = load_problem(problems_dir / "nonlinear_jumper.yaml")
-    linear = load_problem(problems_dir / "linear_jumper.yaml")
-    main_len, sub_len = _figure_2_2_lengths()
-    at_110 = {"compression": {"displacement_m": EXPERIMENT_DISPLACEMENT_M}}
-    table_2_3_masses = {"jumper.attached_mass_kg": [0.02, 0.02], "jumper.sheet.mass_share": 0.0}
-    cases = [
-        Case(
-            "Figure 2.2",
-            "c=d=l=m=30 mm, alpha=40 deg",
-            "main-fold crease length",
-            "mm",
-            90.0,
-            lambda mff: main_len,
-        ),
-        Case(
-            "Figure 2.2",
-            "c=d=l=m=30 mm, alpha=40 deg",
-            "sub-fold crease length",
-            "mm",
-            46.6,
-            lambda mff: sub_len,
-        ),
-    ]
-    for label, updates, note in (
-        ("Appendix C masses, FR 0.75", {}, ""),
-        ("Table 2.3 masses (0.02 kg, no sheet), FR 0.75", table_2_3_masses, ""),
-    ):
-        cases += [
+def _crease_length(problem: Problem, spec: dict) -> float:
+    main, sub = forcelaw.crease_lengths(problem.geometry())
+    return float(main if spec["fold"] == "main" else sub) * 1e3
+
+
+def _sheet_weight(problem: Problem, spec: dict) -> float:
+    # Appendix C's sheet mass with its own thickness and density, whatever the problem says.
+    return float(geo.sheet_mass(problem.geometry(), 0.000127, 1383.9952)) * 9.81
+
+
+#: How a case is computed, by the ``evaluate`` name of the cases file.
+EVALUATORS = {
+    "jump": _jump,
+    "force_curve": _force_curve,
+    "equivalent_damping": _equivalent_damping,
+    "crease_length": _crease_length,
+    "sheet_weight": _sheet_weight,
+}
+
+
+def load_cases(path: str | Path = CASES_FILE) -> list[Case]:
+    """The reproduced quantities of a cases file (default: the shipped one)."""
+    raw = yaml.safe_load(Path(path).read_text(encoding="utf-8"))["cases"]
+    cases = []
+    for entry in raw:
+        entry = dict(entry)
+        fields = {k: entry.pop(k) for k in ("source", "case", "quantity", "unit")}
+        thesis = entry.pop("thesis")
+        note = entry.pop("note", "")
+        cases.append(
             Case(
-                "Table 2.4",
-                f"NSGA-II optimum N=10; {label}",
-                "air-time",
-                "s",
-                0.519,
-                _jump(optimum, "airtime_s", **updates),
-                note,
-            ),
-            Case(
-                "Table 2.4",
-                f"NSGA-II optimum N=10; {label}",
-                "clearance",
-                "mm",
-                359.7,
-                _jump(optimum, "clearance_m", 1e3, **updates),
-                note,
-            ),
-        ]
-    for table_nc, table_c, base, name, C in (
-        ("Table 3.9", "Table 3.11", nonlinear, "nonlinear N=8", 0.0657),
-        ("Table 3.10", "Table 3.12", linear, "linear N=8", 0.0907),
-    ):
-        thesis = {
-            "nonlinear N=8": ((0.531, 359.9), (0.495, 314.8)),
-            "linear N=8": ((0.518, 366.8), (0.484, 293.7)),
-        }[name]
-        for compression_label, compression in (("FR 0.75", {}), ("u = 0.110 m", at_110)):
-            for table, damping, (airtime, clearance) in (
-                (table_nc, 0.0, thesis[0]),
-                (table_c, C, thesis[1]),
-            ):
-                updates = {**compression, "jumper.damping_Ns_m": damping}
-                case = f"{name}; {compression_label}; C = {damping:g} N s/m"
-                cases += [
-                    Case(
-                        table, case, "air-time", "s", airtime, _jump(base, "airtime_s", **updates)
-                    ),
-                    Case(
-                        table,
-                        case,
-                        "clearance",
-                        "mm",
-                        clearance,
-                        _jump(base, "clearance_m", 1e3, **updates),
-                    ),
-                ]
-    for base, name, ratio, energy in (
-        (nonlinear, "nonlinear N=8", 1.12, 3.63e-4),
-        (linear, "linear N=8", 1.02, 3.34e-4),
-    ):
-        cases += [
-            Case(
-                "Table 3.5",
-                f"{name}; u = 0.110 m",
-                "energy ratio to ideal linear spring",
-                "-",
-                ratio,
-                _curve(base, "energy_ratio_to_ideal", **at_110),
-                "thesis value is experimental",
-            ),
-            Case(
-                "Table 3.5",
-                f"{name}; u = 0.110 m",
-                "stored energy",
-                "J",
-                energy,
-                _curve(base, "stored_energy_J", **at_110),
-                "thesis prints 'Nm' and an experimental value; it differs by ~1000x",
-            ),
-        ]
-    cases += [
-        Case(
-            "Figure 3.7 / DESIGN.md",
-            "nonlinear N=8",
-            "force at u = 0.110 m",
-            "N",
-            math.nan,
-            _curve(nonlinear, "final_force_N", **at_110),
-            "no printed value",
-        ),
-        Case(
-            "Figure 3.7 / DESIGN.md",
-            "linear N=8",
-            "force at u = 0.110 m",
-            "N",
-            math.nan,
-            _curve(linear, "final_force_N", **at_110),
-            "no printed value",
-        ),
-        Case(
-            "Eq. 3.6-3.8, Table 3.3",
-            "nonlinear N=8; eta = 0.878 (PALEO, 110 mm)",
-            "equivalent damping C",
-            "N s/m",
-            0.0657,
-            _damping_from_efficiency(nonlinear, 0.878),
-            "k = F(0.110 m) / 0.110 m",
-        ),
-        Case(
-            "Eq. 3.6-3.8, Table 3.3",
-            "linear N=8; eta = 0.878 (PALEO, 110 mm)",
-            "equivalent damping C",
-            "N s/m",
-            0.0907,
-            _damping_from_efficiency(linear, 0.878),
-            "the thesis gives no efficiency for the linear TMP; 0.878 is the nonlinear one",
-        ),
-        Case(
-            "Section 3.2",
-            "nonlinear N=8",
-            "PET sheet weight",
-            "N",
-            0.17,
-            lambda mff: float(geo.sheet_mass(nonlinear.geometry(), 0.000127, 1383.9952)) * 9.81,
-            "Appendix C sheet mass",
-        ),
-        Case(
-            "Section 3.2",
-            "linear N=8",
-            "PET sheet weight",
-            "N",
-            0.12,
-            lambda mff: float(geo.sheet_mass(linear.geometry(), 0.000127, 1383.9952)) * 9.81,
-            "Appendix C sheet mass",
-        ),
-    ]
+                **fields,
+                thesis=math.nan if thesis is None else float(thesis),
+                spec=entry,
+                note=note,
+            )
+        )
     return cases
 
 
@@ -256,7 +124,7 @@ def reproduction_table(problems_dir: str | Path = "problems", progress=None) -> 
         Columns source, case, quantity, unit, thesis, tmpopt_mff_1.0,
         tmpopt_mff_0.4, rel_diff_mff_1.0, rel_diff_mff_0.4, note.
     """
-    cases = build_cases(problems_dir)
+    cases = load_cases()
     rows = []
     bar = (progress or silent)("cases", len(cases))
     for case in cases:
@@ -271,7 +139,7 @@ def reproduction_table(problems_dir: str | Path = "problems", progress=None) -> 
         notes = [case.note] if case.note else []
         for mff in MAIN_FOLD_FACTORS:
             try:
-                value = case.compute(mff)
+                value = case.compute(problems_dir, mff)
             except SolveError as exc:
                 # A design that leaves the model's domain is a finding, not a crash.
                 value = math.nan

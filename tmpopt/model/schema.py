@@ -1,0 +1,183 @@
+"""The sections of a problem file (the YAML schema): one pydantic model each.
+
+SI units throughout; keys ending in ``_deg`` are degrees. The whole file is
+:class:`tmpopt.model.problem.Problem`; the README's YAML reference documents every key.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import AfterValidator, BeforeValidator, model_validator
+
+from tmpopt.model.fields import (
+    AcuteAngleDeg,
+    CellCount,
+    Length,
+    NonNegative,
+    Positive,
+    Spec,
+    UnitInterval,
+    bounds_of,
+    collocation_degree,
+    interval_count,
+    non_negative,
+    not_bool,
+    sample_count,
+    strictly_increasing_limits,
+    unit_interval,
+)
+
+
+class TMPSpec(Spec):
+    """The bellow geometry (Figure 2.1): N [-], lengths [m], alpha [deg]."""
+
+    N: CellCount
+    c: Length
+    d: Length
+    l: Length  # noqa: E741 - the thesis's name
+    m: Length
+    alpha_deg: AcuteAngleDeg
+
+
+class CreaseSpec(Spec):
+    """Crease stiffness per unit length [N/rad], rest angle and fold limits [deg]."""
+
+    kM_hat: Positive
+    kS_hat: Positive
+    theta_M0_deg: AcuteAngleDeg = 60.0
+    fold_limits_deg: Annotated[
+        tuple[AcuteAngleDeg, AcuteAngleDeg], AfterValidator(strictly_increasing_limits)
+    ] = (38.0, 70.0)
+    main_fold_factor: Positive = 1.0
+    stiffening: bool = True
+
+
+class SheetSpec(Spec):
+    """The PET sheet whose mass is lumped at the ends (Appendix C)."""
+
+    thickness_m: Length = 0.000127
+    density_kg_m3: Positive = 1383.9952
+    mass_share: NonNegative = 1.0
+
+
+class JumperSpec(Spec):
+    """End masses [kg], sheet, viscous damping C [N s/m] and gravity [m/s^2]."""
+
+    attached_mass_kg: tuple[Positive, Positive]
+    sheet: SheetSpec = SheetSpec()
+    damping_Ns_m: NonNegative = 0.0
+    g: Positive = 9.81
+
+
+class CompressionSpec(Spec):
+    """How far the bellow is compressed before release: a folding ratio or a displacement."""
+
+    folding_ratio: UnitInterval | None = None
+    displacement_m: Length | None = None
+
+    @model_validator(mode="after")
+    def _exactly_one(self):
+        given = [k for k in ("folding_ratio", "displacement_m") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError(
+                "give exactly one of folding_ratio or displacement_m, got "
+                + (" and ".join(given) if given else "neither")
+            )
+        return self
+
+
+class DesignBounds(Spec):
+    """Bounds of the free design parameters (Table 2.2 by default)."""
+
+    N: bounds_of(CellCount) = (6, 10)
+    c: bounds_of(Length) = (0.020, 0.040)
+    d: bounds_of(Length) = (0.020, 0.040)
+    l: bounds_of(Length) = (0.020, 0.040)  # noqa: E741
+    m: bounds_of(Length) = (0.020, 0.040)
+    alpha_deg: bounds_of(AcuteAngleDeg) = (30.0, 70.0)
+
+
+class SimulationSpec(Spec):
+    """Settings of the event-detecting simulator.
+
+    At rtol 1e-10 a property test found a design (N = 9, alpha = 30 deg) whose energy
+    drifted by 1.1e-6 relative over one bounce near full extension; rtol 1e-11 holds it
+    to 3e-8 at about 15 % more time.
+    """
+
+    rtol: Annotated[float, BeforeValidator(not_bool), AfterValidator(unit_interval)] = 1e-11
+    atol: Positive = 1e-13
+    max_time_s: Positive = 5.0
+    sample_dt_s: Positive = 0.0005
+
+
+class SolverSpec(Spec):
+    """Settings of the collocation design NLP (``tmpopt solve``).
+
+    ``intervals_flight`` is split evenly between the rise to the apex and the
+    descent. The flight rings at a period of about 0.08 s, so the default 200
+    degree-3 intervals give about 25 intervals per period.
+    """
+
+    degree: Annotated[int, BeforeValidator(not_bool), AfterValidator(collocation_degree)] = 3
+    intervals_prejump: Annotated[int, BeforeValidator(not_bool), AfterValidator(interval_count)] = (
+        20
+    )
+    intervals_flight: Annotated[int, BeforeValidator(not_bool), AfterValidator(interval_count)] = (
+        200
+    )
+    max_fold_state: UnitInterval = 0.999
+    min_ground_margin_m: NonNegative = 0.001
+    ground_margin_ramp_s: Positive = 0.02
+    tol: Positive = 1e-8
+    max_iter: Annotated[int, BeforeValidator(not_bool), AfterValidator(interval_count)] = 1000
+    #: A guard against a hang only: ``max_iter`` decides when a solve has failed, so that
+    #: the same problem gives the same answer on a fast or a busy machine. A solve that
+    #: reaches this limit is reported as such.
+    max_wall_time_s: Positive = 600.0
+    max_refinements: Annotated[int, BeforeValidator(not_bool), AfterValidator(non_negative)] = 2
+    verify_airtime_s: Positive = 1e-4
+    verify_clearance_m: Positive = 1e-4
+
+
+class StartSpec(Spec):
+    """A start design for the NLP (N comes from the enumeration)."""
+
+    c: Length
+    d: Length
+    l: Length  # noqa: E741
+    m: Length
+    alpha_deg: AcuteAngleDeg
+
+
+class LinearFitSpec(Spec):
+    """The linear-TMP fit of Section 2.5 (Eq. 2.15), for ``tmpopt fit-linear``.
+
+    The problem's own ``tmp``, ``crease`` and ``compression`` are the nonlinear
+    reference; the ideal linear spring has its final force and displacement. The
+    linear TMP gets this crease stiffness (Section 2.5: weak sub-folds, stiff main
+    folds) and the problem's fold limits, and its design searches ``design:``.
+    """
+
+    kM_hat: Positive = 0.0946
+    kS_hat: Positive = 0.0186
+    samples: Annotated[int, BeforeValidator(not_bool), AfterValidator(sample_count)] = 2000
+    norm: Literal["l1", "l2", "linf"] = "l1"
+    #: None: the reference's compression (Section 2.5); otherwise this displacement [m].
+    final_displacement_m: Positive | None = None
+    #: The linear TMP's fold state at the final displacement stays at or above this, so the
+    #: whole sampled range is inside the model's domain (s = 0 is folded flat).
+    min_fold_state: UnitInterval = 0.05
+
+
+class CalibrateSpec(Spec):
+    """What ``tmpopt calibrate`` may change of the declared model.
+
+    ``free`` lists the declared parameters fitted to the data: ``kM_scale`` and
+    ``kS_scale`` multiply the crease stiffness. ``free: []`` fixes them all (e.g. when the
+    crease stiffness was measured separately, Section 3.1.2); the candidate effects'
+    parameters are always free.
+    """
+
+    free: tuple[Literal["kM_scale", "kS_scale"], ...] = ("kM_scale", "kS_scale")
