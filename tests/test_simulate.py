@@ -157,19 +157,31 @@ def test_energy_is_conserved_where_the_jump_crosses_the_fold_limits_many_times()
         assert np.max(np.abs(energy - energy[0])) / energy[0] < 1e-6
 
 
-def test_restarts_at_kinks_keep_the_solution_and_always_progress():
-    # x'' = -x from x = 1: x = cos t, restarted 80 times, some just below the turning
-    # points where a step can cross a kink twice (the case the event offset guards).
-    from tmpopt.numerics.simulate import _integrate_across_kinks
+def test_cuts_at_kinks_keep_the_solution_and_always_progress():
+    # x'' = -x from x = 1: x = cos t, with kinks at +-0.5 and just inside the turning
+    # points.
+    import casadi as ca
 
-    def oscillator(t, x):
-        return np.array([x[1], -x[0]])
+    from tmpopt.numerics.integrate import Dense, _Step, dop853_stepper, integrate
 
-    settings = SimulationSettings(rtol=1e-11, atol=1e-13)
-    kinks = np.array([-0.999999, -0.5, 0.5, 0.999999])
-    solution = _integrate_across_kinks(
-        oscillator, (0.0, 20.0), np.array([1.0, 0.0]), (), kinks, lambda x: x[0], settings, True
+    x, p = ca.SX.sym("x", 2), ca.SX.sym("p", 4)
+    rhs = ca.Function("oscillator", [x, p], [ca.vertcat(x[1], -x[0])])
+    kinks = (0, 1, 2, 3)
+    events = ca.Function("kinks", [x, p], [ca.vertcat(*[x[0] - p[k] for k in kinks])])
+    stepper = dop853_stepper(rhs, events, "oscillator_step", (), kinks)
+    values = np.array([-0.999999, -0.5, 0.5, 0.999999])
+    step = _Step(stepper, values, 1e-11, 1e-13)
+    x0 = np.array([1.0, 0.0])
+    path = integrate(
+        step, x0, 0.0, 20.0, x0[0] - values, [], list(kinks), lambda z: np.array([z[1], -z[0]])
     )
+    assert path.t_end == 20.0 and path.stopped_by is None
+    # Each of the 13 crossings of x = +-0.5 before t = 20 (cos t = 0.5 at pi/3 + 2 pi k and
+    # 5 pi/3 + 2 pi k, -0.5 at 2 pi/3 + 2 pi k and 4 pi/3 + 2 pi k) ended a step on the
+    # kink, to the last digits of x. (Near the turning points a step can cross +-0.999999
+    # twice; a sign test cannot see that, as in any event detection on step ends.)
+    halves = [z[0] for z in path.states if np.min(np.abs(np.abs(z[0]) - 0.5)) < 1e-12]
+    assert len(halves) == 13
     times = np.linspace(0.0, 20.0, 401)
-    assert np.max(np.abs(solution.sol(times)[0] - np.cos(times))) < 1e-9
-    assert solution.t[-1] == 20.0
+    dense = Dense(lambda: stepper, values, 1e-11, 1e-13, path)
+    assert np.max(np.abs(dense(times)[0] - np.cos(times))) < 1e-9

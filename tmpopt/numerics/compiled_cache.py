@@ -1,0 +1,90 @@
+"""CasADi functions compiled to C once and kept in a per-user cache.
+
+CasADi evaluates an SX function in its virtual machine; the same function compiled to C
+runs two to three times faster, which matters for the integrator's step, called
+thousands of times a jump. :func:`native` generates the C code, compiles it with the
+system's C compiler (``$CC``, else ``cc``) into ``$TMPOPT_CACHE_DIR`` (default
+``~/.cache/tmpopt``, or ``$XDG_CACHE_HOME/tmpopt``), keyed by a hash of the code and the
+CasADi version, and loads it back; the first run of a process pays a fraction of a
+second per function, later runs and processes none. Without a compiler, or when the
+compilation fails, the function is used as it is: the same numbers, only slower (the C
+code is compiled without floating-point contraction, so it computes what the virtual
+machine computes). ``TMPOPT_NO_COMPILE=1`` switches compilation off.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+
+#: C compiler flags: optimised, position independent, no fused multiply-add contraction
+#: (so that the compiled code's rounding is the virtual machine's).
+CFLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off")
+
+
+def cache_dir() -> Path:
+    """Where compiled functions are kept."""
+    if os.environ.get("TMPOPT_CACHE_DIR"):
+        return Path(os.environ["TMPOPT_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "tmpopt"
+
+
+@functools.lru_cache(maxsize=1)
+def compiler() -> str | None:
+    """The C compiler to use, or None (compilation off or none installed)."""
+    if os.environ.get("TMPOPT_NO_COMPILE", "").strip() not in ("", "0"):
+        return None
+    return shutil.which(os.environ.get("CC", "cc"))
+
+
+def native(function: ca.Function) -> ca.Function:
+    """``function`` compiled to C (from the cache when it is there), or itself.
+
+    Parameters
+    ----------
+    function : casadi.Function
+        An SX function.
+
+    Returns
+    -------
+    casadi.Function
+        The same function: a loaded shared library, or the original when no compiler is
+        available or compiling failed.
+    """
+    cc = compiler()
+    if cc is None:
+        return function
+    name = function.name()
+    with tempfile.TemporaryDirectory() as work:
+        source = Path(work) / f"{name}.c"
+        generator = ca.CodeGenerator(source.name, {"with_header": False})
+        generator.add(function)
+        generator.generate(str(Path(work)) + os.sep)
+        code = source.read_bytes()
+        digest = hashlib.sha256(code + ca.__version__.encode() + " ".join(CFLAGS).encode())
+        target = cache_dir() / f"{name}-{digest.hexdigest()[:20]}.so"
+        if not target.exists():
+            try:
+                target.parent.mkdir(parents=True, exist_ok=True)
+                partial = target.with_name(f".{target.name}.{os.getpid()}.tmp")
+                subprocess.run(
+                    [cc, *CFLAGS, str(source), "-o", str(partial), "-lm"],
+                    check=True,
+                    capture_output=True,
+                    timeout=300,
+                )
+                os.replace(partial, target)  # another process may race us: same file
+            except (OSError, subprocess.SubprocessError):
+                return function
+    try:
+        return ca.external(name, str(target))
+    except RuntimeError:
+        return function

@@ -1,0 +1,143 @@
+"""The two phases of the jump as compiled functions: right-hand sides, events, steps.
+
+Pre-jump state ``[y2, v2, E_d]``, flight state ``[y1, v1, y2, v2, E_d]``, where ``E_d`` is
+the energy dissipated by the damper [J] (Eq. 2.10-2.12, 3.3-3.5). The parameter vector
+is :meth:`tmpopt.numerics.jumpmodel.JumpModel.parameters`. Each phase has an event
+vector, the functions whose zeros the simulator watches (:data:`PREJUMP_EVENTS`,
+:data:`FLIGHT_EVENTS`, then the kinks), and a DOP853 step
+(:func:`tmpopt.numerics.integrate.dop853_stepper`), compiled to C where a compiler is
+at hand (:mod:`tmpopt.numerics.compiled_cache`). Everything is built once per process
+and per stiffening switch.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import casadi as ca
+
+from tmpopt.model import compiled, forcelaw
+from tmpopt.model import geometry as geo
+from tmpopt.numerics.compiled_cache import native
+from tmpopt.numerics.integrate import EventSpec, dop853_stepper
+from tmpopt.numerics.jumpmodel import EXTRA_PARAMETERS, MAX_KINKS
+
+#: Fold state treated as full extension (theta_M = 90 deg) by the simulator's event.
+FULL_EXTENSION_S = 1.0 - 1e-9
+#: Fold state treated as folded flat (theta_M = 0).
+FOLDED_FLAT_S = 1e-6
+#: Offset of the landing event [m]: the lower mass starts the flight at exactly y1 = 0 with
+#: zero velocity and acceleration, so round-off could otherwise "land" it at lift-off.
+LANDING_OFFSET_M = 1e-12
+
+#: The pre-jump phase's events (the kinks follow them in the event vector).
+PREJUMP_EVENTS = (
+    EventSpec("liftoff", 0, -1, terminal=True),
+    EventSpec("full_extension", 1, -1, terminal=True),
+    EventSpec("folded_flat", 2, -1, terminal=True),
+)
+#: The flight's events.
+FLIGHT_EVENTS = (
+    EventSpec("landing", 0, -1, terminal=True),
+    EventSpec("lower_apex", 1, -1),
+    EventSpec("lower_trough", 1, +1),
+    EventSpec("com_apex", 2, -1),
+    EventSpec("full_extension", 3, -1, terminal=True),
+    EventSpec("folded_flat", 4, -1, terminal=True),
+)
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One phase's compiled functions.
+
+    Attributes
+    ----------
+    rhs : casadi.Function
+        ``(x, p) -> (dx/dt, F, s, V[, R])``: the right-hand side, the bellow force, the
+        fold state, the stored energy (and the ground reaction before lift-off).
+    stepper : casadi.Function
+        One DOP853 step (see :mod:`tmpopt.numerics.integrate`).
+    events : tuple of EventSpec
+    kinks : tuple of int
+        The event vector's entries ``s - kink``.
+    """
+
+    rhs: ca.Function
+    stepper: ca.Function
+    events: tuple
+    kinks: tuple
+
+
+def stepper_of(stiffening: bool, index: int):
+    """The compiled step of phase ``index`` (0 pre-jump, 1 flight): what a
+    :class:`tmpopt.numerics.integrate.Dense` output asks for after a pickle."""
+    return phases(stiffening)[index].stepper
+
+
+@functools.lru_cache(maxsize=2)
+def phases(stiffening: bool = True) -> tuple[Phase, Phase]:
+    """The pre-jump and flight phases (built once per process)."""
+    n_force = len(compiled.PARAMETER_NAMES)
+    p = ca.SX.sym("p", n_force + len(EXTRA_PARAMETERS) + MAX_KINKS)
+    geometry, crease = compiled.unpack_parameters(p[:n_force], stiffening)
+    m1, m2, C, g = (p[n_force + i] for i in range(len(EXTRA_PARAMETERS)))
+    kinks = [p[n_force + len(EXTRA_PARAMETERS) + i] for i in range(MAX_KINKS)]
+    full = geo.full_extension_height(geometry)
+    law = forcelaw.ForceLaw(geometry, crease)
+
+    x = ca.SX.sym("x_pre", 3)
+    y2, v2 = x[0], x[1]
+    s = y2 / full
+    F, V = law.force(s), law.energy(s)
+    reaction = m1 * g + F - C * v2
+    dx = ca.vertcat(v2, (F - m2 * g - C * v2) / m2, C * v2**2)
+    pre_rhs = ca.Function("prejump", [x, p], [dx, F, s, V, reaction])
+    pre_g = ca.Function(
+        "prejump_events",
+        [x, p],
+        [ca.vertcat(reaction, FULL_EXTENSION_S - s, s - FOLDED_FLAT_S, *[s - k for k in kinks])],
+    )
+
+    x = ca.SX.sym("x_flight", 5)
+    y1, v1, y2, v2 = x[0], x[1], x[2], x[3]
+    s = (y2 - y1) / full
+    F, V = law.force(s), law.energy(s)
+    v_rel = v2 - v1
+    dx = ca.vertcat(
+        v1, (-F - m1 * g + C * v_rel) / m1, v2, (F - m2 * g - C * v_rel) / m2, C * v_rel**2
+    )
+    flight_rhs = ca.Function("flight", [x, p], [dx, F, s, V])
+    flight_g = ca.Function(
+        "flight_events",
+        [x, p],
+        [
+            ca.vertcat(
+                y1 + LANDING_OFFSET_M,
+                v1,
+                m1 * v1 + m2 * v2,
+                FULL_EXTENSION_S - s,
+                s - FOLDED_FLAT_S,
+                *[s - k for k in kinks],
+            )
+        ],
+    )
+    pre_kinks = tuple(range(len(PREJUMP_EVENTS), len(PREJUMP_EVENTS) + MAX_KINKS))
+    flight_kinks = tuple(range(5, 5 + MAX_KINKS))
+    return (
+        Phase(
+            pre_rhs,
+            native(dop853_stepper(pre_rhs, pre_g, "step_prejump", PREJUMP_EVENTS, pre_kinks)),
+            PREJUMP_EVENTS,
+            pre_kinks,
+        ),
+        Phase(
+            flight_rhs,
+            native(
+                dop853_stepper(flight_rhs, flight_g, "step_flight", FLIGHT_EVENTS, flight_kinks)
+            ),
+            FLIGHT_EVENTS,
+            flight_kinks,
+        ),
+    )
