@@ -12,8 +12,11 @@ jumper:
   damping_Ns_m: 0.0
   g: 9.81
 compression: {displacement_m: 0.110}
-# The crease stiffness was measured separately (Section 3.1.2): calibration leaves it fixed.
-calibrate: {free: []}
+# The crease stiffness was measured on the tester (Section 3.1.2), but with it the declared
+# model cannot be simulated from 0.110 m: the bellow reaches full extension (h = N d) in
+# flight and the force law does not hold beyond it. Calibration therefore frees the
+# main-fold scale (the main folds carry the jump); the sub-fold stiffness stays as measured.
+calibrate: {free: [kM_scale]}
 design:
   N: [6, 10]
   c: [0.020, 0.040]

@@ -7,16 +7,22 @@ The kind of a file is recognised from its columns (SI units, a header row):
   the resting height (positive = compressed), force the compressive load (positive =
   the bellow pushes back). Loading and unloading are told apart from the time series.
 * **jump trajectories** (video tracking, Section 3.3): ``time_s, y1_m, y2_m``, optional
-  ``trial``; t = 0 at release; y1, y2 are the heights of the lower and upper masses
-  above the platform, so y2 - y1 is the bellow height.
+  ``trial``; the time on the camera's clock (frames at rest before the release are
+  welcome, and frames may drop); y1, y2 are the heights of markers on the lower and upper
+  masses above the platform (a marker's constant offset from its mass is estimated).
 * **jump summaries** (Table 3.7): ``airtime_s, clearance_m``, optional ``trial``,
-  ``airtime_std_s``, ``clearance_std_m`` (the spread of single jumps) and ``trials``
-  (how many jumps a row averages; its uncertainty is then std / sqrt(trials)).
+  ``airtime_std_s``, ``clearance_std_m`` (the spread of single jumps), ``trials`` (how
+  many jumps a row averages; its uncertainty is then std / sqrt(trials)) and
+  ``compression_m`` (the release compression of the row's jumps; default the problem's).
 
+Measurements scatter across physical limits, and that is not an error: tracking noise puts
+a resting mass a fraction of a millimetre below the ground, an untared load cell reads a
+force at zero compression. Only what noise cannot explain is refused: a height more than
+:data:`BELOW_GROUND_LIMIT_M` below the ground, an upper marker that far below the lower one.
 Bad data (a missing column, NaN, text in a numeric column, time that does not increase,
-a negative height, values that are obviously millimetres) raises :class:`DataError`
-naming the line and the column; nothing is ever fitted to it. Line numbers count the
-header as line 1, as a spreadsheet or editor shows them.
+values that are obviously millimetres) raises :class:`DataError` naming the line and the
+column; nothing is ever fitted to it. Line numbers count the header as line 1, as a
+spreadsheet or editor shows them.
 """
 
 from __future__ import annotations
@@ -35,9 +41,12 @@ KINDS = {
     "jump_trajectories": (("time_s", "y1_m", "y2_m"), ("trial",)),
     "jump_summaries": (
         ("airtime_s", "clearance_m"),
-        ("trial", "airtime_std_s", "clearance_std_m", "trials"),
+        ("trial", "airtime_std_s", "clearance_std_m", "trials", "compression_m"),
     ),
 }
+#: How far below the ground a tracked height may read before it cannot be noise [m]:
+#: centimetres, against a tracking noise of a millimetre.
+BELOW_GROUND_LIMIT_M = 0.03
 #: Largest plausible value of each length column [m]: a TMP bellow is well under a metre
 #: tall, and a jump of it well under 5 m. Larger values are taken for millimetres.
 PLAUSIBLE_MAX_M = {
@@ -46,6 +55,7 @@ PLAUSIBLE_MAX_M = {
     "y2_m": 5.0,
     "clearance_m": 5.0,
     "clearance_std_m": 5.0,
+    "compression_m": 1.0,
 }
 
 
@@ -79,6 +89,24 @@ class Measurements:
         rows = [("groups", ", ".join(f"{g:g}" for g in self.groups))]
         if "time_s" in frame:
             rows.append(("time", f"{frame.time_s.min():g} to {frame.time_s.max():g} s"))
+        for column in ("y1_m", "y2_m"):
+            if column in frame and (frame[column] < 0).any():
+                low = frame[column][frame[column] < 0]
+                rows.append(
+                    (
+                        f"{column} below ground",
+                        f"{low.size} of {len(frame)} samples, down to {low.min() * 1e3:.2f} mm "
+                        "(within tracking noise: accepted)",
+                    )
+                )
+        if self.kind == "jump_trajectories":
+            steps = np.concatenate(
+                [np.diff(part.time_s.to_numpy()) for _, part in frame.groupby("trial")]
+            )
+            if steps.size:
+                nominal = float(np.median(steps))
+                dropped = int(np.sum(np.round(steps / nominal) - 1))
+                rows.append(("frame rate", f"{1 / nominal:.4g} frames/s, {dropped} dropped"))
         if self.kind == "tester_cycles":
             counts = frame.phase.value_counts()
             rows.append(
@@ -162,24 +190,38 @@ def read_measurements(path: str | Path) -> Measurements:
                 f"{path}, line {_line(index)}, column {column}: {value:g} m is implausible "
                 f"for a TMP jumper (millimetres? the column is in metres: {value / 1e3:g})"
             )
-    for column in ("y1_m", "y2_m", "airtime_s", "clearance_m", "airtime_std_s", "clearance_std_m"):
+    for column in ("y1_m", "y2_m"):
+        if column in frame and (frame[column] < -BELOW_GROUND_LIMIT_M).any():
+            index = (frame[column] < -BELOW_GROUND_LIMIT_M).idxmax()
+            raise DataError(
+                f"{path}, line {_line(index)}, column {column}: {frame[column].loc[index]:g} m "
+                f"is more than {BELOW_GROUND_LIMIT_M * 100:g} cm below the ground, which "
+                "tracking noise cannot explain (is the height's zero the platform?)"
+            )
+    for column in ("airtime_s", "clearance_m", "airtime_std_s", "clearance_std_m"):
         if column in frame and (frame[column] < 0).any():
             index = (frame[column] < 0).idxmax()
             raise DataError(
                 f"{path}, line {_line(index)}, column {column}: {frame[column].loc[index]:g} is "
-                "negative; heights, times and spreads cannot be"
+                "negative; times, clearances and spreads cannot be"
             )
+    if "compression_m" in frame and (frame.compression_m <= 0).any():
+        index = (frame.compression_m <= 0).idxmax()
+        raise DataError(
+            f"{path}, line {_line(index)}, column compression_m: "
+            f"{frame.compression_m.loc[index]:g} is not a compression (a positive length)"
+        )
     if "trials" in frame and ((frame.trials < 1) | (frame.trials != np.round(frame.trials))).any():
         index = ((frame.trials < 1) | (frame.trials != np.round(frame.trials))).idxmax()
         raise DataError(
             f"{path}, line {_line(index)}, column trials: {frame.trials.loc[index]:g} is not a "
             "count of jumps (a whole number >= 1)"
         )
-    if kind == "jump_trajectories" and (frame.y2_m < frame.y1_m).any():
-        index = (frame.y2_m < frame.y1_m).idxmax()
+    if kind == "jump_trajectories" and (frame.y2_m < frame.y1_m - BELOW_GROUND_LIMIT_M).any():
+        index = (frame.y2_m < frame.y1_m - BELOW_GROUND_LIMIT_M).idxmax()
         raise DataError(
-            f"{path}, line {_line(index)}, columns y1_m/y2_m: the upper mass is below the lower "
-            "one (y2_m < y1_m)"
+            f"{path}, line {_line(index)}, columns y1_m/y2_m: the upper mass is far below the "
+            "lower one (y2_m < y1_m); are the columns swapped?"
         )
     group = {"tester_cycles": "cycle", "jump_trajectories": "trial"}.get(kind)
     if group is not None:

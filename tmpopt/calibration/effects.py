@@ -1,27 +1,31 @@
-"""Candidate effects the declared model may lack: small, self-contained units.
+"""Candidate effects the declared model may lack: one class each.
 
-Each effect has its parameters (name, start, bounds, unit), the data kinds it applies
-to, and the term it contributes. For tester cycles the term changes the bellow force
-at the measured samples, given the symbolic elastic force, the crease parameters and
-the measured compression rate. Effects that act through the crease model
-(``fold_limit``, ``rest_angle``) instead return replacements of the crease
-parameters. ``distributed_mass`` acts only on jumps, where the moving mass matters.
+An effect knows everything about itself: its parameters (name, start, bounds, unit), the
+data kinds it can be fitted to, the force it adds between the masses, how it changes the
+crease angles or the moving mass, the design NLP's parameters it sets (for jump
+summaries), and the problem-file keys that hold it (``--write-problem``). Adding an
+effect is one class in this file, listed in :data:`LIBRARY`.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-
-import numpy as np
+from typing import ClassVar
 
 #: Declared parameters a calibration may free (``calibrate: free:``): multipliers of the
 #: crease stiffness kM_hat and kS_hat, and their bounds when free.
 SCALES = ("kM_scale", "kS_scale")
 SCALE_BOUNDS = (0.01, 100.0)
+_DEG = math.pi / 180
+
+CYCLES, TRAJECTORIES, SUMMARIES = "tester_cycles", "jump_trajectories", "jump_summaries"
 
 
 @dataclass(frozen=True)
 class Parameter:
+    """A fitted parameter: its name, neutral start, bounds and unit."""
+
     name: str
     start: float
     lower: float
@@ -29,105 +33,184 @@ class Parameter:
     unit: str
 
 
-@dataclass(frozen=True)
 class Effect:
-    """One candidate effect.
+    """The base of every candidate effect: no force, no change (override what applies).
 
-    Attributes
-    ----------
-    name : str
-    description : str
-    parameters : tuple of Parameter
-    applies_to : tuple of str
-        Data kinds it can be fitted to.
+    ``values`` is always the effect's own parameters in the order of :attr:`parameters`,
+    as numbers or CasADi expressions.
     """
 
-    name: str
-    description: str
-    parameters: tuple[Parameter, ...]
-    applies_to: tuple[str, ...]
+    name: ClassVar[str]
+    description: ClassVar[str]
+    parameters: ClassVar[tuple[Parameter, ...]]
+    applies_to: ClassVar[tuple[str, ...]]
+    #: Whether ``tmpopt solve`` has a term for it (a corrected problem file can hold it).
+    in_design_model: ClassVar[bool] = True
 
     def force_term(self, values, elastic, extension_rate, direction):
-        """Force [N] this effect adds to the bellow force (positive pushes the ends apart).
+        """Force [N] this effect adds between the masses (positive pushes them apart).
 
-        Symbolic in ``values``. ``elastic``: the model's elastic force; ``extension_rate``:
-        the rate dh/dt at which the bellow lengthens [m/s] (the negative of a tester's
-        compression rate; ``v2 - v1`` in a jump); ``direction``: its sign, +1 extending
-        (unloading), -1 compressing (loading), smoothed in a jump. A dissipative force
-        opposes the extension rate, so the bellow pushes harder while loaded and less
-        while unloading.
+        ``elastic``: the model's elastic force; ``extension_rate``: the rate dh/dt at which
+        the bellow lengthens [m/s] (the negative of a tester's compression rate, ``v2 -
+        v1`` in a jump); ``direction``: its sign, +1 extending (unloading), -1 compressing
+        (loading), smoothed in a jump. A dissipative force opposes the extension rate, so
+        the bellow pushes harder while loaded and less while unloading.
         """
-        if self.name == "viscous_damping":
-            return -values[0] * extension_rate
-        if self.name == "hysteresis":
-            return -values[0] * elastic * direction
-        if self.name == "coulomb_friction":
-            return -values[0] * direction
         return 0.0 * elastic
+
+    def crease_angles(self, values, theta_M0, theta_1, theta_2):
+        """The crease angles [rad] with this effect's changes."""
+        return theta_M0, theta_1, theta_2
 
     def mass_share(self, values, declared):
         """The share of the sheet mass lumped at each end mass [-] (Appendix C: 1)."""
-        return values[0] if self.name == "distributed_mass" else declared
+        return declared
 
-    def crease_parameters(self, values, theta_M0, theta_1, theta_2):
-        """The crease angles [rad] with this effect's changes (identity for most)."""
-        if self.name == "fold_limit":
-            return theta_M0, theta_1 + values[0], theta_2 + values[1]
-        if self.name == "rest_angle":
-            return theta_M0 + values[0], theta_1, theta_2
-        return theta_M0, theta_1, theta_2
+    def design_parameters(self, values, problem) -> dict:
+        """The design NLP's parameters (:mod:`tmpopt.numerics.jump_nlp`) this effect sets,
+        as expressions of ``values`` (jump summaries are fitted through that NLP)."""
+        return {}
+
+    def problem_updates(self, values: dict, problem) -> dict:
+        """Dotted problem-file updates that hold the fitted ``values`` (name -> value)."""
+        return {}
+
+    def defaults(self) -> tuple[float, ...]:
+        """The neutral values (the declared model exactly)."""
+        return tuple(p.start for p in self.parameters)
 
 
-_DEG = np.pi / 180
-LIBRARY = {
+class ViscousDamping(Effect):
+    """A force proportional to the extension rate (Eq. 3.3-3.5)."""
+
+    name = "viscous_damping"
+    description = "force proportional to the compression rate (Eq. 3.3-3.5)"
+    parameters = (Parameter("C", 0.0, 0.0, 100.0, "N s/m"),)
+    applies_to = (CYCLES, TRAJECTORIES, SUMMARIES)
+
+    def force_term(self, values, elastic, extension_rate, direction):
+        return -values[0] * extension_rate
+
+    def design_parameters(self, values, problem):
+        return {"damping": problem.jumper.damping_Ns_m + values[0]}
+
+    def problem_updates(self, values, problem):
+        return {"jumper.damping_Ns_m": problem.jumper.damping_Ns_m + values["C"]}
+
+
+class Hysteresis(Effect):
+    """A rate-independent loss factor: elastic force times 1 + eta loading, 1 - eta
+    unloading."""
+
+    name = "hysteresis"
+    description = (
+        "rate-independent loss factor: elastic force times (1 + eta) loading, "
+        "(1 - eta) unloading; loop area independent of rate"
+    )
+    parameters = (Parameter("eta", 0.0, 0.0, 0.9, "-"),)
+    applies_to = (CYCLES, TRAJECTORIES)
+    in_design_model = False
+
+    def force_term(self, values, elastic, extension_rate, direction):
+        return -values[0] * elastic * direction
+
+
+class CoulombFriction(Effect):
+    """A constant-magnitude force opposing the motion."""
+
+    name = "coulomb_friction"
+    description = "constant-magnitude force opposing the motion"
+    parameters = (Parameter("F_c", 0.0, 0.0, 10.0, "N"),)
+    applies_to = (CYCLES, TRAJECTORIES)
+    in_design_model = False
+
+    def force_term(self, values, elastic, extension_rate, direction):
+        return -values[0] * direction
+
+
+class FoldLimit(Effect):
+    """The stiffening onset angles theta_1, theta_2 differ from the declared ones."""
+
+    name = "fold_limit"
+    description = "the stiffening onset angles theta_1, theta_2 differ from the declared ones"
+    parameters = (
+        Parameter("delta_theta_1", 0.0, -15 * _DEG, 15 * _DEG, "rad"),
+        Parameter("delta_theta_2", 0.0, -15 * _DEG, 15 * _DEG, "rad"),
+    )
+    applies_to = (CYCLES, TRAJECTORIES, SUMMARIES)
+
+    def crease_angles(self, values, theta_M0, theta_1, theta_2):
+        return theta_M0, theta_1 + values[0], theta_2 + values[1]
+
+    def design_parameters(self, values, problem):
+        crease = problem.crease_model()
+        return {"theta_1": crease.theta_1 + values[0], "theta_2": crease.theta_2 + values[1]}
+
+    def problem_updates(self, values, problem):
+        crease = problem.crease_model()
+        return {
+            "crease.fold_limits_deg": [
+                math.degrees(crease.theta_1 + values["delta_theta_1"]),
+                math.degrees(crease.theta_2 + values["delta_theta_2"]),
+            ]
+        }
+
+
+class RestAngle(Effect):
+    """Plastic set: the resting main-fold angle differs from the declared one."""
+
+    name = "rest_angle"
+    description = "plastic set: the resting main-fold angle differs from the declared one"
+    parameters = (Parameter("delta_theta_M0", 0.0, -20 * _DEG, 20 * _DEG, "rad"),)
+    applies_to = (CYCLES, TRAJECTORIES, SUMMARIES)
+
+    def crease_angles(self, values, theta_M0, theta_1, theta_2):
+        return theta_M0 + values[0], theta_1, theta_2
+
+    def design_parameters(self, values, problem):
+        return {"theta_M0": problem.crease_model().theta_M0 + values[0]}
+
+    def problem_updates(self, values, problem):
+        theta = problem.crease_model().theta_M0 + values["delta_theta_M0"]
+        return {"crease.theta_M0_deg": math.degrees(theta)}
+
+
+class DistributedMass(Effect):
+    """The share of the sheet mass that moves with each end mass (jumps only)."""
+
+    name = "distributed_mass"
+    description = (
+        "the share of the bellow's sheet mass that moves with each end mass (Appendix C "
+        "lumps all of it at both ends: 1); jumps only"
+    )
+    parameters = (Parameter("mass_share", 1.0, 0.0, 2.0, "-"),)
+    applies_to = (TRAJECTORIES, SUMMARIES)
+
+    def mass_share(self, values, declared):
+        return values[0]
+
+    def design_parameters(self, values, problem):
+        return {"mass_share": values[0]}
+
+    def problem_updates(self, values, problem):
+        return {"jumper.sheet.mass_share": values["mass_share"]}
+
+
+#: Every candidate effect, by name.
+LIBRARY: dict[str, Effect] = {
     e.name: e
     for e in (
-        Effect(
-            "viscous_damping",
-            "force proportional to the compression rate (Eq. 3.3-3.5)",
-            (Parameter("C", 0.0, 0.0, 100.0, "N s/m"),),
-            ("tester_cycles", "jump_trajectories", "jump_summaries"),
-        ),
-        Effect(
-            "hysteresis",
-            "rate-independent loss factor: elastic force times (1 + eta) loading, "
-            "(1 - eta) unloading; loop area independent of rate",
-            (Parameter("eta", 0.0, 0.0, 0.9, "-"),),
-            ("tester_cycles", "jump_trajectories"),
-        ),
-        Effect(
-            "coulomb_friction",
-            "constant-magnitude force opposing the motion",
-            (Parameter("F_c", 0.0, 0.0, 10.0, "N"),),
-            ("tester_cycles", "jump_trajectories"),
-        ),
-        Effect(
-            "fold_limit",
-            "the stiffening onset angles theta_1, theta_2 differ from the declared ones",
-            (
-                Parameter("delta_theta_1", 0.0, -15 * _DEG, 15 * _DEG, "rad"),
-                Parameter("delta_theta_2", 0.0, -15 * _DEG, 15 * _DEG, "rad"),
-            ),
-            ("tester_cycles", "jump_trajectories", "jump_summaries"),
-        ),
-        Effect(
-            "rest_angle",
-            "plastic set: the resting main-fold angle differs from the declared one",
-            (Parameter("delta_theta_M0", 0.0, -20 * _DEG, 20 * _DEG, "rad"),),
-            ("tester_cycles", "jump_trajectories", "jump_summaries"),
-        ),
-        Effect(
-            "distributed_mass",
-            "the share of the bellow's sheet mass that moves with each end mass (Appendix C "
-            "lumps all of it at both ends: 1); jumps only",
-            (Parameter("mass_share", 1.0, 0.0, 2.0, "-"),),
-            ("jump_trajectories", "jump_summaries"),
-        ),
+        ViscousDamping(),
+        Hysteresis(),
+        CoulombFriction(),
+        FoldLimit(),
+        RestAngle(),
+        DistributedMass(),
     )
 }
 
 
-def check_applicable(data, kind: str, what: str, effects) -> tuple:
+def check_applicable(data, kind: str, what: str, effects) -> tuple[Effect, ...]:
     """The effects as a tuple, once the data are of ``kind`` and every effect applies.
 
     Raises
@@ -150,70 +233,19 @@ def problem_updates(problem, effects, values: dict) -> dict:
     """Dotted problem-file updates that put fitted values in (see ``--write-problem``).
 
     ``values`` maps parameter names to values: ``kM_scale``/``kS_scale`` multiply the
-    declared kM_hat/kS_hat; ``C`` adds to ``jumper.damping_Ns_m``; ``mass_share`` sets
-    ``jumper.sheet.mass_share``; the angle shifts move ``crease.fold_limits_deg`` and
-    ``crease.theta_M0_deg``. Effects with no term in the design model add nothing.
+    declared kM_hat/kS_hat; each effect adds its own keys
+    (:meth:`Effect.problem_updates`). Effects with no term in the design model add nothing.
     """
-    import math
-
-    names = set(effects)
-    crease, model, jumper = problem.crease, problem.crease_model(), problem.jumper
+    crease = problem.crease
     updates: dict = {}
     if "kM_scale" in values:
         updates["crease.kM_hat"] = crease.kM_hat * values["kM_scale"]
     if "kS_scale" in values:
         updates["crease.kS_hat"] = crease.kS_hat * values["kS_scale"]
-    if "viscous_damping" in names:
-        updates["jumper.damping_Ns_m"] = jumper.damping_Ns_m + values["C"]
-    if "distributed_mass" in names:
-        updates["jumper.sheet.mass_share"] = values["mass_share"]
-    if "fold_limit" in names:
-        updates["crease.fold_limits_deg"] = [
-            math.degrees(model.theta_1 + values["delta_theta_1"]),
-            math.degrees(model.theta_2 + values["delta_theta_2"]),
-        ]
-    if "rest_angle" in names:
-        updates["crease.theta_M0_deg"] = math.degrees(model.theta_M0 + values["delta_theta_M0"])
+    for effect in effects:
+        effect = LIBRARY[effect] if isinstance(effect, str) else effect
+        updates.update(effect.problem_updates(values, problem))
     return updates
-
-
-@dataclass(frozen=True)
-class ParameterLayout:
-    """The parameter vector of a fit: the crease scales, then each effect's parameters.
-
-    Attributes
-    ----------
-    names, units : tuple of str
-    bounds : (k, 2) array
-        A scale is held at 1 unless ``calibrate: free:`` lists it.
-    neutral : (k,) array
-        The declared model exactly: scales 1, the declared sheet-mass share, every other
-        effect at its start (no effect). A fit starts here.
-    """
-
-    names: tuple[str, ...]
-    units: tuple[str, ...]
-    bounds: np.ndarray
-    neutral: np.ndarray
-
-
-def parameter_layout(problem, effects) -> ParameterLayout:
-    """The :class:`ParameterLayout` of a problem with ``effects`` added."""
-    free = set(problem.calibrate.free)
-    parameters = [(e, p) for e in effects for p in e.parameters]
-    declared_share = problem.jumper.sheet.mass_share
-    return ParameterLayout(
-        names=(*SCALES, *(p.name for _, p in parameters)),
-        units=("-", "-", *(p.unit for _, p in parameters)),
-        bounds=np.array(
-            [SCALE_BOUNDS if n in free else (1.0, 1.0) for n in SCALES]
-            + [(p.lower, p.upper) for _, p in parameters]
-        ),
-        neutral=np.array(
-            [1.0, 1.0]
-            + [declared_share if e.name == "distributed_mass" else p.start for e, p in parameters]
-        ),
-    )
 
 
 def parse_candidates(text: str | None) -> list[str] | None:

@@ -1,7 +1,10 @@
 """What ``tmpopt calibrate`` reports: calibration.json, calibration.csv, the corrected problem.
 
-The selection itself is :func:`tmpopt.calibrate.select_effects`; this module turns it
-into files a person can read and a problem file ``tmpopt solve`` can design with.
+The selection is :func:`tmpopt.calibration.selection.select_effects`; this module turns it
+into files a person can read and a problem file ``tmpopt solve`` can design with. A
+number the data cannot give (an interval of a parameter on its bound or not identified, a
+held-out error without folds, the error of a declared model that cannot simulate the
+experiment) is written as ``null`` with the reason beside it, never as NaN or infinity.
 """
 
 from __future__ import annotations
@@ -13,37 +16,48 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from tmpopt.calibration.data import Measurements
-from tmpopt.calibration.selection import Selection, residual_report
-from tmpopt.errors import ProblemError
-from tmpopt.model.problem import Problem, load_problem
-from tmpopt.numerics.estimation import ModelFit
-
-#: The data kinds by their names in calibration.json.
-KIND_NAMES = {
-    "tester_cycles": "cycles",
-    "jump_trajectories": "trajectory",
-    "jump_summaries": "jumps",
-}
-#: Effects the design model (``tmpopt solve``) has no term for.
-NOT_IN_DESIGN_MODEL = ("hysteresis", "coulomb_friction")
+from tmpopt.calibration.effects import LIBRARY
+from tmpopt.calibration.effects import problem_updates as updates_for
+from tmpopt.calibration.fit import ModelFit
+from tmpopt.calibration.fitters import fitter_for
+from tmpopt.calibration.residuals import cycle_efficiency
+from tmpopt.calibration.selection import Selection
+from tmpopt.errors import ProblemError, TmpoptError
 
 
-def _parameters(fit: ModelFit) -> dict:
-    return {
-        name: {"value": float(v), "ci95_half_width": float(h), "unit": unit}
-        for name, v, h, unit in zip(
-            fit.names, fit.values, fit.ci95, fit.units or ("",) * fit.k, strict=True
-        )
+def _number(value):
+    """A finite float, or None (JSON null)."""
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def _parameter_entry(fit: ModelFit, i: int) -> dict:
+    entry = {
+        "value": float(fit.values[i]),
+        "ci95_half_width": _number(fit.ci95[i]),
+        "unit": fit.units[i],
     }
+    reason = fit.ci_reason(i)
+    if reason:
+        entry["ci95_reason"] = reason
+    return entry
 
 
-def error_of(data: Measurements, fit: ModelFit):
+def parameters(fit: ModelFit, indices=None) -> dict:
+    """name -> {value, ci95_half_width (null with ci95_reason when none), unit}."""
+    indices = range(fit.k) if indices is None else indices
+    return {fit.names[i]: _parameter_entry(fit, i) for i in indices}
+
+
+def error_of(data, fit: ModelFit):
     """The RMSE of a fit in the data's units (jump summaries: per quantity)."""
-    if data.kind == "jump_summaries":
-        report = residual_report(data, fit.residual)
-        return {"airtime_s": report["rmse_airtime_s"], "clearance_m": report["rmse_clearance_m"]}
-    return fit.rmse
+    return fitter_for(data).error(data, fit)
+
+
+def _clean(error):
+    if isinstance(error, dict):
+        return {k: _number(v) for k, v in error.items()}
+    return _number(error)
 
 
 def claimed_effects(selection: Selection) -> tuple[str, ...]:
@@ -51,34 +65,43 @@ def claimed_effects(selection: Selection) -> tuple[str, ...]:
     return selection.selected if selection.consistent_with_noise else ()
 
 
-def report(problem: Problem, data: Measurements, selection: Selection, extra=None) -> dict:
+def error_before(data, selection: Selection) -> tuple:
+    """``(error, reason)``: the declared model's error, or None and why there is none."""
+    if not selection.declared_simulates:
+        reason = next(n.text for n in selection.notes if n.kind == "declared_model")
+        return None, reason
+    return _clean(error_of(data, selection.baseline)), None
+
+
+def report(problem, data, selection: Selection, extra=None) -> dict:
     """The contents of calibration.json."""
+    fitter = fitter_for(data)
     baseline, final = selection.baseline, selection.final
-    unit = {"tester_cycles": "N", "jump_trajectories": "m", "jump_summaries": "s, m"}[data.kind]
-    before = residual_report(data, baseline.residual)
+    before_report = fitter.report(data, baseline.residual)
+    before, before_reason = error_before(data, selection)
     out = {
         "problem": problem.name,
         "data": str(data.path),
-        "data_kind": KIND_NAMES[data.kind],
-        "unit": unit,
+        "data_kind": fitter.label,
+        "unit": fitter.unit,
         "n_values": int(baseline.n),
         "baseline": {
-            "parameters": _parameters(baseline),
-            "rmse": error_of(data, baseline),
-            "nrmse": before.get("nrmse", math.nan),
-            "aicc": baseline.aicc,
-            "cv_rmse": selection.baseline_cv_rmse,
-            "residual": before,
+            "parameters": parameters(baseline),
+            "rmse": _clean(error_of(data, baseline)),
+            "nrmse": _number(before_report.get("nrmse", math.nan)),
+            "aicc": _number(baseline.aicc),
+            "cv_rmse": _number(selection.baseline_cv_rmse),
+            "residual": {k: _number(v) for k, v in before_report.items()},
         },
         "candidates": [
             {
                 "round": c.round,
                 "effect": c.effect,
-                "parameters": {} if c.fit is None else _parameters(c.fit),
-                "rmse": math.nan if c.fit is None else error_of(data, c.fit),
-                "aicc": math.nan if c.fit is None else c.fit.aicc,
-                "delta_aicc": c.delta_aicc,
-                "cv_rmse": c.cv_rmse,
+                "parameters": {} if c.fit is None else parameters(c.fit, c.fit.physical()),
+                "rmse": None if c.fit is None else _clean(error_of(data, c.fit)),
+                "aicc": None if c.fit is None else _number(c.fit.aicc),
+                "delta_aicc": _number(c.delta_aicc),
+                "cv_rmse": _number(c.cv_rmse),
                 "decisive": c.decisive,
                 "confounded_with": list(c.confounded_with),
                 "message": c.message,
@@ -87,50 +110,73 @@ def report(problem: Problem, data: Measurements, selection: Selection, extra=Non
         ],
         "selected_effects": list(claimed_effects(selection)),
         "partial_effects": [] if selection.consistent_with_noise else list(selection.selected),
-        "parameters": _parameters(final),
+        "rivals": list(selection.rivals),
+        "parameters": parameters(final),
+        "nuisance": parameters(final, final.nuisances()),
         "correlation": {
             "names": list(final.names),
-            "matrix": np.asarray(final.correlation, float).tolist(),
+            "matrix": [[_number(v) for v in row] for row in np.asarray(final.correlation, float)],
         },
-        "error_before": error_of(data, baseline),
-        "error_after": error_of(data, final),
-        "cv_error_before": selection.baseline_cv_rmse,
-        "cv_error_after": selection.final_cv_rmse,
-        "residual_after": residual_report(data, final.residual),
+        "error_before": before,
+        "error_after": _clean(error_of(data, final)),
+        "cv_error_before": _number(selection.baseline_cv_rmse),
+        "cv_error_after": _number(selection.final_cv_rmse),
+        "cross_validation": selection.cross_validation,
+        "residual_after": {k: _number(v) for k, v in fitter.report(data, final.residual).items()},
         "residual_consistent_with_noise": bool(selection.consistent_with_noise),
         "whiteness_test": selection.whiteness_test,
-        "notes": list(selection.notes),
+        "notes": [n.text for n in selection.notes],
     }
+    if before_reason:
+        out["error_before_reason"] = before_reason
+    if not math.isfinite(selection.baseline_cv_rmse):
+        out["cv_error_reason"] = selection.cross_validation
     if extra:
         out.update(extra)
     return out
 
 
-def models_frame(data: Measurements, selection: Selection) -> pd.DataFrame:
-    """calibration.csv: one row per model tried, the baseline first."""
+def efficiency(data, selection: Selection) -> pd.DataFrame:
+    """Energy efficiency per cycle (Eq. 3.1) with the fitted load-cell offset removed."""
+    final = selection.final
+    offset = final.value("force_offset_N") if "force_offset_N" in final.names else 0.0
+    return cycle_efficiency(data, force_offset_N=offset)
+
+
+def interval_text(fit: ModelFit, i: int) -> str:
+    """``+- 0.0012`` or ``n/a (why)``."""
+    reason = fit.ci_reason(i)
+    return f"+- {fit.ci95[i]:.2g}" if reason is None else f"+- n/a ({reason})"
+
+
+def models_frame(data, selection: Selection) -> pd.DataFrame:
+    """calibration.csv: one row per model tried, the baseline first (empty cells, never NaN
+    text, where a number does not exist)."""
+    fitter = fitter_for(data)
 
     def row(round_, effects, fit, delta, cv, decisive, confounded, message):
-        error = math.nan if fit is None else error_of(data, fit)
         entry = {
             "round": round_,
             "model": " + ".join(effects) or "baseline",
             "parameters": ""
             if fit is None
             else "; ".join(
-                f"{n} = {v:.5g} +- {h:.2g}"
-                for n, v, h in zip(fit.names, fit.values, fit.ci95, strict=True)
+                f"{fit.names[i]} = {fit.values[i]:.5g} {interval_text(fit, i)}"
+                for i in range(fit.k)
             ),
-            "aicc": math.nan if fit is None else fit.aicc,
-            "delta_aicc": delta,
-            "cv_rmse": cv,
+            "aicc": None if fit is None else _number(fit.aicc),
+            "delta_aicc": _number(delta),
+            "cv_rmse": _number(cv),
             "decisive": decisive,
             "confounded_with": " ".join(confounded),
             "message": message,
         }
-        if isinstance(error, dict):
-            entry.update({f"rmse_{k}": v for k, v in error.items()})
+        error = None if fit is None else fitter.error(data, fit)
+        if isinstance(error, dict) or (error is None and fitter.kind == "jump_summaries"):
+            for k in ("airtime_s", "clearance_m"):
+                entry[f"rmse_{k}"] = None if error is None else _number(error[k])
         else:
-            entry["rmse"] = error
+            entry["rmse"] = None if error is None else _number(error)
         return entry
 
     base = selection.baseline
@@ -152,18 +198,64 @@ def models_frame(data: Measurements, selection: Selection) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def problem_updates(problem: Problem, fit: ModelFit) -> tuple[dict, list[str]]:
-    """Dotted updates that put a fit's parameters into a problem file
-    (:func:`tmpopt.effects.problem_updates`), and the effects that cannot go in:
-    hysteresis and Coulomb friction have no term in the design model."""
-    from tmpopt.calibration.effects import problem_updates as updates_for
+def residuals_frame(data, baseline: ModelFit, final: ModelFit) -> pd.DataFrame:
+    """``residuals.csv``: the data with the baseline's and the final model's value and
+    residual beside every measured value."""
+    columns = {
+        "model_before": baseline.model,
+        "residual_before": baseline.residual,
+        "model_after": final.model,
+        "residual_after": final.residual,
+    }
+    return fitter_for(data).residuals_frame(data, columns)
 
+
+def candidate_rows(data, selection: Selection) -> list[tuple[str, ...]]:
+    """The printed table of models: header, baseline, then every candidate tried."""
+    fitter = fitter_for(data)
+
+    def text(fit):
+        return "-" if fit is None else fitter.error_text(fitter.error(data, fit))
+
+    def cv(value):
+        return "n/a" if not math.isfinite(value) else f"{value:.4g}"
+
+    baseline = selection.baseline
+    rows = [("model", "effects", "error", "AICc", "held-out error", "evidence")]
+    rows.append(
+        (
+            "baseline",
+            "-",
+            text(baseline),
+            f"{baseline.aicc:.1f}",
+            cv(selection.baseline_cv_rmse),
+            "declared model",
+        )
+    )
+    for c in selection.candidates:
+        rows.append(
+            (
+                f"round {c.round}",
+                c.effect,
+                text(c.fit),
+                "-" if c.fit is None else f"{c.fit.aicc:.1f}",
+                cv(c.cv_rmse),
+                c.message,
+            )
+        )
+    return rows
+
+
+def problem_updates(problem, fit: ModelFit) -> tuple[dict, list[str]]:
+    """Dotted updates that put a fit's parameters into a problem file
+    (:func:`tmpopt.calibration.effects.problem_updates`), and the effects that cannot go
+    in: hysteresis and Coulomb friction have no term in the design model."""
     values = dict(zip(fit.names, map(float, fit.values), strict=True))
-    left_out = [e for e in fit.effects if e in NOT_IN_DESIGN_MODEL]
+    left_out = [e for e in fit.effects if not LIBRARY[e].in_design_model]
     return updates_for(problem, fit.effects, values), left_out
 
 
-def write_problem(source: Path, problem: Problem, fit: ModelFit, target: Path, note: str) -> list:
+def write_problem(source: Path, problem, fit: ModelFit, target: Path, note: str) -> list:
     """Write ``source`` with the fitted parameters put in, as a new problem file.
 
     The new file keeps the user's layout (it is the original YAML with the changed keys
@@ -176,6 +268,8 @@ def write_problem(source: Path, problem: Problem, fit: ModelFit, target: Path, n
     list of str
         Effects of the fit that the design model cannot hold.
     """
+    from tmpopt.model.problem import load_problem
+
     raw = yaml.safe_load(Path(source).read_text())
     updates, left_out = problem_updates(problem, fit)
     for key, value in updates.items():
@@ -203,14 +297,15 @@ def write_problem(source: Path, problem: Problem, fit: ModelFit, target: Path, n
     return left_out
 
 
-def predict_other(problem: Problem, fit: ModelFit, other: Problem, data: Measurements) -> dict:
+def predict_other(problem, fit: ModelFit, other, data) -> dict:
     """Out of sample: another jumper's jumps predicted with this fit's effects, not refitted.
 
     The fit's parameters are put into the other problem as :func:`problem_updates` puts
     them into a file (scales multiply its crease stiffness, ``C`` adds to its damping,
-    shifts move its angles), and its jump is simulated and compared with its measured
-    summaries, beside the declared model's prediction.
+    shifts move its angles), and its jump is simulated at each measured row's compression
+    and compared with the measured summaries, beside the declared model's prediction.
     """
+    from tmpopt.calibration.summaries import compressions
     from tmpopt.numerics.simulate import simulate
 
     if data.kind != "jump_summaries":
@@ -220,14 +315,21 @@ def predict_other(problem: Problem, fit: ModelFit, other: Problem, data: Measure
         "airtime_s": float(data.frame.airtime_s.mean()),
         "clearance_m": float(data.frame.clearance_m.mean()),
     }
+    heights = np.unique(compressions(other, data))
 
-    def jump(candidate: Problem) -> dict:
-        result = simulate(candidate)
-        values = {"airtime_s": result.airtime_s, "clearance_m": result.clearance_m}
+    def jump(candidate) -> dict:
+        results = [
+            simulate(candidate.with_updates({"compression": {"displacement_m": float(c)}}))
+            for c in heights
+        ]
+        values = {
+            "airtime_s": float(np.mean([r.airtime_s for r in results])),
+            "clearance_m": float(np.mean([r.clearance_m for r in results])),
+        }
         return {
             **values,
-            "status": result.status,
-            "message": result.message,
+            "status": results[0].status,
+            "message": results[0].message,
             "percent_error": {k: 100 * (values[k] - measured[k]) / measured[k] for k in measured},
         }
 
@@ -245,70 +347,7 @@ def predict_other(problem: Problem, fit: ModelFit, other: Problem, data: Measure
 def _failsafe(function, argument) -> dict:
     """A simulation that fails (e.g. the bellow reaches full extension) is reported, not
     raised: a prediction that the model cannot make is itself a result."""
-    from tmpopt.errors import TmpoptError
-
     try:
         return function(argument)
     except TmpoptError as exc:
         return {"status": "failed", "message": str(exc)}
-
-
-def residuals_frame(data: Measurements, baseline: ModelFit, final: ModelFit) -> pd.DataFrame:
-    """``residuals.csv``: the data with the baseline's and the final model's value and
-    residual beside every measured value (jumps: one row per value and quantity)."""
-    columns = {
-        "model_before": baseline.model,
-        "residual_before": baseline.residual,
-        "model_after": final.model,
-        "residual_after": final.residual,
-    }
-    if data.kind == "tester_cycles":
-        return data.frame.assign(**columns)
-    n = len(data.frame)
-    quantity = (
-        ("y1_m", "y2_m") if data.kind == "jump_trajectories" else ("airtime_s", "clearance_m")
-    )
-    frame = data.frame.reset_index(drop=True)
-    parts = []
-    for i, q in enumerate(quantity):
-        part = frame.assign(quantity=q, measured=frame[q].to_numpy())
-        for key, values in columns.items():
-            part[key] = values[i * n : (i + 1) * n]
-        parts.append(part)
-    return pd.concat(parts, ignore_index=True)
-
-
-def error_text(error, unit: str) -> str:
-    """An error of :func:`error_of` as text (jump summaries: both quantities)."""
-    if isinstance(error, dict):
-        return f"{error['airtime_s'] * 1e3:.2f} ms, {error['clearance_m'] * 1e3:.2f} mm"
-    return f"{error:.4g} {unit}"
-
-
-def candidate_rows(data: Measurements, selection: Selection) -> list[tuple[str, ...]]:
-    """The printed table of models: header, baseline, then every candidate tried."""
-    unit = selection.final.unit
-    rows = [("model", "effects", "error", "AICc", "held-out error", "evidence")]
-    baseline = selection.baseline
-    rows.append(
-        (
-            "baseline",
-            "-",
-            error_text(error_of(data, baseline), unit),
-            f"{baseline.aicc:.1f}",
-            f"{selection.baseline_cv_rmse:.4g}",
-            "declared model",
-        )
-    )
-    for c in selection.candidates:
-        rows.append(
-            (
-                f"round {c.round}",
-                c.effect,
-                "-" if c.fit is None else error_text(error_of(data, c.fit), unit),
-                "-" if c.fit is None else f"{c.fit.aicc:.1f}",
-                f"{c.cv_rmse:.4g}",
-                c.message,
-            )
-        )
-    return rows

@@ -1,617 +1,522 @@
-"""Calibration against jump trajectories: multiple shooting over the measured frames.
+"""Calibration against tracked jump trajectories, as a camera records them.
 
-The jump of Section 2.2 (Eq. 2.10-2.12, 3.3-3.5) is fitted to tracked heights y1, y2
-as one CasADi NLP solved by IPOPT, not by a loop over the simulator. Every measured
-frame is a shooting node holding the state ``(y1, v1, y2, v2)``; consecutive nodes are
-joined by ``SUBSTEPS`` classical Runge-Kutta steps of the model with the free
-parameters (crease-stiffness scales and the candidate effects' parameters) as
-decision variables, and the objective is the squared distance between the nodes'
-heights and the measured ones.
+A video's clock is the camera's: there are frames at rest before the release, the release
+falls between two frames, the tracked points are markers a few millimetres off the
+masses, frames drop, and the tracking noise puts a resting mass below the ground and a
+fully extended bellow beyond N d. Each trial's release time, release height and the two
+markers' offsets are therefore nuisance parameters, estimated with the model's (the NLP
+is :mod:`tmpopt.calibration.shooting`); frames after the landing are outside the model.
 
-The lift-off falls between two frames. For each trial the last frame before it is
-fixed (from a first integration with the starting parameters); the lift-off time
-``T_lo`` is a variable bounded between those two frames, with a Runge-Kutta step of
-free length from the last pre-jump frame to ``T_lo`` (where the ground reaction must
-vanish) and another from ``T_lo`` to the first flight frame. If the optimum puts
-``T_lo`` on either bound, the frame is moved and the fit repeated.
-
-The release height of each trial (y2 - y1 at t = 0) is a fitted parameter as well:
-the first frame is as noisy as any other. Frames after the landing (the lower mass
-back on the ground) are outside the model and are not fitted.
+Nuisance names, per trial j (numbered in the file's order): ``release_time_trial_{j}``
+[s, the file's clock], ``release_height_trial_{j}`` [m], ``y1_offset_trial_{j}``,
+``y2_offset_trial_{j}`` [m].
 """
 
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 from scipy.signal import savgol_filter
 
-from tmpopt.calibration.data import Measurements
-from tmpopt.calibration.effects import SCALES, check_applicable, parameter_layout
+from tmpopt.calibration.effects import TRAJECTORIES, check_applicable
+from tmpopt.calibration.fit import ModelFit, assess
+from tmpopt.calibration.jump_dynamics import JumpDynamics
+from tmpopt.calibration.layout import NUISANCE, ParameterLayout, Slot
+from tmpopt.calibration.shooting import ShootingNLP, TrialFrames, fill_lengths, transfer
 from tmpopt.errors import DataError, SolveError
-from tmpopt.model import forcelaw
-from tmpopt.model import geometry as geo
-from tmpopt.model.problem import Problem
-from tmpopt.numerics.estimation import ModelFit, as_scipy_sparse, implicit_covariance, intervals
+from tmpopt.numerics import ipopt
+from tmpopt.numerics.estimation import as_scipy_sparse, total_jacobian
 
-#: Classical Runge-Kutta steps per part of a frame interval. At 240 frames/s a step is
-#: about 1 ms, short enough for the bounce near full extension; the discretisation error
-#: against the DOP853 simulator is measured in tests/test_trajectory_fit.py.
-SUBSTEPS = 4
-#: Speed [m/s] over which the sign of the extension rate is smoothed (tanh) for the
-#: direction-dependent effects, so that the dynamics stay differentiable.
-SIGN_SMOOTHING_M_S = 0.05
-#: How often the lift-off frame may be moved before the fit gives up.
-MAX_LIFTOFF_MOVES = 12
-#: IPOPT iterations of one fit before it counts as not converged.
-MAX_ITERATIONS = 600
-#: A guard against a hang only, far above any fit (they take seconds): an iteration limit
-#: decides convergence, never the clock.
-WALL_TIME_SAFETY_NET_S = 600.0
+#: The lower mass has left the ground once its marker is this far above its height at rest,
+#: and has landed when it comes back within this of it [m] (10 and 4 tracking noises).
+RISEN_M, LANDED_M = 5e-3, 2e-3
+#: A frame counts as moving once the upper marker is this many noise levels above rest.
+MOVING_NOISES = 6.0
+#: How often the release or lift-off frame may be moved before the fit gives up.
+MAX_EVENT_MOVES = 12
+#: Runge-Kutta steps a frame of the model's own jump that starts a fit: enough for the
+#: bounce of a bellow within half a millimetre of full extension (9 um of error at 64).
+FINE_SUBSTEPS = 64
+#: The noise assumed when a file is too short to estimate its own [m].
+DEFAULT_NOISE_M = 0.5e-3
 
 
-def landing_mask(data: Measurements) -> np.ndarray:
-    """Rows of a trajectory up to the landing: once the lower mass has risen above 2 mm
-    and comes back below 1 mm, the jump is over and later frames are not fitted."""
-    keep = np.ones(len(data.frame), bool)
-    for _, part in data.frame.groupby("trial", sort=False):
-        rows = data.frame.index.get_indexer(part.index)
-        y1 = part.y1_m.to_numpy()
-        risen = np.flatnonzero(y1 > 2e-3)
-        if risen.size:
-            back = np.flatnonzero((y1 < 1e-3) & (np.arange(y1.size) > risen[0]))
-            if back.size:
-                keep[rows[back[0] + 1 :]] = False
-    return keep
+def trials_of(data) -> list[np.ndarray]:
+    """Row indices of each trial, in time order."""
+    frame = data.frame
+    return [
+        frame.index.get_indexer(part.sort_values("time_s").index)
+        for _, part in frame.groupby("trial", sort=True)
+    ]
 
 
-class _JumpModel:
-    """The jump dynamics with some effects, as CasADi functions of the state and of the
-    parameter vector q (the crease-stiffness scales, then the effects' parameters)."""
+def _rest_level(values: np.ndarray, count: int) -> float:
+    return float(np.median(values[: max(count, 1)]))
 
-    def __init__(self, problem: Problem, effects):
-        geometry, crease = problem.geometry(), problem.crease_model()
-        jumper = problem.jumper
-        self.effects = tuple(effects)
-        layout = parameter_layout(problem, self.effects)
-        self.names, self.units, self.neutral = layout.names, layout.units, layout.neutral
-        self._bounds = layout.bounds
-        q = ca.SX.sym("q", len(self.names))
-        theta_M0, theta_1, theta_2 = crease.theta_M0, crease.theta_1, crease.theta_2
-        share = jumper.sheet.mass_share
-        offset, slices = len(SCALES), []
-        for effect in self.effects:
-            values = q[offset : offset + len(effect.parameters)]
-            slices.append(values)
-            offset += len(effect.parameters)
-            angles = effect.crease_parameters(values, theta_M0, theta_1, theta_2)
-            theta_M0, theta_1, theta_2 = angles
-            share = effect.mass_share(values, share)
-        scaled = forcelaw.Crease(
-            kM_hat=crease.kM_hat * q[0],
-            kS_hat=crease.kS_hat * q[1],
-            theta_M0=theta_M0,
-            theta_1=theta_1,
-            theta_2=theta_2,
-            main_fold_factor=crease.main_fold_factor,
-            stiffening=crease.stiffening,
-        )
-        m1, m2 = geo.end_masses(
-            geometry,
-            jumper.attached_mass_kg,
-            jumper.sheet.thickness_m,
-            jumper.sheet.density_kg_m3,
-            share,
-        )
-        g, C = jumper.g, jumper.damping_Ns_m
-        law = forcelaw.ForceLaw(geometry, scaled)
-        self.full_height = float(geometry.N * geometry.d)
 
-        x = ca.SX.sym("x", 4)
-        y1, v1, y2, v2 = x[0], x[1], x[2], x[3]
-        # fmin/fmax keep the fold state inside (0, 1) while IPOPT explores.
-        s = ca.fmin(ca.fmax((y2 - y1) / self.full_height, 1e-3), 1 - 1e-6)
-        elastic = law.force(s)
-        v_rel = v2 - v1
-        direction = ca.tanh(v_rel / SIGN_SMOOTHING_M_S)
-        force = elastic - C * v_rel
-        for effect, values in zip(self.effects, slices, strict=True):
-            force = force + effect.force_term(values, elastic, v_rel, direction)
-        pre = ca.vertcat(0, 0, v2, (force - m2 * g) / m2)
-        flight = ca.vertcat(v1, (-force - m1 * g) / m1, v2, (force - m2 * g) / m2)
-        h = ca.SX.sym("h")
-        self.rhs_prejump = ca.Function("rhs_prejump", [x, q], [pre])
-        self.rhs_flight = ca.Function("rhs_flight", [x, q], [flight])
-        self.step_prejump = _rk4("step_prejump", x, q, h, pre)
-        self.step_flight = _rk4("step_flight", x, q, h, flight)
-        self.reaction = ca.Function("reaction", [x, q], [m1 * g + force])
+def _first_motion(y2: np.ndarray, noise: float) -> int:
+    """The first frame where the upper marker has clearly left its rest height."""
+    baseline = np.median(y2[: min(5, y2.size)])
+    moving = np.flatnonzero(y2 - baseline > MOVING_NOISES * noise)
+    if not moving.size:
+        raise DataError("the upper mass never leaves its rest height: is this a jump?")
+    return int(moving[0])
 
-    def bounds(self) -> np.ndarray:
-        """Bounds of q: a scale is held at 1 unless ``calibrate: free:`` lists it."""
-        return self._bounds
 
-    def simulate(self, times: np.ndarray, h0: float, q: np.ndarray):
-        """The model's own jump on the frames, from rest at bellow height ``h0``.
+def _landing_end(y1: np.ndarray, off1: float, start: int) -> int:
+    """One past the last frame to fit: the jump ends when the lower marker, having risen
+    RISEN_M above its rest, comes back within LANDED_M of it."""
+    height = y1 - off1
+    risen = np.flatnonzero((height > RISEN_M) & (np.arange(y1.size) >= start))
+    if not risen.size:
+        return y1.size
+    back = np.flatnonzero((height < LANDED_M) & (np.arange(y1.size) > risen[0]))
+    return int(back[0]) if back.size else y1.size
 
-        The same Runge-Kutta steps as the NLP, with the lift-off located by bisection
-        on the ground reaction; a consistent starting point for the fit.
 
-        Returns
-        -------
-        nodes : (n, 4) array
-            ``y1, v1, y2, v2`` at the frames.
-        liftoff_frame : int
-            The last frame before the lift-off.
-        liftoff_time : float
-        """
-        nodes = np.zeros((times.size, 4))
-        nodes[0] = [0.0, 0.0, h0, 0.0]
+class _Trial:
+    """The measured frames of one trial and the first guesses of its nuisances."""
 
-        def pre(x, h):
-            return np.asarray(self.step_prejump(x, q, h)).ravel()
-
-        a = None
-        for k in range(times.size - 1):
-            x_next = pre(nodes[k], times[k + 1] - times[k])
-            if float(self.reaction(x_next, q)) <= 0 or not np.all(np.isfinite(x_next)):
-                a = k
-                break
-            nodes[k + 1] = x_next
-        if a is None:
+    def __init__(self, data, index, noise, declared_h0):
+        frame = data.frame
+        self.index = index
+        self.t = frame.time_s.to_numpy()[index]
+        self.y1 = frame.y1_m.to_numpy()[index]
+        self.y2 = frame.y2_m.to_numpy()[index]
+        moving = _first_motion(self.y2, noise)
+        if moving < 1:
             raise DataError(
-                "the model with the starting parameters does not lift off within the measured "
-                f"{times[-1]:.3g} s; is t = 0 the release?"
+                f"{data.path}: a trial starts in motion: a frame at rest before the release "
+                "is needed to place it"
             )
-        low, high = 0.0, times[a + 1] - times[a]
-        for _ in range(60):
-            middle = 0.5 * (low + high)
-            pushing = float(self.reaction(pre(nodes[a], middle), q)) > 0
-            low, high = (middle, high) if pushing else (low, middle)
-        t_lo = times[a] + low
-
-        def flight(x, h):
-            return np.asarray(self.step_flight(x, q, h)).ravel()
-
-        nodes[a + 1] = flight(pre(nodes[a], low), times[a + 1] - t_lo)
-        for k in range(a + 1, times.size - 1):
-            nodes[k + 1] = flight(nodes[k], times[k + 1] - times[k])
-        return nodes, a, t_lo
-
-
-def _rk4(name, x, q, h, rhs) -> ca.Function:
-    """``SUBSTEPS`` classical Runge-Kutta steps over a total time h."""
-    f = ca.Function(f"{name}_rhs", [x, q], [rhs])
-    dt = h / SUBSTEPS
-    state = x
-    for _ in range(SUBSTEPS):
-        k1 = f(state, q)
-        k2 = f(state + dt / 2 * k1, q)
-        k3 = f(state + dt / 2 * k2, q)
-        k4 = f(state + dt * k3, q)
-        state = state + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return ca.Function(name, [x, q, h], [state])
+        # At rest the lower marker reads its offset; the upper one reads the release height
+        # plus its own offset, and only the jump tells the two apart. The first guess
+        # gives both markers the same offset: each trial's own release height (trials
+        # may be released from different compressions), within a few millimetres.
+        self.off1 = _rest_level(self.y1, moving)
+        self.off2 = self.off1
+        self.h0 = _rest_level(self.y2, moving) - self.off1
+        if not 0.0 < self.h0 < 2 * declared_h0 + 0.1:
+            raise DataError(
+                f"{data.path}: a trial rests at a bellow height of {self.h0 * 1e3:.1f} mm before "
+                f"its release, where the problem's compression gives {declared_h0 * 1e3:.1f} mm: "
+                "is it the right design, and are the heights in metres above the platform?"
+            )
+        self.moving = moving
+        self.end = _landing_end(self.y1, self.off1, moving)
+        if self.end - moving < 3:
+            raise DataError(f"{data.path}: a trial has fewer than 3 frames before its landing")
 
 
-class _ShootingNLP:
-    """One built multiple-shooting NLP: a model, the frames of each trial and the frame
-    after which each trial lifts off.
+def _simulate(dynamics, times, h0, t_release, q):
+    """The model's own jump on the frames, from rest at ``h0`` released at ``t_release``.
 
-    The nodes are the states at the frames. Before the lift-off frame ``a`` only y2 and
-    v2 move (y1 = v1 = 0 are fixed by bounds, and repeating them as constraints would
-    make the equalities linearly dependent); the interval from frame ``a`` holds the
-    lift-off at ``T_lo``, integrated as a pre-jump step to ``T_lo`` (where the ground
-    reaction vanishes) and a flight step on; after it, flight. Each step is
-    :data:`SUBSTEPS` Runge-Kutta steps. The fitted frames (weights) and the data are
-    parameters, so every fold of cross-validation reuses the build.
+    Returns ``(nodes (n, 2), liftoff frame, liftoff time)``; nodes before the release are
+    the rest state.
     """
+    # Fine steps in time everywhere: a start that blows up at the bounce is no start.
+    step_pre, step_fl = (
+        dynamics.step("prejump", FINE_SUBSTEPS),
+        dynamics.step("flight", FINE_SUBSTEPS),
+    )
 
-    def __init__(self, model: _JumpModel, times: list[np.ndarray], liftoff: tuple[int, ...]):
-        self.model, self.times, self.liftoff = model, times, liftoff
-        nq = len(model.names)
-        q = ca.SX.sym("q", nq)
-        variables, parameters = [q], []
-        g_parts, residual_parts, weight_parts = [], [], []
-        self.blocks = []
-        offset, p_offset, g_offset = nq, 0, 0
-        for t, a in zip(times, liftoff, strict=True):
-            n = t.size
-            X = ca.SX.sym("X", 4, n)
-            T_lo = ca.SX.sym("T_lo")
-            weight = ca.SX.sym("weight", n)  # 1: frame fitted
-            measured = ca.SX.sym("y", 2 * n)  # y1 at every frame, then y2
-            parts = []
-            for k in range(a):
-                step = model.step_prejump(X[:, k], q, t[k + 1] - t[k])
-                parts.append(X[2:, k + 1] - step[2:])
-            x_lo = model.step_prejump(X[:, a], q, T_lo - t[a])
-            parts.append(X[:, a + 1] - model.step_flight(x_lo, q, t[a + 1] - T_lo))
-            for k in range(a + 1, n - 1):
-                parts.append(X[:, k + 1] - model.step_flight(X[:, k], q, t[k + 1] - t[k]))
-            reaction = ca.vertcat(*[model.reaction(X[:, k], q) for k in range(1, a + 1)])
-            equalities = ca.vertcat(*parts, model.reaction(x_lo, q))
-            g_parts += [equalities, reaction]
-            residual_parts.append(measured - ca.vertcat(X[0, :].T, X[2, :].T))
-            weight_parts.append(ca.vertcat(weight, weight))
-            variables += [ca.vec(X), T_lo]
-            parameters += [weight, measured]
-            self.blocks.append(
-                {
-                    "states": slice(offset, offset + 4 * n),
-                    "liftoff": offset + 4 * n,
-                    "weight": slice(p_offset, p_offset + n),
-                    "measured": slice(p_offset + n, p_offset + 3 * n),
-                    "reaction": slice(
-                        g_offset + equalities.numel(), g_offset + equalities.numel() + a
-                    ),
-                }
-            )
-            offset += 4 * n + 1
-            p_offset += 3 * n
-            g_offset += equalities.numel() + a
-        w, p = ca.vertcat(*variables), ca.vertcat(*parameters)
-        g, r = ca.vertcat(*g_parts), ca.vertcat(*residual_parts)
-        weights = ca.vertcat(*weight_parts)
-        self.n_w, self.n_p, self.n_g = w.numel(), p.numel(), g.numel()
-        self.solver = ca.nlpsol(
-            "trajectory_fit",
-            "ipopt",
-            {"x": w, "p": p, "f": 0.5 * ca.sumsqr(ca.sqrt(weights) * r), "g": g},
-            {
-                "print_time": False,
-                "ipopt": {
-                    "print_level": 0,
-                    "sb": "yes",
-                    "tol": 1e-12,
-                    "acceptable_tol": 1e-9,
-                    # An iteration limit, not a clock, decides when a fit has failed, so the
-                    # answer does not depend on the machine's speed: the slowest converged fit
-                    # of the test cases took 591 iterations; the ones that do not converge
-                    # (fold limits from a far start) wander for thousands.
-                    "max_iter": MAX_ITERATIONS,
-                    "max_wall_time": WALL_TIME_SAFETY_NET_S,
-                    # Near the bounce at full extension the dynamics are so sensitive that
-                    # a full Newton step from a consistent start can put the nodes metres
-                    # off; the default filter (10^4 x the start's infeasibility) accepts
-                    # it and never recovers. Capping the infeasibility at max(1, start)
-                    # keeps the iterates near the dynamics (measured: converges where the
-                    # default fails).
-                    "theta_max_fact": 1.0,
-                    # A quasi-Newton Hessian: the exact one of the nested Runge-Kutta steps
-                    # takes 3-4 s to build and gives the same optima (measured on the
-                    # synthetic trajectories), so it is not worth building.
-                    "hessian_approximation": "limited-memory",
-                },
-            },
+    def pre(x, dt):
+        return np.asarray(step_pre(x, q, dt)).ravel()
+
+    def reaction(x):
+        return float(dynamics.reaction(x, q))
+
+    nodes = np.zeros((times.size, 2))
+    nodes[:, 0] = h0
+    r = int(np.searchsorted(times, t_release) - 1)
+    x = pre(np.array([h0, 0.0]), times[r + 1] - t_release)
+    nodes[r + 1] = x
+    a = None
+    for k in range(r + 1, times.size - 1):
+        x_next = pre(nodes[k], times[k + 1] - times[k])
+        if reaction(x_next) <= 0 or not np.all(np.isfinite(x_next)):
+            a = k
+            break
+        nodes[k + 1] = x_next
+    if a is None:
+        raise DataError(
+            "the model with the starting parameters does not lift off within the measured "
+            f"{times[-1] - t_release:.3g} s after the release"
         )
-        # The residual is linear in the nodes, so its Jacobian is cheap to build; the
-        # constraints' Jacobian is the one IPOPT already has.
-        self.residual_fn = ca.Function("residual", [w, p], [r, ca.jacobian(r, w)])
-        self.constraint_jacobian = self.solver.get_function("nlp_jac_g")
+    low, high = 0.0, times[a + 1] - times[a]
+    for _ in range(60):
+        middle = 0.5 * (low + high)
+        low, high = (middle, high) if reaction(pre(nodes[a], middle)) > 0 else (low, middle)
+    t_lo = times[a] + low
+    x = np.asarray(step_fl(pre(nodes[a], low), q, times[a + 1] - t_lo)).ravel()
+    nodes[a + 1] = x
+    for k in range(a + 1, times.size - 1):
+        nodes[k + 1] = np.asarray(step_fl(nodes[k], q, times[k + 1] - times[k])).ravel()
+    return nodes, r, a, t_lo
 
-    def node_index(self, block: dict, frame: int, component: int) -> int:
-        """Position in the variable vector of a state component at a frame."""
-        return block["states"].start + 4 * frame + component
 
-    def initial(self, frame, trials, q0, from_data: bool = True) -> np.ndarray:
-        """A starting point for the nodes.
+def _release_guess(dynamics, trial: _Trial, q) -> float:
+    """When the upper mass left its rest: from its first clear motion back along the
+    model's initial acceleration."""
+    k = trial.moving
+    accel = float(dynamics.rhs["prejump"](np.array([trial.h0, 0.0]), q)[1])
+    rise = trial.y2[k] - (trial.h0 + trial.off2)
+    back = math.sqrt(max(2 * rise / accel, 0.0)) if accel > 0 else 0.0
+    return float(np.clip(trial.t[k] - back, trial.t[k - 1] + 1e-9, trial.t[k] - 1e-9))
 
-        ``from_data``: the measured heights, with velocities from a Savitzky-Golay
-        derivative; this keeps the iterates near the data, the usual strength of multiple
-        shooting, and avoids the wrong basins a misfitting model falls into from its own
-        trajectory. Otherwise the model's own jump with parameters ``q0`` from each
-        trial's measured release height: consistent with the dynamics, the fallback when
-        the first start fails.
-        """
-        w = np.zeros(self.n_w)
-        w[: len(self.model.names)] = q0
-        for block, index, a, t in zip(self.blocks, trials, self.liftoff, self.times, strict=True):
-            h0 = frame.y2_m.to_numpy()[index[0]] - frame.y1_m.to_numpy()[index[0]]
-            nodes, a_sim, t_lo = self.model.simulate(t, h0, q0)
-            if from_data:
-                nodes = _initial_nodes(frame, index, a)
-            w[block["states"]] = nodes.ravel()
-            w[block["liftoff"]] = t_lo if a_sim == a else 0.5 * (t[a] + t[a + 1])
-        return w
 
-    def inputs(self, frames: list[dict], held_out: list[bool]):
-        """Parameter vector and bounds for the data, the fitted frames and held-out trials."""
-        p = np.zeros(self.n_p)
-        lbx = np.full(self.n_w, -np.inf)
-        ubx = np.full(self.n_w, np.inf)
-        bounds = self.model.bounds()
-        lbx[: len(self.model.names)], ubx[: len(self.model.names)] = bounds[:, 0], bounds[:, 1]
-        lbg, ubg = np.zeros(self.n_g), np.zeros(self.n_g)
-        layout = zip(self.blocks, self.times, frames, self.liftoff, held_out, strict=True)
-        for block, t, data, a, out in layout:
-            p[block["weight"]] = data["weight"]
-            p[block["measured"]] = np.concatenate([data["y1"], data["y2"]])
-            start = block["states"].start
-            # Up to the lift-off frame the lower mass rests on the ground; the first frame
-            # starts at rest; a held-out trial starts at its measured height.
-            pre = np.concatenate([start + 4 * np.arange(a + 1), start + 4 * np.arange(a + 1) + 1])
-            lbx[pre] = ubx[pre] = 0.0
-            lbx[start + 3] = ubx[start + 3] = 0.0
-            if out:
-                lbx[start + 2] = ubx[start + 2] = data["y2"][0] - data["y1"][0]
-            lbx[block["liftoff"]], ubx[block["liftoff"]] = t[a], t[a + 1]
-            # The ground pushes (reaction >= 0) at every frame up to the lift-off.
-            lbg[block["reaction"]], ubg[block["reaction"]] = 0.0, np.inf
-        return p, lbx, ubx, lbg, ubg
+@functools.lru_cache(maxsize=16)
+def _dynamics(problem, effect_names: tuple[str, ...]) -> JumpDynamics:
+    from tmpopt.calibration.effects import LIBRARY
+
+    return JumpDynamics(problem, [LIBRARY[name] for name in effect_names])
+
+
+@functools.lru_cache(maxsize=32)
+def _nlp(problem, effect_names, keys, noise) -> ShootingNLP:
+    trials = [TrialFrames(np.array(k[0]), k[1], k[2]) for k in keys]
+    return ShootingNLP(_dynamics(problem, effect_names), trials, noise)
 
 
 def fit_trajectories(
-    problem: Problem,
-    data: Measurements,
+    problem,
+    data,
     effects=(),
     fit_rows=None,
     covariance: bool = True,
-    start: dict | None = None,
+    start=None,
+    held=None,
+    warm=None,
 ) -> ModelFit:
-    """Least-squares fit of the jump model to tracked trajectories by multiple shooting.
+    """Least-squares fit of the jump model and the bench's nuisances to trajectories.
 
     Parameters
     ----------
     problem : Problem
-        The declared model (design, crease, masses, damping).
+        The declared model; its ``compression:`` is the first guess of every release
+        height.
     data : Measurements
         Jump trajectories.
-    effects : sequence of tmpopt.effects.Effect
+    effects : sequence of Effect
     fit_rows : boolean array, optional
-        The frames fitted (default: every frame up to the landing). A trial none of whose
-        frames is fitted is predicted from its measured release height.
+        The frames fitted (default all up to each landing); a trial none of whose frames
+        is fitted is predicted from its measured rest heights.
     covariance : bool
-        Compute confidence intervals (skipped in cross-validation, where only the
-        prediction matters).
+        Compute the intervals (cross-validation folds skip them).
     start : dict, optional
-        Parameter values of a smaller model fitted before (name -> value), tried first.
-
-    Returns
-    -------
-    ModelFit
-        ``residual`` and ``model`` hold y1 at every frame, then y2 at every frame [m]
-        (NaN after the landing).
+        Parameter values of a smaller model (name -> value), tried first.
+    held : dict, optional
+        Model parameters held at a value (name -> value), e.g. ones not identified.
+    warm : object, optional
+        The ``solution`` of a fit of the same model and data: the fit starts from it
+        (its events already placed), not from a simulation.
 
     Raises
     ------
     DataError, SolveError
     """
-    effects = check_applicable(data, "jump_trajectories", "a trajectory fit", effects)
+    effects = check_applicable(data, TRAJECTORIES, "a trajectory fit", effects)
+    dynamics = _dynamics(problem, tuple(e.name for e in effects))
+    layout = dynamics.layout.holding(held or {})
     frame = data.frame
-    in_jump = landing_mask(data)
-    rows = in_jump.copy() if fit_rows is None else (np.asarray(fit_rows, bool) & in_jump)
-    trials = []
-    for _, part in frame.groupby("trial", sort=True):
-        index = frame.index.get_indexer(part.index)
-        index = index[in_jump[index]]
-        if index.size < 3:
-            raise DataError(f"{data.path}: a trial has fewer than 3 frames before its landing")
-        trials.append(index)
-    model = _model(problem, effects)
-    h_measured = (frame.y2_m - frame.y1_m).to_numpy()
-    if h_measured.max() >= model.full_height:
-        raise DataError(
-            f"{data.path}: the measured bellow height reaches {h_measured.max() * 1e3:.1f} mm, "
-            f"beyond full extension of the problem's design ({model.full_height * 1e3:.1f} mm)"
-        )
-    times = frame.time_s.to_numpy()
-    frames = [
-        {
-            "y1": frame.y1_m.to_numpy()[i],
-            "y2": frame.y2_m.to_numpy()[i],
-            "weight": rows[i].astype(float),
-        }
-        for i in trials
-    ]
-    held_out = [not rows[i].any() for i in trials]
-    trial_times = [times[i] for i in trials]
-    liftoff = [
-        model.simulate(t, h_measured[i[0]], model.neutral)[1]
-        for t, i in zip(trial_times, trials, strict=True)
-    ]
-    # Starts, in order: the data's nodes with the parameters of a smaller model already
-    # fitted (``start``: a nested fit's optimum, so the result is at least as good), the
-    # data's nodes with the neutral parameters, the model's own jump.
-    q_neutral = model.neutral
-    starts = []
-    if start:
-        q_start = np.array([start.get(n, v) for n, v in zip(model.names, q_neutral, strict=True)])
-        bounds = model.bounds()
-        starts.append(
-            ("the smaller model's optimum", np.clip(q_start, bounds[:, 0], bounds[:, 1]), True)
-        )
-    starts += [("the data", q_neutral, True), ("the model's own jump", q_neutral, False)]
+    n_rows = len(frame)
+    rows = np.ones(n_rows, bool) if fit_rows is None else np.asarray(fit_rows, bool)
+    noise = _noise(data)
+    declared_h0 = (
+        float(problem.geometry().N * problem.geometry().d)
+        * math.sin(problem.crease_model().theta_M0)
+        - problem.compression_m()
+    )
+    trials = [_Trial(data, index, noise, declared_h0) for index in trials_of(data)]
+    _check_limits(data, trials, dynamics.full_height)
+    q0 = np.clip(
+        np.array(
+            [(start or {}).get(n, v) for n, v in zip(layout.names, layout.start, strict=True)]
+        ),
+        layout.lower,
+        layout.upper,
+    )
+    starts = [("the smaller model's optimum", q0)] if start else []
+    starts.append(("the declared model", layout.start))
+    # Nodes on the measured heights keep the iterates near the data, the usual strength of
+    # multiple shooting, where a misfitting model's own jump can lead into a wrong basin.
+    starts.append(("the measured heights", ("data", layout.start)))
+    if warm is not None and warm["effects"] == tuple(e.name for e in effects) and not held:
+        starts.insert(0, ("the full fit", warm))
     failures, best = [], None
-    for label, q0, from_data in starts:
+    for label, q in starts:
+        if best is not None and isinstance(q, tuple):
+            break  # the measured heights are a fallback when no model start converged
         try:
-            fit = _solve(
-                model, frame, trials, trial_times, frames, held_out, liftoff, q0, from_data
-            )
+            solved = _solve(problem, effects, dynamics, layout, trials, rows, noise, q)
         except SolveError as exc:
             failures.append(f"from {label}: {exc}")
             continue
-        rss = _rss(fit, rows, trials)
-        if best is None or rss < best[0]:
-            best = (rss, fit)
-        if from_data and label == "the data":
-            # Both data starts tried (the nested optimum can sit in a poor basin that the
-            # neutral start avoids, and the other way round); the model's own jump is
-            # only the fallback when neither converged.
-            break
+        if best is None or solved[0] < best[0]:
+            best = solved
+        if isinstance(q, dict):
+            break  # a warm start that converged: the fold starts where the full fit ended
     if best is None:
         label = ", ".join(e.name for e in effects) or "baseline"
         raise SolveError(f"the trajectory fit ({label}) did not converge: " + "; ".join(failures))
-    return _result(best[1], frame, trials, rows, covariance)
+    return _result(best, layout, effects, trials, rows, n_rows, noise, covariance)
 
 
-def _rss(fit: _Solved, rows, trials) -> float:
-    r = np.asarray(fit.nlp.residual_fn(fit.w, fit.p)[0]).ravel()
-    fitted = np.concatenate([rows[i] for i in trials for _ in range(2)])
-    return float(r[fitted] @ r[fitted])
+def _noise(data) -> float:
+    """The tracking noise [m]: the spread of the lower marker's frame-to-frame changes
+    while that mass rests, before its lift-off (a stretch of pure noise in every trial:
+    the frames at rest and the pre-jump), by the median absolute deviation."""
+    changes = []
+    for index in trials_of(data):
+        y1 = data.frame.y1_m.to_numpy()[index]
+        level = np.median(y1[: min(5, y1.size)])
+        moving = np.flatnonzero(np.abs(y1 - level) > 0.01)
+        end = (moving[0] if moving.size else y1.size) - 3
+        if end > 3:
+            changes.append(np.diff(y1[:end]))
+    if not changes:
+        return DEFAULT_NOISE_M
+    joined = np.concatenate(changes)
+    spread = 1.4826 * float(np.median(np.abs(joined - np.median(joined)))) / math.sqrt(2.0)
+    return spread if spread > 0 else DEFAULT_NOISE_M
 
 
-def _solve(model, frame, trials, trial_times, frames, held_out, liftoff, q0, from_data):
-    """Solve from one start, moving the lift-off frames until they are right."""
-    liftoff = list(liftoff)
-    nlp = _shooting_nlp(model, trial_times, tuple(liftoff))
-    w = nlp.initial(frame, trials, q0, from_data)
-    for _ in range(MAX_LIFTOFF_MOVES):
-        p, lbx, ubx, lbg, ubg = nlp.inputs(frames, held_out)
-        solution = nlp.solver(x0=np.clip(w, lbx, ubx), p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-        status = nlp.solver.stats()["return_status"]
-        if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+def _check_limits(data, trials, full_height) -> None:
+    worst = max(float(np.max(t.y2 - t.y1)) for t in trials)
+    limit = full_height + max(0.01, 0.05 * full_height)
+    if worst > limit:
+        raise DataError(
+            f"{data.path}: the measured bellow height reaches {worst * 1e3:.1f} mm, far beyond "
+            f"full extension of the problem's design ({full_height * 1e3:.1f} mm); noise "
+            "cannot explain that: is it the right design, or are the columns swapped?"
+        )
+
+
+def _frames_for(trial: _Trial, rows: np.ndarray) -> dict:
+    keep = slice(0, trial.end)
+    return {
+        "y1": trial.y1[keep],
+        "y2": trial.y2[keep],
+        "weight": rows[trial.index[keep]].astype(float),
+    }
+
+
+def _solve(problem, effects, dynamics, layout, trials, rows, noise, q0):
+    """Solve from one start (a parameter vector, or a warm ``solution``), moving the
+    release and lift-off frames until each event lies inside its frame interval."""
+    names = tuple(e.name for e in effects)
+    frames = [_frames_for(t, rows) for t in trials]
+    held_out = [not f["weight"].any() for f in frames]
+    warm = None
+    if isinstance(q0, dict):  # a warm start: the full fit's events and solution
+        nlp = _nlp(problem, names, q0["keys"], noise)
+        w, warm = q0["w"].copy(), q0
+    elif isinstance(q0, tuple):  # the model's events, the measured heights as nodes
+        nlp, w = _start_from_simulation(problem, names, dynamics, trials, noise, q0[1])
+        for block, trial, frames_ in zip(nlp.blocks, trials, nlp.trials, strict=True):
+            measured = _measured_nodes(trial, frames_)
+            measured[:, 0] = _angle(measured[:, 0], dynamics)
+            w[block["nodes"]] = measured.ravel()
+        w = fill_lengths(nlp, w)
+    else:
+        nlp, w = _start_from_simulation(problem, names, dynamics, trials, noise, q0)
+    # A trial predicted without any fitted frame keeps the guesses made from its rest.
+    heights = [(t.h0, t.off1, t.off2) for t in trials]
+    # A cold start fits the bench's nuisances first, with the model held at its start:
+    # with the release times and offsets right, the model's parameters are fitted from
+    # inside their basin (measured: the linear jumper's clean video otherwise ends in a
+    # local optimum trading kM_scale against kS_scale, at twice the noise).
+    staged = warm is None and bool(np.any(layout.free))
+    q_start = w[: nlp.n_q].copy()
+    for _ in range(MAX_EVENT_MOVES + 1):
+        lower, upper = (q_start, q_start) if staged else (layout.lower, layout.upper)
+        lbx, ubx, lbg, ubg = nlp.bounds(lower, upper, held_out, heights)
+        p = nlp.data(frames)
+        args = {"x0": np.clip(w, lbx, ubx), "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+        solver = nlp.solver
+        if warm is not None:
+            solver = nlp.warm_solver
+            args.update(lam_x0=warm["lam_x"], lam_g0=warm["lam_g"])
+            warm = None  # an event moved: the next placement starts cold
+        solution = solver(**args)
+        status = solver.stats()["return_status"]
+        if not ipopt.converged(status):
             raise SolveError(status)
         w = np.asarray(solution["x"]).ravel()
-        moved = list(liftoff)
-        for j, (block, t, a) in enumerate(zip(nlp.blocks, trial_times, liftoff, strict=True)):
-            t_lo = w[block["liftoff"]]
-            if a > 0 and t_lo <= t[a] + 1e-9:
-                moved[j] = a - 1
-            elif a + 2 < t.size and t_lo >= t[a + 1] - 1e-9:
-                moved[j] = a + 1
-        if moved == liftoff:
-            return _Solved(nlp, w, p, lbx, ubx, lbg, ubg, model.effects, status)
-        # Rebuild for the new lift-off frames, starting from this solution.
-        liftoff = moved
-        previous = nlp
-        nlp = _shooting_nlp(model, trial_times, tuple(liftoff))
-        w = _transfer(previous, nlp, w)
-    raise SolveError("the lift-off could not be placed between two frames")
+        moved = nlp.moved_events(w)
+        if moved is None and staged:
+            staged = False  # the nuisances are in place: now the model too
+            continue
+        if moved is None:
+            multipliers = (
+                np.asarray(solution["lam_x"]).ravel(),
+                np.asarray(solution["lam_g"]).ravel(),
+            )
+            objective = float(solution["f"])
+            return objective, nlp, w, p, (lbx, ubx, lbg, ubg), status, multipliers
+        new = _nlp(problem, names, tuple(m.key for m in moved), noise)
+
+        def model_state(j, k, w=w, old=nlp):
+            # A frame that becomes a node: the old release state (a frame that was at rest).
+            return np.array([_angle(w[old.blocks[j]["h0"]], dynamics), 0.0])
+
+        w, nlp = fill_lengths(new, transfer(nlp, new, w, model_state)), new
+    raise SolveError("the release or the lift-off could not be placed between two frames")
 
 
-def _transfer(old: _ShootingNLP, new: _ShootingNLP, w: np.ndarray) -> np.ndarray:
-    """A solution of one lift-off placement as the start of another (same layout)."""
-    out = np.zeros(new.n_w)
-    nq = len(new.model.names)
-    out[:nq] = w[:nq]
-    for a, b in zip(old.blocks, new.blocks, strict=True):
-        out[b["states"]] = w[a["states"]]
-    for b, t, frame_ in zip(new.blocks, new.times, new.liftoff, strict=True):
-        out[b["liftoff"]] = 0.5 * (t[frame_] + t[frame_ + 1])
-    # The pre-jump frames of the new placement have the lower mass at rest.
-    for b, frame_ in zip(new.blocks, new.liftoff, strict=True):
-        start = b["states"].start
-        for k in range(frame_ + 1):
-            out[start + 4 * k : start + 4 * k + 2] = 0.0
-    return out
+def _start_from_simulation(problem, names, dynamics, trials, noise, q0):
+    """The NLP and a start from the model's own jump with parameters ``q0``."""
+    guesses, plan = [], []
+    for trial in trials:
+        times = trial.t[: trial.end]
+        t_rel = _release_guess(dynamics, trial, q0)
+        nodes, r, a, t_lo = _simulate(dynamics, times, trial.h0, t_rel, q0)
+        guesses.append((nodes, t_rel, t_lo))
+        plan.append(TrialFrames(times, r, a))
+    nlp = _nlp(problem, names, tuple(p.key for p in plan), noise)
+    w = np.zeros(nlp.n_w)
+    w[: nlp.n_q] = q0
+    for block, trial, (nodes, t_rel, t_lo), p in zip(
+        nlp.blocks, trials, guesses, plan, strict=True
+    ):
+        w[block["h0"]], w[block["off1"]], w[block["off2"]] = trial.h0, trial.off1, trial.off2
+        w[block["release"]], w[block["liftoff"]] = t_rel, t_lo
+        angles = np.column_stack([_angle(nodes[:, 0], dynamics), nodes[:, 1]])
+        w[block["nodes"]] = angles[p.rest + 1 :].ravel()
+    return nlp, fill_lengths(nlp, w)
 
 
-@dataclass(frozen=True)
-class _Solved:
-    """An IPOPT solution with the inputs that produced it."""
-
-    nlp: _ShootingNLP
-    w: np.ndarray
-    p: np.ndarray
-    lbx: np.ndarray
-    ubx: np.ndarray
-    lbg: np.ndarray
-    ubg: np.ndarray
-    effects: tuple
-    status: str
+def _angle(height, dynamics):
+    """The main-fold angle of a bellow height (inside the model's domain)."""
+    s = np.clip(np.asarray(height, float) / dynamics.full_height, 1e-3, 1 - 1e-9)
+    return np.arcsin(s)
 
 
-# Built models and NLPs, reused within a process: cross-validation and repeated fits of
-# one data set build each once.
-_MODELS: dict = {}
-_NLPS: dict = {}
-
-
-def _model(problem: Problem, effects) -> _JumpModel:
-    key = (problem.model_dump_json(), tuple(e.name for e in effects))
-    if key not in _MODELS:
-        if len(_MODELS) >= 32:
-            _MODELS.clear()
-            _NLPS.clear()
-        _MODELS[key] = _JumpModel(problem, effects)
-    return _MODELS[key]
-
-
-def _shooting_nlp(model: _JumpModel, times: list[np.ndarray], liftoff: tuple) -> _ShootingNLP:
-    key = (id(model), tuple(tuple(np.round(t, 12)) for t in times), liftoff)
-    if key not in _NLPS:
-        if len(_NLPS) >= 32:
-            _NLPS.clear()
-        _NLPS[key] = _ShootingNLP(model, times, liftoff)
-    return _NLPS[key]
-
-
-def _initial_nodes(frame, index, liftoff) -> np.ndarray:
-    """Starting node states from the data: heights as measured, velocities from a
-    Savitzky-Golay derivative (a cubic over 9 frames, fewer in a short trial), which
-    differentiates video noise far less than a difference quotient."""
-    t = frame.time_s.to_numpy()[index]
-    y1 = frame.y1_m.to_numpy()[index].copy()
-    y2 = frame.y2_m.to_numpy()[index]
-    y1[: liftoff + 1] = 0.0
-    dt = float(np.median(np.diff(t)))
-    window = min(9, t.size if t.size % 2 else t.size - 1)
-    order = min(3, window - 1)
-    v1 = savgol_filter(y1, window, order, deriv=1, delta=dt)
-    v2 = savgol_filter(y2, window, order, deriv=1, delta=dt)
-    v1[: liftoff + 1] = 0.0
-    v2[0] = 0.0
-    return np.column_stack([y1, v1, y2, v2])
-
-
-def _result(fit: _Solved, frame, trials, rows, covariance: bool) -> ModelFit:
-    nlp, w, model = fit.nlp, fit.w, fit.nlp.model
-    r_fit, J = (np.asarray(v) for v in nlp.residual_fn(w, fit.p))
+def _result(solved, layout, effects, trials, rows, n_rows, noise, covariance) -> ModelFit:
+    _, nlp, w, p, (lbx, ubx, lbg, ubg), status, (lam_x, lam_g) = solved
+    r_fit, J = (np.asarray(v) for v in nlp.residual_fn(w, p))
     r_fit = r_fit.ravel()
-    fitted = np.concatenate([rows[i] for i in trials for _ in range(2)])
-    n_rows = len(frame)
     residual = np.full(2 * n_rows, np.nan)
-    measured = np.concatenate([frame.y1_m.to_numpy(), frame.y2_m.to_numpy()])
+    fitted_mask = []
     position = 0
-    for index in trials:
-        for column in range(2):
-            residual[column * n_rows + index] = r_fit[position : position + index.size]
-            position += index.size
-    # Reported parameters: the free scales and effect parameters, and each fitted trial's
-    # release height.
-    bounds = model.bounds()
-    q_free = [i for i in range(len(model.names)) if bounds[i, 0] < bounds[i, 1]]
-    heights = [
-        (f"release_height_trial_{j}", nlp.node_index(block, 0, 2))
-        for j, (block, index) in enumerate(zip(nlp.blocks, trials, strict=True))
-        if rows[index].any()
-    ]
-    chosen = q_free + [column for _, column in heights]
-    names = tuple(model.names[i] for i in q_free) + tuple(n for n, _ in heights)
-    units = tuple(model.units[i] for i in q_free) + ("m",) * len(heights)
+    for trial in trials:
+        kept = trial.index[: trial.end]
+        n = kept.size
+        residual[kept] = r_fit[position : position + n]
+        residual[n_rows + kept] = r_fit[position + n : position + 2 * n]
+        fitted_mask += [rows[kept], rows[kept]]
+        position += 2 * n
+    fitted = np.concatenate(fitted_mask)
+    measured = np.concatenate(
+        [np.concatenate([t.y1 for t in trials]), np.concatenate([t.y2 for t in trials])]
+    )
+    order = np.concatenate([t.index for t in trials])
+    measured_by_row = np.empty(2 * n_rows)
+    measured_by_row[order] = measured[:n_rows]
+    measured_by_row[n_rows + order] = measured[n_rows:]
+    # Parameters: the free model parameters, then each fitted trial's nuisances.
+    free = [i for i in range(nlp.n_q) if layout.free[i]]
+    columns, slots = list(free), [layout.slots[i] for i in free]
+    for j, (block, trial) in enumerate(zip(nlp.blocks, trials, strict=True)):
+        if not rows[trial.index].any():
+            continue
+        for name, key, unit, lo, hi in (
+            ("release_time", "release", "s", lbx[block["release"]], ubx[block["release"]]),
+            ("release_height", "h0", "m", 0.0, math.inf),
+            ("y1_offset", "off1", "m", -math.inf, math.inf),
+            ("y2_offset", "off2", "m", -math.inf, math.inf),
+        ):
+            index = block[key]
+            columns.append(index)
+            slots.append(Slot(f"{name}_trial_{j}", unit, lo, hi, float(w[index]), NUISANCE))
+    fit_layout = ParameterLayout(tuple(slots))
+    values = w[columns]
     rss = float(r_fit[fitted] @ r_fit[fitted])
     n = int(fitted.sum())
-    k = len(chosen)
     if covariance:
-        g, A = nlp.constraint_jacobian(w, fit.p)
+        g, A = nlp.constraint_jacobian(w, p)
         g = np.asarray(g).ravel()
-        active = np.flatnonzero((np.abs(g - fit.lbg) < 1e-7) | (np.abs(g - fit.ubg) < 1e-7))
-        free = np.flatnonzero(fit.lbx < fit.ubx)
-        dependent = np.setdiff1d(free, chosen)
-        cov = implicit_covariance(
+        active = np.flatnonzero((np.abs(g - lbg) < 1e-7) | (np.abs(g - ubg) < 1e-7))
+        dependent = np.setdiff1d(np.flatnonzero(lbx < ubx), columns)
+        G = total_jacobian(
             as_scipy_sparse(J)[np.flatnonzero(fitted)],
             as_scipy_sparse(A)[active],
-            chosen,
+            columns,
             dependent,
-            rss,
-            n,
         )
-        ci95, correlation = intervals(cov, n - k)
+        identification, ci95, correlation = assess(
+            G, values, fit_layout.lower, fit_layout.upper, rss, n
+        )
     else:
-        ci95, correlation = np.full(k, math.nan), np.full((k, k), math.nan)
+        identification = ("estimated",) * len(values)
+        ci95, correlation = np.full(len(values), np.nan), np.full((len(values),) * 2, np.nan)
+    notes = _limit_notes(trials, nlp, w)
     return ModelFit(
-        effects=tuple(e.name for e in model.effects),
-        names=names,
-        values=w[chosen],
+        effects=tuple(e.name for e in effects),
+        names=fit_layout.names,
+        units=fit_layout.units,
+        roles=fit_layout.roles,
+        values=values,
         ci95=ci95,
+        identification=identification,
+        starts=fit_layout.start,
+        lower=fit_layout.lower,
+        upper=fit_layout.upper,
         correlation=correlation,
         residual=residual,
-        model=measured - residual,
+        model=measured_by_row - residual,
         rss=rss,
         n=n,
-        status=fit.status,
+        status=status,
         unit="m",
-        units=units,
+        notes=notes,
+        solution={
+            "effects": tuple(e.name for e in effects),
+            "keys": tuple(t.key for t in nlp.trials),
+            "w": w,
+            "lam_x": lam_x,
+            "lam_g": lam_g,
+        },
     )
+
+
+def _limit_notes(trials, nlp, w) -> tuple[str, ...]:
+    """How many measured heights lie beyond a physical limit, and by how much."""
+    full = nlp.dynamics.full_height
+    notes = []
+    below = np.concatenate([t.y1 for t in trials])
+    low = below[below < 0]
+    if low.size:
+        notes.append(
+            f"{low.size} of {below.size} lower-marker heights read below the ground (down to "
+            f"{low.min() * 1e3:.2f} mm): tracking noise, fitted as measured"
+        )
+    heights = []
+    for block, trial in zip(nlp.blocks, trials, strict=True):
+        offset = w[block["off2"]] - w[block["off1"]]
+        heights.append(trial.y2 - trial.y1 - offset)
+    heights = np.concatenate(heights)
+    beyond = heights[heights > full]
+    if beyond.size:
+        notes.append(
+            f"{beyond.size} of {heights.size} measured bellow heights (less the marker "
+            f"offsets) lie beyond full extension N d = {full * 1e3:.1f} mm, by up to "
+            f"{(beyond.max() - full) * 1e3:.2f} mm: tracking noise, fitted as measured"
+        )
+    return tuple(notes)
+
+
+def _measured_nodes(trial: _Trial, frames: TrialFrames) -> np.ndarray:
+    """Nodes on the measured bellow heights (less the guessed offsets), with rates by a
+    Savitzky-Golay derivative (a cubic over 9 frames, fewer in a short trial), which
+    differentiates video noise far less than a difference quotient."""
+    times = trial.t[: trial.end]
+    heights = (trial.y2 - trial.y1)[: trial.end] - (trial.off2 - trial.off1)
+    window = min(9, times.size if times.size % 2 else times.size - 1)
+    rates = savgol_filter(
+        heights, window, min(3, window - 1), deriv=1, delta=float(np.median(np.diff(times)))
+    )
+    nodes = np.column_stack([heights, rates])[frames.rest + 1 :]
+    return nodes

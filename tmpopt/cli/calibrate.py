@@ -45,16 +45,20 @@ def run(args) -> int:
     """Calibrate and write calibration.json/.csv, residuals.csv, the figures, run.json."""
     from tmpopt.calibration.data import read_measurements
     from tmpopt.calibration.effects import parse_candidates
+    from tmpopt.calibration.fitters import fitter_for
     from tmpopt.calibration.report import (
         candidate_rows,
         claimed_effects,
-        error_text,
+        efficiency,
+        error_before,
+        error_of,
+        interval_text,
         models_frame,
         report,
         residuals_frame,
         write_problem,
     )
-    from tmpopt.calibration.selection import cycle_efficiency, select_effects
+    from tmpopt.calibration.selection import select_effects
     from tmpopt.report import plot
     from tmpopt.runtime import files
 
@@ -72,10 +76,11 @@ def run(args) -> int:
     )
     final, baseline = selection.final, selection.baseline
     claimed = claimed_effects(selection)
+    fitter = fitter_for(data)
     extra = {}
     if data.kind == "tester_cycles":
-        efficiency = cycle_efficiency(data)
-        extra["efficiency"] = efficiency.to_dict(orient="records")
+        cycles = efficiency(data, selection)
+        extra["efficiency"] = cycles.to_dict(orient="records")
     summary = report(problem, data, selection, extra)
     rows = candidate_rows(data, selection)
     widths = [max(len(str(r[i])) for r in rows) for i in range(5)]
@@ -84,16 +89,26 @@ def run(args) -> int:
             "  " + "  ".join(str(v).ljust(w) for v, w in zip(r, widths, strict=False)) + "  " + r[5]
         )
     for note in selection.notes:
-        print(f"  note: {note}")
+        print(f"  note: {note.text}")
     print(f"  selected: {', '.join(claimed) or 'none'}")
-    for name, value, half, unit in zip(
-        final.names, final.values, final.ci95, final.units or ("",) * final.k, strict=True
-    ):
-        print(f"    {name:<24s} {value:.5g} +- {half:.2g} {unit} (95 %)")
+    for label, indices in (("parameters", final.physical()), ("nuisances", final.nuisances())):
+        if indices:
+            print(f"  {label} (95 % intervals):")
+        for i in indices:
+            print(
+                f"    {final.names[i]:<24s} {final.values[i]:.6g} {final.units[i]} "
+                f"{interval_text(final, i)}"
+            )
+    before, reason = error_before(data, selection)
+    before_text = (
+        fitter.error_text(error_of(data, selection.baseline))
+        if reason is None
+        else (f"n/a ({reason})")
+    )
     print(
-        f"  error before {error_text(summary['error_before'], final.unit)}, after "
-        f"{error_text(summary['error_after'], final.unit)}; residual consistent with noise: "
-        f"{'yes' if selection.consistent_with_noise else 'no'} ({selection.whiteness_test})"
+        f"  error before {before_text}, after {fitter.error_text(error_of(data, final))}; "
+        f"residual consistent with noise: {'yes' if selection.consistent_with_noise else 'no'} "
+        f"({selection.whiteness_test})"
     )
     written = ["calibration.json", "calibration.csv", "residuals.csv", "fit.png", "residuals.png"]
     if args.write_problem:
@@ -113,7 +128,7 @@ def run(args) -> int:
     files.write_csv(out / "calibration.csv", models_frame(data, selection))
     files.write_csv(out / "residuals.csv", residuals_frame(data, baseline, final))
     if data.kind == "tester_cycles":
-        files.write_csv(out / "efficiency.csv", efficiency)
+        files.write_csv(out / "efficiency.csv", cycles)
         written.append("efficiency.csv")
     ncols = 2 if data.kind == "jump_summaries" else 1
     fig, axes = plot.new_figure(ncols=ncols)

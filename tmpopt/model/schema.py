@@ -178,6 +178,13 @@ class CalibrateSpec(Spec):
     ``kS_scale`` multiply the crease stiffness. ``free: []`` fixes them all (e.g. when the
     crease stiffness was measured separately, Section 3.1.2); the candidate effects'
     parameters are always free.
+
+    ``nuisance`` switches on bench nuisances that are off by default:
+    ``displacement_offset`` estimates a zero offset of a tester's displacement
+    (``displacement_offset_m``), off because it looks like a changed rest angle. The
+    load cell's zero (``force_offset_N``) and a video's release times and marker offsets
+    are always estimated.
     """
 
     free: tuple[Literal["kM_scale", "kS_scale"], ...] = ("kM_scale", "kS_scale")
+    nuisance: tuple[Literal["displacement_offset"], ...] = ()

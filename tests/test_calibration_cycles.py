@@ -1,0 +1,147 @@
+"""Calibration against tester logs made as a bench makes them (tests/independent/bench.py):
+the Appendix A force law, an untared load cell, smooth turns of the crosshead, a clock
+that does not start at zero, rates from 4 to 32 mm/s, three designs of Table 2.2."""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+import pytest
+
+import tmpopt
+from tmpopt.calibration.data import read_measurements
+from tmpopt.calibration.fitters import fitter_for
+from tmpopt.calibration.selection import select_effects
+
+from .calibration_checks import assert_recovered, assert_selected, assert_valid_json
+from .conftest import PROBLEMS
+from .independent import bench
+from .independent.bench import LINEAR, NONLINEAR, WIDE, Effects
+
+NOISE_N = 0.01
+
+
+def _problem(bellow, **updates):
+    """A problem file declaring ``bellow`` (its Table 2.2 design and crease stiffness)."""
+    base = tmpopt.load_problem(PROBLEMS / "nonlinear_jumper.yaml")
+    return base.with_updates(
+        {
+            "name": "bench",
+            "tmp": {
+                "N": bellow.N,
+                "c": bellow.c,
+                "d": bellow.d,
+                "l": bellow.l,
+                "m": bellow.m,
+                "alpha_deg": bellow.alpha_deg,
+            },
+            "crease.kM_hat": bellow.km_pul,
+            "crease.kS_hat": bellow.ks_pul,
+            "compression": {"displacement_m": 0.080},
+            **updates,
+        }
+    )
+
+
+def test_the_linear_tmp_baseline_converges_on_clean_and_on_viscous_cycles(tmp_path):
+    # The issue's case: the linear TMP, 0.080 m at 4-32 mm/s, 0.01 N noise, an untared cell.
+    problem = _problem(LINEAR)
+    bench.tester_cycles(LINEAR, tmp_path / "clean.csv", force_offset_N=0.03, seed=11)
+    clean = select_effects(problem, read_measurements(tmp_path / "clean.csv"), workers=2)
+    assert_selected(clean, None, NOISE_N)
+    assert_recovered(clean.final, {"force_offset_N": 0.03}, relative=None)
+    bench.tester_cycles(
+        LINEAR,
+        tmp_path / "viscous.csv",
+        effects=Effects(viscous=20.0),
+        force_offset_N=0.03,
+        seed=12,
+    )
+    viscous = select_effects(problem, read_measurements(tmp_path / "viscous.csv"), workers=2)
+    assert_selected(viscous, "viscous_damping", NOISE_N)
+    assert_recovered(viscous.final, {"C": 20.0, "force_offset_N": 0.03})
+
+
+CASES = {
+    # effect: (design, calibrate.free, bench effects, truth [rad for angles])
+    "hysteresis": (NONLINEAR, None, Effects(eta=0.05), {"eta": 0.05}),
+    "coulomb_friction": (WIDE, None, Effects(friction=0.1), {"F_c": 0.1}),
+    # Shifted fold limits and a plastic set look like a changed crease stiffness; with the
+    # stiffness measured separately (free: []) they are told apart.
+    "rest_angle": (NONLINEAR, [], Effects(rest_shift_deg=2.0), {"delta_theta_M0": math.radians(2)}),
+}
+
+
+@pytest.mark.parametrize("effect", list(CASES))
+def test_an_undeclared_effect_is_found_in_bench_cycles(tmp_path, effect):
+    bellow, free, effects, truth = CASES[effect]
+    updates = {} if free is None else {"calibrate.free": free}
+    problem = _problem(bellow, **updates)
+    bench.tester_cycles(
+        bellow, tmp_path / "log.csv", effects=effects, force_offset_N=-0.02, seed=21
+    )
+    selection = select_effects(problem, read_measurements(tmp_path / "log.csv"), workers=2)
+    assert_selected(selection, effect, NOISE_N)
+    assert_recovered(selection.final, {**truth, "force_offset_N": -0.02}, relative=None)
+    assert_recovered(selection.final, truth)
+
+
+def test_one_cycle_short_of_the_upper_limit_keeps_finite_intervals(tmp_path):
+    """One cycle, an earlier fold-limit onset: the test never reaches theta_2, so its shift
+    is reported as not identified and held, and every other interval stays finite; the
+    held-out error comes from contiguous blocks of the one cycle."""
+    problem = _problem(WIDE, **{"calibrate.free": []})
+    effects = Effects(limit_shifts_deg=(-4.0, 0.0))
+    bench.tester_cycles(WIDE, tmp_path / "one.csv", effects=effects, one_cycle=True, seed=31)
+    data = read_measurements(tmp_path / "one.csv")
+    selection = select_effects(problem, data, workers=2)
+    assert selection.selected == ("fold_limit",)
+    final = selection.final
+    assert "delta_theta_2" in final.not_identified()
+    assert "not identified" in final.ci_reason(final.names.index("delta_theta_2"))
+    assert final.value("delta_theta_2") == 0.0  # held at its start
+    assert_recovered(final, {"delta_theta_1": math.radians(-4.0)})
+    assert (
+        math.isfinite(selection.baseline_cv_rmse)
+        and "contiguous blocks" in selection.cross_validation
+    )
+
+
+def test_the_report_is_strict_json_with_nulls_and_reasons(tmp_path):
+    from tmpopt.cli import main
+
+    bench.tester_cycles(
+        WIDE, tmp_path / "one.csv", effects=Effects(limit_shifts_deg=(-4.0, 0.0)), one_cycle=True,
+        seed=31,
+    )  # fmt: skip
+    problem_file = tmp_path / "wide.yaml"
+    import yaml
+
+    raw = _problem(WIDE, **{"calibrate.free": []}).model_dump(mode="json")
+    problem_file.write_text(yaml.safe_dump(raw))
+    out = tmp_path / "out"
+    assert main(["calibrate", str(problem_file), str(tmp_path / "one.csv"), "--out", str(out)]) == 0
+    report = assert_valid_json(out / "calibration.json")
+    held = report["parameters"]["delta_theta_2"]
+    assert held["ci95_half_width"] is None and "not identified" in held["ci95_reason"]
+    assert report["nuisance"]["force_offset_N"]["ci95_half_width"] > 0
+    models = pd.read_csv(out / "calibration.csv")
+    assert not models.astype(str).apply(lambda c: c.str.contains("inf|nan", case=False)).any().any()
+
+
+def test_a_displacement_zero_offset_is_estimated_when_asked(tmp_path):
+    problem = _problem(NONLINEAR, **{"calibrate.nuisance": ["displacement_offset"]})
+    bench.tester_cycles(NONLINEAR, tmp_path / "log.csv", displacement_offset_m=0.002, seed=41)
+    data = read_measurements(tmp_path / "log.csv")
+    fit = fitter_for(data).fit(problem, data)
+    assert_recovered(fit, {"displacement_offset_m": 0.002})
+
+
+def test_a_load_cell_drift_outside_the_library_is_not_forced_onto_an_effect(tmp_path):
+    bench.tester_cycles(NONLINEAR, tmp_path / "drift.csv", drift_N=0.1, seed=51)
+    selection = select_effects(
+        _problem(NONLINEAR), read_measurements(tmp_path / "drift.csv"), workers=2
+    )
+    assert not selection.consistent_with_noise
+    assert any(n.kind == "not_noise_outside_library" for n in selection.notes)

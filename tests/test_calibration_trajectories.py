@@ -1,0 +1,126 @@
+"""Calibration against videos made as a camera records them (tests/independent/bench.py):
+jumps integrated by SciPy's LSODA from the Appendix A force law, frames on the camera's
+clock with some at rest before a release between two frames, marker offsets on both
+masses, 2 % of the frames dropped, 0.5 mm of tracking noise (a resting mass reads below
+the ground), frames after the landing."""
+
+from __future__ import annotations
+
+import pytest
+
+import tmpopt
+from tmpopt.calibration.data import read_measurements
+from tmpopt.calibration.fitters import fitter_for
+from tmpopt.calibration.selection import select_effects
+
+from .calibration_checks import assert_recovered, assert_selected, video_truth
+from .conftest import PROBLEMS
+from .independent import bench
+from .independent.bench import NONLINEAR, WIDE, Effects
+
+NOISE_M = 0.5e-3
+
+
+@pytest.fixture(scope="module")
+def nonlinear():
+    """The nonlinear jumper of the jump experiments, released from 0.110 m."""
+    return tmpopt.load_problem(PROBLEMS / "nonlinear_jumper_110mm.yaml")
+
+
+@pytest.fixture(scope="module")
+def wide():
+    """A third design of Table 2.2 (N = 7, alpha = 40 deg), released from 0.090 m."""
+    return tmpopt.load_problem(PROBLEMS / "nonlinear_jumper.yaml").with_updates(
+        {
+            "name": "wide",
+            "tmp": {"N": 7, "c": 0.03, "d": 0.03, "l": 0.038, "m": 0.03, "alpha_deg": 40},
+            "crease.kM_hat": 0.03,
+            "crease.kS_hat": 0.07,
+            "compression": {"displacement_m": 0.090},
+        }
+    )
+
+
+def test_viscous_damping_and_every_nuisance_are_recovered_from_a_video(nonlinear, tmp_path):
+    _, truth = bench.video_trajectories(
+        NONLINEAR, tmp_path / "video.csv", effects=Effects(viscous=0.0657), seed=2
+    )
+    data = read_measurements(tmp_path / "video.csv")
+    selection = select_effects(nonlinear, data, workers=2)
+    assert_selected(selection, "viscous_damping", NOISE_M)
+    final = selection.final
+    assert_recovered(final, {"C": 0.0657})
+    nuisances = video_truth(truth, final)
+    assert len(nuisances) == 4
+    assert_recovered(final, nuisances, relative=None)
+
+
+def test_hysteresis_is_found_in_another_design(wide, tmp_path):
+    _, truth = bench.video_trajectories(
+        WIDE, tmp_path / "video.csv", compressions_m=(0.090,), effects=Effects(eta=0.1), seed=3
+    )
+    selection = select_effects(wide, read_measurements(tmp_path / "video.csv"), workers=2)
+    assert_selected(selection, "hysteresis", NOISE_M)
+    assert_recovered(selection.final, {"eta": 0.1})
+    assert_recovered(selection.final, video_truth(truth, selection.final), relative=None)
+
+
+def test_a_clean_video_gets_no_effect_and_its_nuisances(wide, tmp_path):
+    _, truth = bench.video_trajectories(
+        WIDE, tmp_path / "clean.csv", compressions_m=(0.090,), seed=6
+    )
+    selection = select_effects(wide, read_measurements(tmp_path / "clean.csv"), workers=2)
+    assert_selected(selection, None, NOISE_M)
+    assert_recovered(selection.final, video_truth(truth, selection.final), relative=None)
+
+
+def test_noise_below_the_ground_and_beyond_full_extension_is_fitted_and_counted(tmp_path):
+    """The Table 3.4 linear jumper bounces within a millimetre of full extension: with
+    0.5 mm of noise its measured bellow height crosses N d, and the lower mass reads
+    below the ground while it rests. Nothing is refused; both are counted."""
+    from tmpopt.cli import main
+
+    problem = tmpopt.load_problem(PROBLEMS / "linear_jumper.yaml").with_updates(
+        {"compression": {"displacement_m": 0.090}}
+    )
+    table, _ = bench.video_trajectories(
+        bench.LINEAR, tmp_path / "video.csv", compressions_m=(0.090,), offsets_m=0.0, seed=4
+    )
+    assert (table.y1_m < 0).any()
+    data = read_measurements(tmp_path / "video.csv")
+    fit = fitter_for(data).fit(problem, data)
+    assert fit.rmse <= 1.3 * NOISE_M
+    notes = " ".join(fit.notes)
+    assert "below the ground" in notes and "beyond full extension" in notes
+    assert main(["check-data", str(tmp_path / "video.csv")]) == 0
+
+
+def test_air_drag_is_outside_the_library_and_said_so(nonlinear, tmp_path):
+    bench.video_trajectories(NONLINEAR, tmp_path / "drag.csv", effects=Effects(drag=0.02), seed=7)
+    selection = select_effects(nonlinear, read_measurements(tmp_path / "drag.csv"), workers=2)
+    assert not selection.consistent_with_noise
+    assert selection.selected == () or not selection.consistent_with_noise
+    assert any(
+        n.kind in ("not_noise_outside_library", "not_noise_undecided") for n in selection.notes
+    )
+
+
+def test_a_held_out_trial_is_predicted_from_its_own_rest(nonlinear, tmp_path):
+    bench.video_trajectories(
+        NONLINEAR, tmp_path / "two.csv", compressions_m=(0.110, 0.100), seed=8,
+        effects=Effects(viscous=0.0657),
+    )  # fmt: skip
+    data = read_measurements(tmp_path / "two.csv")
+    fitter = fitter_for(data)
+    from tmpopt.calibration.effects import LIBRARY
+
+    full = fitter.fit(nonlinear, data, (LIBRARY["viscous_damping"],))
+    held_out = (data.frame.trial == 1).to_numpy()
+    fold = fitter.fit(
+        nonlinear, data, (LIBRARY["viscous_damping"],), fit_rows=~held_out, covariance=False,
+        warm=full.solution,
+    )  # fmt: skip
+    predicted = fold.residual[fitter.value_rows(data, held_out)]
+    # A prediction from the measured rest alone, with the marker offsets guessed equal: a
+    # few millimetres, not the metres of a model that does not know the trial.
+    assert abs(predicted[~(predicted != predicted)]).max() < 0.015

@@ -1,0 +1,368 @@
+"""The trajectory fit as one NLP: multiple shooting over the measured frames.
+
+Every frame after the release is a node holding the bellow's main-fold angle and rate
+``(theta_M, v)`` (its height is ``N d sin(theta_M)``)
+(:mod:`tmpopt.calibration.jump_dynamics`); consecutive nodes are joined by Runge-Kutta
+steps of the model with the free parameters as decision variables, mapped over the frame
+intervals (``Function.map``), so that the NLP's size and its exact Hessian grow with the
+frames but its construction does not. The steps are taken in the transformed time of
+the Sundman transformation (``dt = cos(theta_M) dtau``): each interval has its
+``tau``-length as a variable, and the physical time it covers is a constraint, so the
+steps are short where the bellow bounces off full extension and long elsewhere. Per
+trial the bench's nuisances are variables too:
+
+* the release height ``h0`` and the release time ``T_rel``, between the last frame at
+  rest ``r`` and the next one (a step of free length from ``T_rel`` to frame ``r + 1``);
+* the lift-off time ``T_lo`` between frames ``a`` and ``a + 1`` (a pre-jump step to it,
+  where the ground reaction vanishes, and a flight step on);
+* the constant offsets of the two markers, ``off1`` and ``off2``.
+
+Frames at rest read ``(off1, h0 + off2)``; before the lift-off the lower mass is on the
+ground; in flight the centre of mass is ballistic from the lift-off state, so the heights
+are algebra of the nodes. The measured heights and which frames are fitted (weights) are
+NLP parameters: a fold of cross-validation reuses the built solver.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from tmpopt.numerics import ipopt
+
+#: Classical Runge-Kutta substeps per frame interval, in transformed time (at 240
+#: frames/s about 1 ms each away from full extension, a fraction of that at the bounce).
+SUBSTEPS = 4
+#: IPOPT iterations of one solve before it counts as failed.
+MAX_ITERATIONS = 500
+
+
+@dataclass(frozen=True)
+class TrialFrames:
+    """The frames of one trial the NLP is built for.
+
+    Attributes
+    ----------
+    times : numpy.ndarray
+        Frame times on the file's clock [s], up to the landing.
+    rest : int
+        The last frame at rest: the release falls between it and the next one.
+    liftoff : int
+        The last frame before the lift-off (> ``rest``).
+    """
+
+    times: np.ndarray
+    rest: int
+    liftoff: int
+
+    @property
+    def key(self) -> tuple:
+        return (tuple(np.round(self.times, 12)), self.rest, self.liftoff)
+
+
+class ShootingNLP:
+    """One built trajectory-fit NLP for a model and the frames of every trial.
+
+    Attributes
+    ----------
+    solver : casadi.Function
+        ``nlpsol`` over ``w``; parameters ``p`` are the data and weights.
+    blocks : list of dict
+        Per trial, where its variables sit in ``w`` and its data in ``p``.
+    n_q : int
+        Length of the model parameter vector at the start of ``w``.
+    """
+
+    def __init__(self, dynamics, trials: list[TrialFrames], noise_m: float):
+        self.dynamics, self.trials = dynamics, trials
+        n_q = self.n_q = len(dynamics.layout)
+        #: The unit of the tau-length variables: the frames' median interval [s].
+        self.frame = float(np.median(np.concatenate([np.diff(t.times) for t in trials])))
+        q = ca.MX.sym("q", n_q)
+        m1, m2 = dynamics.masses(q)
+        total = m1 + m2
+        variables, parameters = [q], []
+        defects, reactions, residuals, weights = [], [], [], []
+        self.blocks = []
+        offset, p_offset = n_q, 0
+        for trial in trials:
+            t, r, a = trial.times, trial.rest, trial.liftoff
+            n = t.size
+            h0, off1, off2, T_rel, T_lo = (
+                ca.MX.sym(name) for name in ("h0", "o1", "o2", "tr", "tl")
+            )
+            X = ca.MX.sym("X", 2, n - r - 1)  # (theta_M, v) at frames r + 1 .. n - 1
+            # tau-lengths: the release step, the frame intervals r+1..n-2, and the two
+            # parts of the lift-off interval; the variables are in frame intervals (of
+            # order 1 to 20), clear of IPOPT's absolute push of 0.01 off a zero bound.
+            lengths_var = ca.MX.sym("L", n - r + 1)
+            L = lengths_var * self.frame
+
+            def node(k, X=X, r=r):
+                return X[:, k - r - 1]
+
+            def length(k, L=L, r=r):  # the interval from frame k to k + 1 (k > r)
+                return L[k - r]
+
+            y1_data, y2_data, w = ca.MX.sym("y1", n), ca.MX.sym("y2", n), ca.MX.sym("w", n)
+            step_pre, step_flight = (
+                dynamics.step_tau(ph, SUBSTEPS) for ph in ("prejump", "flight")
+            )
+
+            def joined(step, start, end, span, tau):
+                z = step(ca.vertcat(start, 0), q, tau)
+                return ca.vertcat(z[:2] - end, z[2] - span)
+
+            theta0 = ca.asin(h0 / dynamics.full_height)
+            parts = [joined(step_pre, ca.vertcat(theta0, 0), node(r + 1), t[r + 1] - T_rel, L[0])]
+            parts += self._mapped(
+                step_pre,
+                [(node(k), node(k + 1), t[k + 1] - t[k], length(k)) for k in range(r + 1, a)],
+                q,
+            )
+            z_lo = step_pre(ca.vertcat(node(a), 0), q, L[-2])
+            x_lo = z_lo[:2]
+            parts.append(z_lo[2] - (T_lo - t[a]))
+            parts.append(joined(step_flight, x_lo, node(a + 1), t[a + 1] - T_lo, L[-1]))
+            parts += self._mapped(
+                step_flight,
+                [(node(k), node(k + 1), t[k + 1] - t[k], length(k)) for k in range(a + 1, n - 1)],
+                q,
+            )
+            defects.append(ca.vertcat(*[ca.vec(p) for p in parts], dynamics.reaction_c(x_lo, q)))
+            reactions.append(
+                ca.vertcat(*[dynamics.reaction_c(node(k), q) for k in range(r + 1, a + 1)])
+            )
+            # Model heights at every frame; the lift-off state's height and rate.
+            h_nodes = dynamics.full_height * ca.sin(X[0, :].T)
+            x_lo = ca.vertcat(dynamics.full_height * ca.sin(x_lo[0]), x_lo[1])
+            tau = ca.DM(t[a + 1 :]) - T_lo
+            y_com = (m2 * x_lo[0] + m2 * x_lo[1] * tau) / total - 0.5 * dynamics.g * tau**2
+            h_flight = h_nodes[a - r :]
+            y1_model = ca.vertcat(ca.repmat(off1, a + 1, 1), y_com - m2 * h_flight / total + off1)
+            y2_model = ca.vertcat(
+                ca.repmat(h0 + off2, r + 1, 1),
+                h_nodes[: a - r] + off2,
+                y_com + m1 * h_flight / total + off2,
+            )
+            residuals.append(ca.vertcat(y1_data - y1_model, y2_data - y2_model))
+            weights.append(ca.vertcat(w, w))
+            variables += [h0, off1, off2, T_rel, T_lo, ca.vec(X), lengths_var]
+            parameters += [w, y1_data, y2_data]
+            nodes_end = offset + 5 + 2 * (n - r - 1)
+            self.blocks.append(
+                {
+                    "h0": offset,
+                    "off1": offset + 1,
+                    "off2": offset + 2,
+                    "release": offset + 3,
+                    "liftoff": offset + 4,
+                    "nodes": slice(offset + 5, nodes_end),
+                    "lengths": slice(nodes_end, nodes_end + n - r + 1),
+                    "weight": slice(p_offset, p_offset + n),
+                    "y1": slice(p_offset + n, p_offset + 2 * n),
+                    "y2": slice(p_offset + 2 * n, p_offset + 3 * n),
+                }
+            )
+            offset = nodes_end + n - r + 1
+            p_offset += 3 * n
+        w_all, p_all = ca.vertcat(*variables), ca.vertcat(*parameters)
+        residual, weight = ca.vertcat(*residuals), ca.vertcat(*weights)
+        equalities, inequalities = ca.vertcat(*defects), ca.vertcat(*reactions)
+        self.n_equalities, self.n_inequalities = equalities.numel(), inequalities.numel()
+        self.n_w, self.n_p = w_all.numel(), p_all.numel()
+        # In noise units the objective is of order the number of fitted values.
+        objective = 0.5 * ca.dot(weight, residual**2) / noise_m**2
+        self.problem = {
+            "x": w_all,
+            "p": p_all,
+            "f": objective,
+            "g": ca.vertcat(equalities, inequalities),
+        }
+        self.options = ipopt.options(
+            tol=1e-9,
+            max_iter=MAX_ITERATIONS,
+            mu_strategy="adaptive",
+            # Near the bounce at full extension the dynamics are so sensitive that a full
+            # Newton step from a consistent start can put the nodes metres off; IPOPT's
+            # default filter (10^4 x the start's infeasibility) accepts it and never
+            # recovers. Capping the infeasibility at max(1, start) keeps the iterates
+            # near the dynamics (measured: converges where the default fails).
+            theta_max_fact=1.0,
+        )
+        # The parameters are data: their multipliers are never wanted.
+        self.options["calc_lam_p"] = False
+        self.solver = ca.nlpsol("trajectory_fit", "ipopt", self.problem, self.options)
+        self._warm = None
+        self.residual_fn = ca.Function(
+            "residual", [w_all, p_all], [residual, ca.jacobian(residual, w_all)]
+        )
+        self.constraint_jacobian = self.solver.get_function("nlp_jac_g")
+
+    @property
+    def warm_solver(self) -> ca.Function:
+        """The same NLP with IPOPT's warm start, for a fold of cross-validation that starts
+        from the full fit's primal-dual solution (built on first use)."""
+        if self._warm is None:
+            options = dict(self.options)
+            options["ipopt"] = {**options["ipopt"], **ipopt.WARM_START}
+            self._warm = ca.nlpsol("trajectory_fit_warm", "ipopt", self.problem, options)
+        return self._warm
+
+    @staticmethod
+    def _mapped(step, intervals, q):
+        """Defects of the frame intervals (nodes and time), one mapped call."""
+        if not intervals:
+            return []
+        mapped = step.map(len(intervals))
+        starts = ca.horzcat(*[ca.vertcat(m[0], 0) for m in intervals])
+        ends = ca.horzcat(*[m[1] for m in intervals])
+        spans = ca.DM([m[2] for m in intervals]).T
+        lengths = ca.horzcat(*[m[3] for m in intervals])
+        z = mapped(starts, q, lengths)
+        return [ca.vertcat(z[:2, :] - ends, z[2, :] - spans)]
+
+    def bounds(self, layout_lower, layout_upper, held_out: list[bool], heights: list):
+        """Variable and constraint bounds.
+
+        Parameters
+        ----------
+        layout_lower, layout_upper : arrays
+            Bounds of the model parameters.
+        held_out : list of bool
+            Per trial, whether none of its frames is fitted: its release height and
+            offsets are then those measured at rest (``heights``: (h0, off1, off2)),
+            and it is predicted.
+        heights : list of tuple
+        """
+        lbx, ubx = np.full(self.n_w, -np.inf), np.full(self.n_w, np.inf)
+        lbx[: self.n_q], ubx[: self.n_q] = layout_lower, layout_upper
+        for block, trial, out, guess in zip(
+            self.blocks, self.trials, held_out, heights, strict=True
+        ):
+            t, r, a = trial.times, trial.rest, trial.liftoff
+            lbx[block["release"]], ubx[block["release"]] = t[r], t[r + 1]
+            lbx[block["liftoff"]], ubx[block["liftoff"]] = t[a], t[a + 1]
+            lbx[block["h0"]] = 0.0
+            ubx[block["h0"]] = self.dynamics.full_height * (1 - 1e-9)
+            lbx[block["lengths"]] = 0.0
+            nodes = np.arange(block["nodes"].start, block["nodes"].stop)
+            lbx[nodes[0::2]], ubx[nodes[0::2]] = 1e-3, 0.5 * np.pi
+            if out:
+                for name, value in zip(("h0", "off1", "off2"), guess, strict=True):
+                    lbx[block[name]] = ubx[block[name]] = value
+        lbg = np.zeros(self.n_equalities + self.n_inequalities)
+        ubg = np.concatenate([np.zeros(self.n_equalities), np.full(self.n_inequalities, np.inf)])
+        return lbx, ubx, lbg, ubg
+
+    def data(self, frames: list[dict]) -> np.ndarray:
+        """The parameter vector: per trial the weights and measured heights."""
+        p = np.zeros(self.n_p)
+        for block, f in zip(self.blocks, frames, strict=True):
+            p[block["weight"]], p[block["y1"]], p[block["y2"]] = f["weight"], f["y1"], f["y2"]
+        return p
+
+    def moved_events(self, w: np.ndarray) -> list[TrialFrames] | None:
+        """The trials with the release or lift-off moved one frame where the optimum put
+        it on the edge of its interval; None when every event is inside its interval."""
+        moved, changed = [], False
+        for block, trial in zip(self.blocks, self.trials, strict=True):
+            t, r, a = trial.times, trial.rest, trial.liftoff
+            T_rel, T_lo = w[block["release"]], w[block["liftoff"]]
+            span = float(np.min(np.diff(t)))
+            new_r = r - 1 if (r > 0 and T_rel <= t[r] + 1e-9 * span) else r
+            if T_rel >= t[r + 1] - 1e-9 * span and r + 2 < a:
+                new_r = r + 1
+            new_a = a
+            if T_lo <= t[a] + 1e-9 * span and a - 1 > new_r:
+                new_a = a - 1
+            elif T_lo >= t[a + 1] - 1e-9 * span and a + 2 < t.size:
+                new_a = a + 1
+            changed |= (new_r, new_a) != (r, a)
+            moved.append(TrialFrames(t, new_r, new_a))
+        return moved if changed else None
+
+
+def transfer(old: ShootingNLP, new: ShootingNLP, w: np.ndarray, model_state) -> np.ndarray:
+    """A solution of one event placement as the start of another.
+
+    Nodes that exist in both are copied; a frame that became a node gets ``model_state``
+    ``(trial, frame) -> (theta_M, v)``.
+    """
+    out = np.zeros(new.n_w)
+    out[: new.n_q] = w[: old.n_q]
+    for j, (a, b) in enumerate(zip(old.blocks, new.blocks, strict=True)):
+        for name in ("h0", "off1", "off2"):
+            out[b[name]] = w[a[name]]
+        old_trial, new_trial = old.trials[j], new.trials[j]
+        old_nodes = w[a["nodes"]].reshape(-1, 2)
+        new_nodes = np.zeros((new_trial.times.size - new_trial.rest - 1, 2))
+        for k in range(new_trial.rest + 1, new_trial.times.size):
+            i = k - old_trial.rest - 1
+            new_nodes[k - new_trial.rest - 1] = old_nodes[i] if i >= 0 else model_state(j, k)
+        out[b["nodes"]] = new_nodes.ravel()
+        t = new_trial.times
+        out[b["release"]] = min(max(w[a["release"]], t[new_trial.rest]), t[new_trial.rest + 1])
+        out[b["liftoff"]] = min(
+            max(w[a["liftoff"]], t[new_trial.liftoff]), t[new_trial.liftoff + 1]
+        )
+    return out
+
+
+def fill_lengths(nlp: ShootingNLP, w: np.ndarray) -> np.ndarray:
+    """``w`` with every step's tau-length set so that it covers its interval's time from
+    its start node (a secant on each step: the starting point of a solve is then
+    consistent in time, and its node defects are those of the nodes alone)."""
+    out = w.copy()
+    q = w[: nlp.n_q]
+    steps = {ph: nlp.dynamics.step_tau(ph, SUBSTEPS) for ph in ("prejump", "flight")}
+
+    def cover(phase, start, span):
+        if span <= 0:
+            return 0.0
+        c = max(np.cos(start[0]), 1e-3)
+        lo, hi = 0.0, span / c
+        f_lo, f_hi = -span, float(steps[phase](np.r_[start, 0.0], q, hi)[2]) - span
+        for _ in range(30):  # the time covered grows with the length: bracket, then secant
+            if f_hi >= 0:
+                break
+            lo, f_lo, hi = hi, f_hi, 2 * hi
+            f_hi = float(steps[phase](np.r_[start, 0.0], q, hi)[2]) - span
+        length = hi
+        for _ in range(30):
+            length = hi - f_hi * (hi - lo) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo + hi)
+            f = float(steps[phase](np.r_[start, 0.0], q, length)[2]) - span
+            if abs(f) <= 1e-14 * max(span, 1e-12):
+                break
+            lo, f_lo, hi, f_hi = (length, f, hi, f_hi) if f < 0 else (lo, f_lo, length, f)
+        return length
+
+    for block, trial in zip(nlp.blocks, nlp.trials, strict=True):
+        t, r, a = trial.times, trial.rest, trial.liftoff
+        nodes = w[block["nodes"]].reshape(-1, 2)
+        lengths = np.zeros(t.size - r + 1)
+        lengths[0] = cover(
+            "prejump", np.array([w[block["h0"]], 0.0]), t[r + 1] - w[block["release"]]
+        )
+        for k in range(r + 1, t.size - 1):
+            phase = "prejump" if k < a else "flight"
+            lengths[k - r] = cover(phase, nodes[k - r - 1], t[k + 1] - t[k])
+        T_lo = w[block["liftoff"]]
+        lengths[-2] = cover("prejump", nodes[a - r - 1], T_lo - t[a])
+        z = np.asarray(steps["prejump"](np.r_[nodes[a - r - 1], 0.0], q, lengths[-2])).ravel()
+        lengths[-1] = cover("flight", z[:2], t[a + 1] - T_lo)
+        out[block["lengths"]] = lengths / nlp.frame
+    return out
+
+
+def noise_floor(values: np.ndarray) -> float:
+    """A robust estimate of white measurement noise in a smooth signal [its unit]: the
+    median absolute second difference, which a smooth motion barely changes, scaled to
+    the noise's standard deviation (a second difference of white noise has sd sqrt(6))."""
+    second = np.diff(np.asarray(values, float), 2)
+    if second.size == 0:
+        return math.nan
+    return float(np.median(np.abs(second)) / 0.6745 / math.sqrt(6.0))
