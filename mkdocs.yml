@@ -39,6 +39,7 @@ nav:
       - Calibration (tmpopt calibrate): calibration.md
       - The crease pattern (tmpopt pattern): pattern.md
       - The interactive report (tmpopt report): report.md
+      - Buildability (footprint, slenderness): buildability.md
       - Robust design (experimental): robust.md
   - The model, and where it stops: model.md
   - Reproduction of the thesis: reproduction.md

@@ -53,6 +53,7 @@ def _reference(text: str) -> tuple[float, float]:
 
 def run(args) -> int:
     """Trace the front and write front.csv, sweep.csv, summary.csv, the figure, run.json."""
+    from tmpopt.design.buildability import with_buildability
     from tmpopt.design.pareto import trace_front
     from tmpopt.errors import SolveError
     from tmpopt.numerics.simulate import simulate_design
@@ -84,7 +85,7 @@ def run(args) -> int:
     marker = _tmp_marker(problem)
     fig, axes = plot.new_figure(ncols=2, width=11.0)
     plot.plot_front(axes, result, marker, title=problem.name)
-    files.write_csv(out / "front.csv", result.front_frame())
+    files.write_csv(out / "front.csv", with_buildability(result.front_frame(), problem))
     files.write_csv(out / "sweep.csv", result.sweep_frame())
     files.write_csv(out / "nsga2_evaluations.csv", result.nsga2.to_frame())
     files.write_csv(out / "summary.csv", summary)

@@ -58,10 +58,30 @@ def run(args) -> int:
     for name in formats:
         files.atomic_write(out / f"pattern.{name}",
                            lambda p, w=writers[name]: w(p, pattern, plan, frame))  # fmt: skip
+    theta_M0 = problem.crease_model().theta_M0
+    _write_footprint(out / "footprint.png", problem, geometry, theta_M0)
     files.write_json(out / "run.json", files.run_record(args.argv, problem, source=source))
     print(f"wrote {out}/" + ", ".join(["pattern.csv", *(f"pattern.{f}" for f in formats),
-                                       "run.json"]))  # fmt: skip
+                                       "footprint.png", "run.json"]))  # fmt: skip
     return 0
+
+
+def _write_footprint(path, problem, geometry, theta_M0) -> None:
+    """footprint.png: the bellow's plan and side view at rest, with its slenderness."""
+    from tmpopt.model import geometry as geo
+    from tmpopt.report import plot
+    from tmpopt.runtime import files
+
+    width, depth = (float(v) for v in geo.footprint(geometry, theta_M0))
+    value = float(geo.slenderness(geometry, theta_M0))
+    limit = problem.design.max_slenderness
+    print(
+        f"  footprint at rest {width * 1e3:.1f} x {depth * 1e3:.1f} mm, slenderness {value:.2f}"
+        + (f" (limit {limit:g})" if limit is not None else "")
+    )
+    fig, axes = plot.new_figure(ncols=2, width=10.0, height=4.5)
+    plot.plot_footprint(axes, geometry, theta_M0, limit, title=f"{problem.name}: N = {geometry.N}")
+    files.write_figure(path, fig)
 
 
 def _geometry(problem, args):

@@ -7,6 +7,7 @@ from tmpopt.cli.common import output_folder, progress_bar
 
 def run_robust(args, problem, objective: str) -> int:
     """Write robust.csv, montecarlo.csv, robust_solves.csv, robust.png and run.json."""
+    from tmpopt.design.buildability import with_buildability
     from tmpopt.design.robust_search import robust_design
     from tmpopt.report import plot
     from tmpopt.runtime import files
@@ -34,7 +35,7 @@ def run_robust(args, problem, objective: str) -> int:
     diff = r["q10"] - n["q10"]
     se = (r["q10_se"] ** 2 + n["q10_se"] ** 2) ** 0.5
     print(f"  10 % quantile, robust - nominal: {diff * scale:+.5f} +- {se * scale:.5f} {unit}")
-    files.write_csv(out / "robust.csv", result.robust_frame())
+    files.write_csv(out / "robust.csv", with_buildability(result.robust_frame(), problem))
     files.write_csv(out / "montecarlo.csv", result.montecarlo_frame())
     files.write_csv(out / "robust_solves.csv", result.points_frame())
     fig, ax = plot.new_figure()

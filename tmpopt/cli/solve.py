@@ -73,6 +73,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     """Solve the design problem and write design.csv, the optimum's jump and run.json."""
+    from tmpopt.design.buildability import with_buildability
     from tmpopt.design.optimum import solve_design
     from tmpopt.errors import SolveError
     from tmpopt.runtime import files
@@ -101,7 +102,7 @@ def run(args) -> int:
         evolution=args.evolution,
     )
     _print_search(problem, objective, result, args.quick)
-    files.write_csv(out / "design.csv", result.to_frame())
+    files.write_csv(out / "design.csv", with_buildability(result.to_frame(), problem))
     record = files.run_record(
         args.argv,
         problem,
@@ -135,7 +136,7 @@ def run(args) -> int:
     elif args.sensitivity:
         _write_sensitivity(out, problem, best)
     files.write_json(out / "run.json", {**record, "status": "ok"})
-    _print_selected(best, result.certificate)
+    _print_selected(problem, best, result.certificate)
     print(f"wrote {out}/design.csv, trajectory.csv, jump.png, run.json")
     if args.report:
         _report(out)
@@ -162,16 +163,33 @@ def _print_search(problem, objective, result, quick) -> None:
         print(f"   N={point.N:<3d} start {point.start_index}: {point.message}")
 
 
-def _print_selected(best, certificate) -> None:
-    """The selected design and the certificate of the search."""
+def _print_selected(problem, best, certificate) -> None:
+    """The selected design, its slenderness and the certificate of the search."""
     d = best.design
     print(
         f"selected: N={best.N}, c={d.c * 1e3:.2f} mm, d={d.d * 1e3:.2f} mm, l={d.l * 1e3:.2f} mm, "
         f"m={d.m * 1e3:.2f} mm, alpha={d.alpha_deg:.2f} deg: air-time {best.airtime_s:.5f} s, "
         f"clearance {best.clearance_m * 1e3:.2f} mm (verified by simulation; {best.origin})"
     )
+    print_buildability(problem, best.N, d)
     if certificate is not None:
         print(certificate.statement())
+
+
+def print_buildability(problem, N, design) -> None:
+    """The design's footprint and slenderness, and a warning when it is too slender."""
+    from tmpopt.design import buildability
+
+    values = buildability.measures(problem, N, design)
+    limit = problem.design.max_slenderness
+    print(
+        f"footprint {values['footprint_width_m'] * 1e3:.1f} x "
+        f"{values['footprint_depth_m'] * 1e3:.1f} mm at rest, slenderness "
+        f"{values['slenderness']:.2f}" + (f" (limit {limit:g})" if limit is not None else "")
+    )
+    warning = buildability.warning(problem, N, design)
+    if warning:
+        print(f"warning: {warning}")
 
 
 def _write_sensitivity(out, problem, best) -> None:
@@ -188,6 +206,7 @@ def _write_sensitivity(out, problem, best) -> None:
 
 
 def _run_nsga2(args, problem, objective, out) -> int:
+    from tmpopt.design.buildability import with_buildability
     from tmpopt.design.nsga2 import best_designs, run_nsga2
     from tmpopt.errors import SolveError
     from tmpopt.runtime import files
@@ -200,7 +219,7 @@ def _run_nsga2(args, problem, objective, out) -> int:
         progress=progress_bar,
     )
     best = best_designs(problem, result, objective)
-    files.write_csv(out / "design.csv", best.table)
+    files.write_csv(out / "design.csv", with_buildability(best.table, problem))
     files.write_csv(out / "nsga2_evaluations.csv", result.to_frame())
     print(
         f"{problem.name}: NSGA-II over the simulator, {len(result.evaluations)} evaluations, "
@@ -218,6 +237,7 @@ def _run_nsga2(args, problem, objective, out) -> int:
         f"best: N={best.selected_N}, air-time {simulation.airtime_s:.5f} s, clearance "
         f"{simulation.clearance_m * 1e3:.2f} mm"
     )
+    print_buildability(problem, best.selected_N, design)
     print(f"wrote {out}/design.csv, nsga2_evaluations.csv, trajectory.csv, jump.png, run.json")
     return 0
 

@@ -14,7 +14,14 @@ import numpy as np
 from tmpopt.design.points import NO_EPSILON
 from tmpopt.model.design import Design, bounds_arrays
 from tmpopt.model.problem import Problem
-from tmpopt.numerics.jump_nlp import LENGTHS, MIN_FOLD_ANGLE, MM, JumpNLP, segment_taus, segments
+from tmpopt.numerics.jump_nlp import (
+    LENGTHS,
+    MIN_FOLD_ANGLE,
+    MM,
+    JumpNLP,
+    segment_taus,
+    segments,
+)
 from tmpopt.numerics.simulate import JumpResult, SimulationSettings
 
 #: Integration of a start design's jump, which only shapes IPOPT's initial guess: looser
@@ -64,6 +71,7 @@ def nlp_parameters(
         "ground_margin": margin,
         "ground_margin_ramp": problem.solver.ground_margin_ramp_s,
         "surrogate": 1.0 if surrogate else 0.0,
+        "max_slenderness": problem.design.max_slenderness or 0.0,
     }
     return nlp.parameters.pack(values)
 
@@ -90,6 +98,17 @@ def design_bounds(
     if epsilon <= NO_EPSILON:
         ubx[nlp.variables.index("epsilon_slack_milli")] = 0.0
     return lbx, ubx
+
+
+def constraint_bounds(problem: Problem, nlp: JumpNLP) -> tuple[np.ndarray, np.ndarray]:
+    """The NLP's constraint bounds; refuses an NLP without the slenderness rows for a
+    problem with ``design.max_slenderness`` (build it with ``problem_jump_nlp``)."""
+    if problem.design.max_slenderness is not None and not nlp.grid.slenderness:
+        raise ValueError(
+            f"{problem.name}: design.max_slenderness is set, but this NLP was built "
+            "without its rows (build it with tmpopt.numerics.jump_nlp.problem_jump_nlp)"
+        )
+    return nlp.constraints.bounds()
 
 
 def guess_from_simulation(nlp: JumpNLP, result: JumpResult, N: int, design: Design) -> np.ndarray:

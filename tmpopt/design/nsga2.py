@@ -54,7 +54,7 @@ def evaluate_design(
     problem: Problem, N: int, design: Design, settings: SimulationSettings = SCREENING_SETTINGS
 ) -> Evaluation:
     """Simulate one design; infeasible geometry or a failed jump is marked, not raised."""
-    violations = geo.check_design(design.geometry(N))
+    violations = problem.violations(design.geometry(N))
     if violations:
         return Evaluation(
             N, design, math.nan, math.nan, False, "violates " + violations[0].equation
@@ -162,7 +162,7 @@ def run_nsga2(
 
     class JumpProblem(PymooProblem):
         def __init__(self):
-            super().__init__(n_var=6, n_obj=2, n_ieq_constr=3, xl=lower, xu=upper)
+            super().__init__(n_var=6, n_obj=2, n_ieq_constr=4, xl=lower, xu=upper)
 
         def _evaluate(self, X, out, *args, **kwargs):
             mapper = pool.map if pool is not None else map
@@ -251,11 +251,14 @@ def best_designs(problem: Problem, result: NSGA2Result, objective: str) -> NSGA2
 
 def _evaluate_population(X, problem, settings, mapper, log, bar):
     """Objectives F (minus air-time and clearance; 0 for a jump that fails) and
-    constraints G (Eq. 2.13, 2.14 margins; a failed jump of a buildable design) of one
+    constraints G (Eq. 2.13, 2.14 margins; a failed jump of a buildable design; the
+    slenderness margin of ``design.max_slenderness``, 0 without one) of one
     population, each evaluation appended to ``log``."""
     bounds = problem.design
     F = np.zeros((len(X), 2))
-    G = np.zeros((len(X), 3))
+    G = np.zeros((len(X), 4))
+    limit = problem.design.max_slenderness
+    theta_M0 = problem.crease_model().theta_M0
     tasks = []
     for x in X:
         N = int(np.clip(round(x[0]), bounds.N[0], bounds.N[1]))
@@ -264,8 +267,11 @@ def _evaluate_population(X, problem, settings, mapper, log, bar):
         geometry = evaluation.design.geometry(evaluation.N)
         G[i, 0] = -float(geo.crease_conflict_margin(geometry))
         G[i, 1] = -float(geo.main_fold_margin(geometry))
+        if limit is not None:  # design.max_slenderness, by how much rest height [m]
+            G[i, 3] = -float(geo.slenderness_margin(geometry, theta_M0, limit))
         log.append(evaluation)
-        G[i, 2] = 0.0 if evaluation.feasible or G[i, :2].max() > 0 else 1.0
+        built = G[i, :2].max() <= 0 and G[i, 3] <= 0
+        G[i, 2] = 0.0 if evaluation.feasible or not built else 1.0
         F[i] = (-evaluation.airtime_s, -evaluation.clearance_m) if evaluation.feasible else 0.0
         bar.update(1)
     return F, G

@@ -19,6 +19,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from tmpopt.model import geometry as geo
 from tmpopt.model.design import DESIGN_KEYS, Design, bounds_arrays
 from tmpopt.numerics.simulate import (
     JumpModel,
@@ -95,12 +96,25 @@ def within_extension_limit(problem, result: JumpResult) -> bool:
     return bool(result.max_fold_state <= problem.solver.max_fold_state + EXTENSION_TOLERANCE)
 
 
+def within_slenderness_limit(problem, N: int, design: Design) -> bool:
+    """Whether the design at N meets the problem's ``design.max_slenderness`` (if any)."""
+    limit = problem.design.max_slenderness
+    if limit is None:
+        return True
+    theta_M0 = problem.crease_model().theta_M0
+    # a nanometre of tolerance, like the NLP's slack on its fabrication rows
+    return float(geo.slenderness_margin(design.geometry(N), theta_M0, limit)) >= -1e-9
+
+
 def sample_of(
     problem, N: int, design: Design, result: JumpResult, source: str, verified: bool, model=None
 ):
     """The sample of a simulated jump, or None when the jump did not complete or went
-    beyond the extension limit (``model`` gives the ballistic stand-ins too)."""
+    beyond the extension limit, or its design is more slender than ``design.max_slenderness``
+    allows (``model`` gives the ballistic stand-ins too)."""
     if not result.success or not within_extension_limit(problem, result):
+        return None
+    if not within_slenderness_limit(problem, N, design):
         return None
     ballistic = ballistic_of(model, result) if model is not None else (math.nan, math.nan)
     return Sample(N, design, result.airtime_s, result.clearance_m, source, verified, ballistic)

@@ -33,6 +33,7 @@ import numpy as np
 
 from tmpopt.design.nlp_inputs import (
     GUESS_SETTINGS,
+    constraint_bounds,
     design_bounds,
     guess_from_simulation,
     nlp_parameters,
@@ -101,8 +102,10 @@ def _build(base, scenarios: int, statistic: str, level: float) -> RobustNLP:
     # since S copies of an active constraint are linearly dependent, and IPOPT then stalls
     # (measured: 1000 iterations at a dual infeasibility of 5e-4 with 4 scenarios).
     n_g = g_all.size1()
-    design_rows = np.r_[np.arange(n_g)[base.constraints.index("eq_2_13")],
-                        np.arange(n_g)[base.constraints.index("eq_2_14")]]  # fmt: skip
+    # So is design.max_slenderness, if set: the first scenario's, at its own resting angle
+    # when crease.theta_M0_deg scatters.
+    names = ("eq_2_13", "eq_2_14") + (("slenderness",) if base.grid.slenderness else ())
+    design_rows = np.r_[tuple(np.arange(n_g)[base.constraints.index(n)] for n in names)]
     scenario_rows = [int(i) for i in np.setdiff1d(np.arange(n_g), design_rows)]
     rest = g_all[scenario_rows, 1:] if scenarios > 1 else ca.MX(0, 1)
     variables = [xd, ca.vec(z)]
@@ -206,7 +209,7 @@ def solve_robust(problem, N: int, start: Design, statistic="mean", level=0.1, sc
         fallbacks += guess is None
         guesses.append(nominal_guess if guess is None else guess)
     lbx, ubx = design_bounds(problem, base)
-    lbg, ubg = base.constraints.bounds()
+    lbg, ubg = constraint_bounds(problem, base)
     d, o = robust.design_index, robust.other_index
     x0 = [nominal_guess[d], np.concatenate([g[o] for g in guesses])]
     lb = [lbx[d], np.tile(lbx[o], S)]

@@ -17,7 +17,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from tmpopt.design.nlp_inputs import design_bounds, nlp_parameters
+from tmpopt.design.nlp_inputs import constraint_bounds, design_bounds, nlp_parameters
 from tmpopt.design.points import DesignPoint
 from tmpopt.model.problem import Problem
 from tmpopt.numerics.jump_nlp import LENGTHS, problem_jump_nlp
@@ -50,7 +50,7 @@ def resolve_with_multipliers(problem: Problem, point: DesignPoint, p: np.ndarray
     nlp = problem_jump_nlp(problem, point.warm.grid)
     p = nlp_parameters(nlp, problem, point.N, point.objective, point.epsilon) if p is None else p
     lbx, ubx = design_bounds(problem, nlp, point.epsilon)
-    lbg, ubg = nlp.constraints.bounds()
+    lbg, ubg = constraint_bounds(problem, nlp)
     # IPOPT's warm start from the optimum's own primal-dual point: the re-solve stays on it
     # (a cold re-solve wanders by ~1e-7 s, too much for derivatives of order 1e-5 s).
     solution = nlp.warm_solver(
@@ -90,7 +90,10 @@ def sensitivities(problem: Problem, point: DesignPoint) -> pd.DataFrame:
     lam_x = np.asarray(solution["lam_x"]).ravel()
     lam_g = np.asarray(solution["lam_g"]).ravel()
     rows = []
-    for name, unit in MODEL_PARAMETERS.items():
+    reported = dict(MODEL_PARAMETERS)
+    if problem.design.max_slenderness is not None:
+        reported["max_slenderness"] = "-"  # what buildability costs, per unit of the limit
+    for name, unit in reported.items():
         if name == unused:
             continue  # the compression is given the other way
         index = nlp.parameters.index(name).start

@@ -18,6 +18,7 @@ import numpy as np
 
 from tmpopt.design.nlp_inputs import (
     GUESS_SETTINGS,
+    constraint_bounds,
     design_bounds,
     guess_from_simulation,
     nlp_parameters,
@@ -258,7 +259,7 @@ def _within_extension_limit(problem, nlp, N, objective, epsilon, point) -> Desig
 
 def _solve(nlp: JumpNLP, problem, N, objective, epsilon, x0, warm: WarmStart | None, cap=None):
     lbx, ubx = design_bounds(problem, nlp, epsilon, cap)
-    lbg, ubg = nlp.constraints.bounds()
+    lbg, ubg = constraint_bounds(problem, nlp)
     p = nlp_parameters(nlp, problem, N, objective, epsilon)
     args = {"x0": x0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
     if warm is not None:

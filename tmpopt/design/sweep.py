@@ -20,7 +20,6 @@ import pandas as pd
 
 from tmpopt.errors import ProblemError
 from tmpopt.model import forcelaw
-from tmpopt.model import geometry as geo
 from tmpopt.model.design import Design
 from tmpopt.model.problem import Problem
 from tmpopt.numerics.simulate import JumpModel, SimulationSettings, simulate_model
@@ -106,7 +105,10 @@ def evaluate(problem: Problem, parameter: str, value: float, base: dict, jump: b
     design = Design(*(float(values[k]) for k in ("c", "d", "l", "m", "alpha_deg")))
     geometry = design.geometry(N)
     crease = problem.crease_model()
-    violations = [f"Eq. {v.equation}" for v in geo.check_design(geometry)]
+    violations = [
+        f"Eq. {v.equation}" if v.equation[0].isdigit() else v.equation
+        for v in problem.violations(geometry)
+    ]
     u_f = problem.compression_m(geometry)
     u_flat = N * design.d * (math.sin(crease.theta_M0) - MIN_FOLD_STATE)
     if u_f > u_flat:  # a fixed displacement that would fold this design flat

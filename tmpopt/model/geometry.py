@@ -42,7 +42,7 @@ class ConstraintViolation:
     Attributes
     ----------
     equation : str
-        "2.13" or "2.14".
+        "2.13", "2.14" or "slenderness" (``design.max_slenderness``).
     description : str
         The constraint as printed in the thesis.
     margin_m : float
@@ -55,7 +55,8 @@ class ConstraintViolation:
 
     def message(self) -> str:
         """A one-line explanation with the size of the violation."""
-        return f"violates Eq. {self.equation} ({self.description}) by {-self.margin_m * 1e3:.3g} mm"
+        name = f"Eq. {self.equation}" if self.equation[0].isdigit() else self.equation
+        return f"violates {name} ({self.description}) by {-self.margin_m * 1e3:.3g} mm"
 
 
 def check_design(geometry: Geometry) -> list[ConstraintViolation]:
@@ -82,9 +83,74 @@ def check_design(geometry: Geometry) -> list[ConstraintViolation]:
     ]
 
 
+def slenderness_margin(geometry: Geometry, theta_M0, limit):
+    """``limit * min(width, depth) - rest height`` [m]: non-negative when the slenderness
+    is at most ``limit``; its size is the rest height still to spare."""
+    width, depth = footprint(geometry, theta_M0)
+    return limit * ca.fmin(width, depth) - rest_height(geometry, theta_M0)
+
+
+def fabrication_violations(geometry: Geometry, theta_M0, limit) -> list[ConstraintViolation]:
+    """Eq. 2.13, 2.14 and, with a ``limit``, the slenderness limit a numeric design
+    violates (:func:`check_design` plus ``design.max_slenderness``)."""
+    violations = check_design(geometry)
+    if limit is not None:
+        margin = float(slenderness_margin(geometry, theta_M0, limit))
+        if margin < 0:
+            violations.append(
+                ConstraintViolation("slenderness", f"rest height / footprint <= {limit:g}", margin)
+            )
+    return violations
+
+
 def rest_height(geometry: Geometry, theta_M0):
     """Resting bellow height ``N d sin(theta_M0)`` [m]."""
     return geometry.N * geometry.d * ca.sin(theta_M0)
+
+
+def side_face_turn(alpha, theta_M):
+    """Plan angle ``theta_G = 2 atan(tan(alpha) cos(theta_M))`` of the side face (Eq. 2.3) [rad]."""
+    return 2 * ca.atan(ca.tan(alpha) * ca.cos(theta_M))
+
+
+def footprint(geometry: Geometry, theta_M):
+    """The bellow's two horizontal dimensions at main-fold angle ``theta_M`` [m].
+
+    Every main fold is a horizontal hexagon in plan (the docs' "Buildability" page has
+    the figure): per sheet the centre face ``2 l`` along x, a side face ``m`` on each side
+    turned by ``theta_G`` (Eq. 2.3) towards the other sheet, and the flange ``c``
+    parallel to the centre face, glued to the other sheet's. So
+
+    * width (along the centre faces) ``2 (l + m cos(theta_G) + c)``;
+    * depth (across the two sheets) ``2 m sin(theta_G)``.
+
+    The depth vanishes at full extension (``theta_G = 0``, two flat sheets) and is largest
+    folded flat (``theta_G = 2 alpha``): a small alpha gives the thin footprint of the
+    thesis's Chapter 3. This is the section at a main fold: the accordion's zig-zag of the
+    facets between main folds (they lean by ``90 deg - theta_M``, up to ``d cos(theta_M)
+    / 2`` out of plumb) is left out, so the depth is the section's, not the envelope's.
+    The slenderness limit of ``problems/buildable_optimum.yaml`` is set on this same
+    measure.
+
+    Returns
+    -------
+    width, depth : float or casadi expression
+        [m].
+    """
+    g = geometry
+    theta_G = side_face_turn(g.alpha, theta_M)
+    return 2 * (g.l + g.m * ca.cos(theta_G) + g.c), 2 * g.m * ca.sin(theta_G)
+
+
+def slenderness(geometry: Geometry, theta_M0):
+    """Rest height over the smaller footprint dimension, ``N d sin(theta_M0) / min(w, D)``.
+
+    A column's proneness to buckle under compression: the thesis's N = 10, alpha = 30 deg
+    bellow (12.0) buckled, its N = 8 rebuild (9.6) and the alpha = 50 deg linear TMP (2.2)
+    did not (Table 3.4).
+    """
+    width, depth = footprint(geometry, theta_M0)
+    return rest_height(geometry, theta_M0) / ca.fmin(width, depth)
 
 
 def full_extension_height(geometry: Geometry):

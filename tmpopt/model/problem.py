@@ -94,6 +94,13 @@ class Problem(Spec):
         )
         return float(m1), float(m2)
 
+    def violations(self, geometry: Geometry) -> list[geo.ConstraintViolation]:
+        """What keeps a candidate design (with its N) from being built: Eq. 2.13, 2.14
+        and the problem's ``design.max_slenderness`` at its resting angle."""
+        return geo.fabrication_violations(
+            geometry, self.crease_model().theta_M0, self.design.max_slenderness
+        )
+
     def compression_m(self, geometry: Geometry | None = None) -> float:
         """Compression from the resting height at release [m].
 

@@ -96,6 +96,9 @@ class DesignBounds(Spec):
     l: bounds_of(Length) = (0.020, 0.040)  # noqa: E741
     m: bounds_of(Length) = (0.020, 0.040)
     alpha_deg: bounds_of(AcuteAngleDeg) = (30.0, 70.0)
+    #: Upper limit of the bellow's slenderness, rest height over the smaller footprint
+    #: dimension (:func:`tmpopt.model.geometry.slenderness`); None: no limit.
+    max_slenderness: Positive | None = None
 
 
 class SimulationSpec(Spec):

@@ -88,6 +88,11 @@ class Grid:
         Upper bound of ``s = h / (N d)``; full extension is ``s = 1``.
     stiffening : bool
         Whether the fold-limit stiffening (Eq. 2.8/2.9) is in the force law.
+    slenderness : bool
+        Whether the NLP has the rows of ``design.max_slenderness``. Only then: unbounded
+        rows left in moved IPOPT's iterates enough to shift an optimum's clearance by
+        1.4e-6 m (tests/test_pareto.py's ends), so a problem without a limit gets the
+        NLP it always had.
     """
 
     degree: int = 3
@@ -96,6 +101,7 @@ class Grid:
     intervals_descent: int = 100
     max_fold_state: float = 0.999
     stiffening: bool = True
+    slenderness: bool = False
 
     @classmethod
     def from_problem(cls, problem) -> Grid:
@@ -109,6 +115,7 @@ class Grid:
             intervals_descent=max(s.intervals_flight - rise, 1),
             max_fold_state=s.max_fold_state,
             stiffening=problem.crease.stiffening,
+            slenderness=problem.design.max_slenderness is not None,
         )
 
     def refined(self) -> Grid:
@@ -324,6 +331,14 @@ def build_jump_nlp(
     # A nanometre of slack keeps IPOPT's constraint tolerance on the feasible side.
     G.expression("eq_2_13", MM * geo.crease_conflict_margin(geometry), GEOMETRY_SLACK_MM, np.inf)
     G.expression("eq_2_14", MM * geo.main_fold_margin(geometry), GEOMETRY_SLACK_MM, np.inf)
+    # design.max_slenderness as two smooth rows, limit * width - h0 and limit * depth - h0
+    # [mm], instead of one with min(width, depth).
+    max_slenderness = P.symbol("max_slenderness")
+    if grid.slenderness:
+        rest = geo.rest_height(geometry, crease.theta_M0)
+        footprint = ca.vertcat(*geo.footprint(geometry, crease.theta_M0))
+        slack = GEOMETRY_SLACK_MM
+        G.expression("slenderness", MM * (max_slenderness * footprint - rest), slack, np.inf)
 
     # A smooth surrogate of the air-time for a first, global-ish stage: the ballistic flight
     # time of the centre of mass from lift-off until it is back at its resting height
@@ -376,8 +391,11 @@ def cached_jump_nlp(
 def problem_jump_nlp(problem, grid: Grid | None = None) -> JumpNLP:
     """The cached design NLP with a problem's ``solver:`` settings (default grid: its own)."""
     settings = problem.solver
+    grid = grid or Grid.from_problem(problem)
+    if problem.design.max_slenderness is not None and not grid.slenderness:
+        grid = replace(grid, slenderness=True)  # an explicit grid still gets the limit
     return cached_jump_nlp(
-        grid or Grid.from_problem(problem),
+        grid,
         settings.tol,
         settings.max_iter,
         settings.max_wall_time_s,
