@@ -6,12 +6,14 @@ the ground), frames after the landing."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 import tmpopt
 from tmpopt.calibration.data import read_measurements
 from tmpopt.calibration.fitters import fitter_for
 from tmpopt.calibration.selection import select_effects
+from tmpopt.calibration.shooting import SUBSTEPS
 
 from .calibration_checks import assert_recovered, assert_selected, video_truth
 from .conftest import PROBLEMS
@@ -83,13 +85,25 @@ def test_noise_below_the_ground_and_beyond_full_extension_is_fitted_and_counted(
     problem = tmpopt.load_problem(PROBLEMS / "linear_jumper.yaml").with_updates(
         {"compression": {"displacement_m": 0.090}}
     )
-    table, _ = bench.video_trajectories(
-        bench.LINEAR, tmp_path / "video.csv", compressions_m=(0.090,), offsets_m=0.0, seed=4
+    table, truth = bench.video_trajectories(
+        bench.LINEAR, tmp_path / "video.csv", compressions_m=(0.090,), offsets_m=0.0, seed=19
     )
-    assert (table.y1_m < 0).any()
+    # This seed's noise carries 3 frames beyond N d = 172.8 mm (seeds 0-29: only 19 and 21).
+    assert (table.y1_m < 0).any() and (table.y2_m - table.y1_m > 8 * 0.0216).sum() >= 2
     data = read_measurements(tmp_path / "video.csv")
     fit = fitter_for(data).fit(problem, data)
-    assert fit.rmse <= 1.3 * NOISE_M
+    # A least-squares fit of a model family that holds the truth ends at most at the
+    # truth's residual on the same frames, unless its integration is too coarse: at 4
+    # Runge-Kutta steps per frame the bounce at s = 0.998 misfit a clean video of this
+    # jumper (seed 1 of the matrix) by 0.96 mm rms against 0.51 mm at the truth.
+    jump = bench.simulate_jump(bench.LINEAR, 0.090)
+    y1, y2 = jump["state"](table.time_s.to_numpy() - truth[0]["release_time"])
+    truth_residual = np.r_[table.y1_m - y1, table.y2_m - y2]
+    mask = np.isfinite(fit.residual)
+    assert mask.sum() > 300
+    truth_rmse = float(np.sqrt(np.mean(truth_residual[mask] ** 2)))
+    assert fit.rmse <= truth_rmse * (1 + 1e-3), (fit.rmse, truth_rmse)
+    assert fit.solution["substeps"] > SUBSTEPS  # the check asked for finer steps
     notes = " ".join(fit.notes)
     assert "below the ground" in notes and "beyond full extension" in notes
     assert main(["check-data", str(tmp_path / "video.csv")]) == 0

@@ -35,7 +35,12 @@ from tmpopt.numerics import ipopt
 
 #: Classical Runge-Kutta substeps per frame interval, in transformed time (at 240
 #: frames/s about 1 ms each away from full extension, a fraction of that at the bounce).
+#: The first try: a fit whose steps are less accurate than the data is rebuilt with twice
+#: as many (:func:`integration_error`), up to :data:`MAX_SUBSTEPS`.
 SUBSTEPS = 4
+MAX_SUBSTEPS = 32
+#: Runge-Kutta steps per frame interval of the reference that checks a fit's steps.
+CHECK_SUBSTEPS = 64
 #: IPOPT iterations of one solve before it counts as failed.
 MAX_ITERATIONS = 500
 
@@ -79,8 +84,10 @@ class ShootingNLP:
     # Long: the multiple-shooting NLP built in one pass over the trials (variables, the
     # continuity and event constraints, the residual), each trial's blocks indexed as
     # they are made; split, every part would need the index bookkeeping of the others.
-    def __init__(self, dynamics, trials: list[TrialFrames], noise_m: float):
-        self.dynamics, self.trials = dynamics, trials
+    def __init__(
+        self, dynamics, trials: list[TrialFrames], noise_m: float, substeps: int = SUBSTEPS
+    ):
+        self.dynamics, self.trials, self.substeps = dynamics, trials, substeps
         n_q = self.n_q = len(dynamics.layout)
         #: The unit of the tau-length variables: the frames' median interval [s].
         self.frame = float(np.median(np.concatenate([np.diff(t.times) for t in trials])))
@@ -112,7 +119,7 @@ class ShootingNLP:
 
             y1_data, y2_data, w = ca.MX.sym("y1", n), ca.MX.sym("y2", n), ca.MX.sym("w", n)
             step_pre, step_flight = (
-                dynamics.step_tau(ph, SUBSTEPS) for ph in ("prejump", "flight")
+                dynamics.step_tau(ph, substeps) for ph in ("prejump", "flight")
             )
 
             def joined(step, start, end, span, tau):
@@ -321,7 +328,7 @@ def fill_lengths(nlp: ShootingNLP, w: np.ndarray) -> np.ndarray:
     consistent in time, and its node defects are those of the nodes alone)."""
     out = w.copy()
     q = w[: nlp.n_q]
-    steps = {ph: nlp.dynamics.step_tau(ph, SUBSTEPS) for ph in ("prejump", "flight")}
+    steps = {ph: nlp.dynamics.step_tau(ph, nlp.substeps) for ph in ("prejump", "flight")}
 
     def cover(phase, start, span):
         if span <= 0:
@@ -369,3 +376,34 @@ def noise_floor(values: np.ndarray) -> float:
     if second.size == 0:
         return math.nan
     return float(np.median(np.abs(second)) / 0.6745 / math.sqrt(6.0))
+
+
+def integration_error(nlp: ShootingNLP, w: np.ndarray) -> float:
+    """The largest error of the NLP's Runge-Kutta steps at a solution, in bellow height [m].
+
+    Each frame interval between two nodes of the same phase is integrated again from its
+    start node with :data:`CHECK_SUBSTEPS` steps in time, over the interval's real
+    duration, and compared with the end node. Near full extension the force of Eq. 2.1
+    grows like ``1 / cos(theta_M)`` and a few steps per frame fall short (measured: a
+    linear jumper reaching s = 0.998, fitted at 4 steps per frame, misfit its clean video
+    by 0.96 mm rms against 0.51 mm at the truth; at 8 steps the fit reached the noise).
+    """
+    q = w[: nlp.n_q]
+    steps = {ph: nlp.dynamics.step(ph, CHECK_SUBSTEPS) for ph in ("prejump", "flight")}
+    full = nlp.dynamics.full_height
+    worst = 0.0
+    for block, trial in zip(nlp.blocks, nlp.trials, strict=True):
+        t, r, a = trial.times, trial.rest, trial.liftoff
+        nodes = w[block["nodes"]].reshape(-1, 2)
+        for k in range(r + 1, t.size - 1):
+            if k == a:
+                continue  # the lift-off interval changes phase inside it
+            phase = "prejump" if k < a else "flight"
+            # Nodes are (theta_M, height rate); the steps in time take (height, rate).
+            start, end = nodes[k - r - 1], nodes[k - r]
+            x = np.array([full * math.sin(start[0]), start[1]])
+            reached = np.asarray(steps[phase](x, q, t[k + 1] - t[k])).ravel()
+            if not np.all(np.isfinite(reached)):
+                return math.inf
+            worst = max(worst, abs(reached[0] - full * math.sin(end[0])))
+    return worst

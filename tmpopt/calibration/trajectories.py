@@ -24,7 +24,15 @@ from tmpopt.calibration.effects import TRAJECTORIES, check_applicable
 from tmpopt.calibration.fit import ModelFit, assess
 from tmpopt.calibration.jump_dynamics import JumpDynamics
 from tmpopt.calibration.layout import NUISANCE, ParameterLayout, Slot
-from tmpopt.calibration.shooting import ShootingNLP, TrialFrames, fill_lengths, transfer
+from tmpopt.calibration.shooting import (
+    MAX_SUBSTEPS,
+    SUBSTEPS,
+    ShootingNLP,
+    TrialFrames,
+    fill_lengths,
+    integration_error,
+    transfer,
+)
 from tmpopt.calibration.video_trials import (
     Trial,
     check_limits,
@@ -41,7 +49,19 @@ from tmpopt.numerics.estimation import as_scipy_sparse, total_jacobian
 MODEL_MISTIMES = "the model cannot time the jump as measured"
 #: The frames that place the nuisances reach this many pre-jump durations past the lift-off.
 EARLY_FLIGHT = 1.0
-#: How often the release or lift-off frame may be moved before the fit stops moving it.
+#: The largest fold state s = h / (N d) a node is started at. A measured height within
+#: noise of full extension, or beyond it, started at s = 1 - 1e-9 puts cos(theta_M) at
+#: 4e-5 and the force of Eq. 2.1 at 2e4 times its size, and the first defects at 1e31
+#: (measured on a linear jumper's video that reads 173.1 mm against N d = 172.8 mm).
+MAX_NODE_FOLD_STATE = 0.99
+#: A fit's integration steps must be accurate to this share of the tracking noise; a
+#: fit whose steps are not is solved again with twice as many.
+STEP_ERROR_NOISES = 0.1
+#: A fit that moved the model's parameters and misfits by more than this many noise
+#: levels (rms) gets two more passes (see ``_best_of_starts``).
+SECOND_PASS_NOISES = 1.2
+#: How often the release or lift-off frame may be moved before the fit stops moving it
+#: (in each stage: placing the nuisances, then the whole fit).
 MAX_EVENT_MOVES = 12
 
 
@@ -53,9 +73,9 @@ def _dynamics(problem, effect_names: tuple[str, ...]) -> JumpDynamics:
 
 
 @functools.lru_cache(maxsize=32)
-def _nlp(problem, effect_names, keys, noise) -> ShootingNLP:
+def _nlp(problem, effect_names, keys, noise, substeps=SUBSTEPS) -> ShootingNLP:
     trials = [TrialFrames(np.array(k[0]), k[1], k[2]) for k in keys]
-    return ShootingNLP(_dynamics(problem, effect_names), trials, noise)
+    return ShootingNLP(_dynamics(problem, effect_names), trials, noise, substeps)
 
 
 def fit_trajectories(
@@ -150,7 +170,39 @@ def _best_of_starts(problem, effects, dynamics, layout, trials, rows, noise, sta
     if best is None:
         label = ", ".join(e.name for e in effects) or "baseline"
         raise SolveError(f"the trajectory fit ({label}) did not converge: " + "; ".join(failures))
+    if _worth_a_second_pass(best, starts, trials, rows):
+        # The nuisances were placed with the model at its start; a fit that moved the
+        # model's parameters and still misfits may owe it to that placement (measured: a
+        # wide bellow's video with a 3 deg rest-angle shift fitted to 1.2 mm rms from the
+        # declared model, to 0.50 mm, the noise, from the model's own jump at that
+        # optimum), or to the side of the start it went to (another seed of the same video:
+        # the shift fitted as -2.1 deg at 17 mm rms; the truth is +3 deg). Two more
+        # passes: from the model's own jump at its optimum, and with the moved parameters
+        # reflected about their start.
+        q_start = next(q for _, q in starts if isinstance(q, np.ndarray))
+        q_fit = best[2][: best[1].n_q]
+        for q in (q_fit, 2 * q_start - q_fit):
+            try:
+                again = _solve(problem, effects, dynamics, layout, trials, rows, noise,
+                               np.clip(q, layout.lower, layout.upper))  # fmt: skip
+            except SolveError:
+                continue
+            if again[0] < best[0]:
+                best = again
     return best
+
+
+def _worth_a_second_pass(best, starts, trials, rows) -> bool:
+    """Whether a converged fit moved the model's parameters from its start and misfits
+    the data by more than :data:`SECOND_PASS_NOISES` of the noise (not for warm starts)."""
+    if any(isinstance(q, dict) for _, q in starts):
+        return False
+    f, nlp, w = best[0], best[1], best[2]
+    q_start = next(q for _, q in starts if isinstance(q, np.ndarray))
+    if nlp.n_q == 0 or np.allclose(w[: nlp.n_q], q_start, rtol=1e-3, atol=1e-6):
+        return False
+    fitted = 2 * sum(float(_frames_for(t, rows)["weight"].sum()) for t in trials)
+    return fitted > 0 and math.sqrt(2 * f / fitted) > SECOND_PASS_NOISES
 
 
 def _frames_for(trial: Trial, rows: np.ndarray) -> dict:
@@ -170,7 +222,7 @@ def _solve(problem, effects, dynamics, layout, trials, rows, noise, q0):
     held_out = [not f["weight"].any() for f in frames]
     warm = None
     if isinstance(q0, dict):  # a warm start: the full fit's events and solution
-        nlp = _nlp(problem, names, q0["keys"], noise)
+        nlp = _nlp(problem, names, q0["keys"], noise, q0["substeps"])
         w, warm = q0["w"].copy(), q0
     elif isinstance(q0, tuple):  # the model's events, the measured heights as nodes
         nlp, w = _start_from_simulation(problem, names, dynamics, trials, noise, q0[1])
@@ -194,7 +246,9 @@ def _solve(problem, effects, dynamics, layout, trials, rows, noise, q0):
     staged = warm is None
     q_start = w[: nlp.n_q].copy()
     last = None
-    for _ in range(MAX_EVENT_MOVES + 1):
+    placed = None  # the NLP and solution of the last converged staged solve
+    staged_moves = moves = 0
+    while True:
         lower, upper = (q_start, q_start) if staged else (layout.lower, layout.upper)
         lbx, ubx, lbg, ubg = nlp.bounds(lower, upper, held_out, heights)
         p = nlp.data(_early(frames, nlp) if staged else frames)
@@ -206,34 +260,57 @@ def _solve(problem, effects, dynamics, layout, trials, rows, noise, q0):
             warm = None  # an event moved: the next placement starts cold
         solution = solver(**args)
         status = solver.stats()["return_status"]
+        if not ipopt.converged(status) and staged and placed is not None:
+            # A move of the nuisances' stage led to a start the dynamics cannot integrate
+            # (measured: a linear jumper's clean video near full extension, whose lift-off
+            # moved one frame, started at a defect of 1.6e17). Back to the last placement
+            # that converged: the whole fit moves the events itself.
+            (nlp, w), placed, staged = placed, None, False
+            continue
+        if not ipopt.converged(status) and last is not None:
+            break  # a move of the whole fit failed: the last fit, its event on an edge
         if not ipopt.converged(status):
             raise SolveError(status)
         w = np.asarray(solution["x"]).ravel()
+        if staged:
+            placed = (nlp, w)
         moved = nlp.moved_events(w)
-        if moved is None and staged:
-            staged = False  # the nuisances are in place: now the model too
+        if staged and (moved is None or staged_moves >= MAX_EVENT_MOVES):
+            # The nuisances are in place, or as near as the declared model can place them
+            # (measured: a wide bellow's video with Coulomb friction, which the declared
+            # model lacks, kept moving its release through every move): now the model too.
+            staged = False
             continue
-        if not staged:
+        if staged:
+            staged_moves += 1
+        else:
             multipliers = (
                 np.asarray(solution["lam_x"]).ravel(),
                 np.asarray(solution["lam_g"]).ravel(),
             )
             last = (float(solution["f"]), nlp, w, p, (lbx, ubx, lbg, ubg), status, multipliers)
-            if moved is None:
+            if moved is None and not _steps_too_coarse(nlp, w, noise):
                 return (*last, ())
-        new = _nlp(problem, names, tuple(m.key for m in moved), noise)
+            if moved is None:  # the same frames with twice the steps, from this solution
+                finer = _nlp(problem, names, tuple(t.key for t in nlp.trials), noise,
+                             2 * nlp.substeps)  # fmt: skip
+                w, nlp = fill_lengths(finer, transfer(nlp, finer, w, None)), finer
+                continue
+            if moves == MAX_EVENT_MOVES:
+                break
+            moves += 1
+        new = _nlp(problem, names, tuple(m.key for m in moved), noise, nlp.substeps)
 
         def model_state(j, k, w=w, old=nlp):
             # A frame that becomes a node: the old release state (a frame that was at rest).
             return np.array([_angle(w[old.blocks[j]["h0"]], dynamics), 0.0])
 
         w, nlp = fill_lengths(new, transfer(nlp, new, w, model_state)), new
-    if last is None:
-        raise SolveError("the release or the lift-off could not be placed between two frames")
-    # Still moving after every allowed move: the model wants the event further than the
-    # frames it can be placed between, as a model that lacks an effect does (its jump too
-    # short or too long). The last fit is a least-squares optimum with the event on the
-    # edge of its interval, reported as such, not a failure that loses the fit.
+    # Still moving after every allowed move (or the fit after a move failed): the model
+    # wants the event further than the frames it can be placed between, as a model that
+    # lacks an effect does (its jump too short or too long). The last fit is a
+    # least-squares optimum with the event on the edge of its interval, reported as such,
+    # not a failure that loses the fit.
     return (
         *last,
         (
@@ -241,6 +318,14 @@ def _solve(problem, effects, dynamics, layout, trials, rows, noise, q0):
             f"its frame interval after {MAX_EVENT_MOVES} moves",
         ),
     )
+
+
+def _steps_too_coarse(nlp: ShootingNLP, w: np.ndarray, noise: float) -> bool:
+    """Whether the fit's Runge-Kutta steps are off by more than
+    :data:`STEP_ERROR_NOISES` of the tracking noise (and finer steps are allowed)."""
+    if nlp.substeps >= MAX_SUBSTEPS:
+        return False
+    return integration_error(nlp, w) > STEP_ERROR_NOISES * noise
 
 
 def _early(frames: list[dict], nlp: ShootingNLP) -> list[dict]:
@@ -279,7 +364,7 @@ def _start_from_simulation(problem, names, dynamics, trials, noise, q0):
 
 def _angle(height, dynamics):
     """The main-fold angle of a bellow height (inside the model's domain)."""
-    s = np.clip(np.asarray(height, float) / dynamics.full_height, 1e-3, 1 - 1e-9)
+    s = np.clip(np.asarray(height, float) / dynamics.full_height, 1e-3, MAX_NODE_FOLD_STATE)
     return np.arcsin(s)
 
 
@@ -324,6 +409,7 @@ def _result(solved, layout, effects, trials, rows, n_rows, noise, covariance) ->
         solution={
             "effects": tuple(e.name for e in effects),
             "keys": tuple(t.key for t in nlp.trials),
+            "substeps": nlp.substeps,
             "w": w,
             "lam_x": lam_x,
             "lam_g": lam_g,
