@@ -23,7 +23,7 @@ from tmpopt.calibration.fit import ModelFit
 from tmpopt.calibration.fitters import fitter_for
 from tmpopt.calibration.identified import cross_validation_rmse, fit_identified
 from tmpopt.calibration.summaries import DECLARED_CANNOT_SIMULATE
-from tmpopt.calibration.trajectories import MODEL_MISTIMES
+from tmpopt.calibration.trajectory_solve import MODEL_MISTIMES
 from tmpopt.errors import SolveError
 from tmpopt.runtime.parallel import run_tasks
 from tmpopt.runtime.progress import silent

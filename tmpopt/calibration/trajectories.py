@@ -14,68 +14,25 @@ Nuisance names, per trial j (numbered in the file's order): ``release_time_trial
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
-from scipy.signal import savgol_filter
 
 from tmpopt.calibration.effects import TRAJECTORIES, check_applicable
 from tmpopt.calibration.fit import ModelFit, assess
-from tmpopt.calibration.jump_dynamics import JumpDynamics
 from tmpopt.calibration.layout import NUISANCE, ParameterLayout, Slot
-from tmpopt.calibration.shooting import (
-    MAX_SUBSTEPS,
-    SUBSTEPS,
-    ShootingNLP,
-    TrialFrames,
-    fill_lengths,
-    integration_error,
-    transfer,
+from tmpopt.calibration.trajectory_solve import (
+    frames_for,
+    jump_dynamics,
+    solve_from_start,
 )
-from tmpopt.calibration.video_trials import (
-    Trial,
-    check_limits,
-    release_guess,
-    simulate_frames,
-    tracking_noise,
-    trials_of,
-)
+from tmpopt.calibration.video_trials import Trial, check_limits, tracking_noise, trials_of
 from tmpopt.errors import SolveError
-from tmpopt.numerics import ipopt
 from tmpopt.numerics.estimation import as_scipy_sparse, total_jacobian
 
-#: How a fit whose events are still moving when the moves run out begins its note.
-MODEL_MISTIMES = "the model cannot time the jump as measured"
-#: The frames that place the nuisances reach this many pre-jump durations past the lift-off.
-EARLY_FLIGHT = 1.0
-#: The largest fold state s = h / (N d) a node is started at. A measured height within
-#: noise of full extension, or beyond it, started at s = 1 - 1e-9 puts cos(theta_M) at
-#: 4e-5 and the force of Eq. 2.1 at 2e4 times its size, and the first defects at 1e31
-#: (measured on a linear jumper's video that reads 173.1 mm against N d = 172.8 mm).
-MAX_NODE_FOLD_STATE = 0.99
-#: A fit's integration steps must be accurate to this share of the tracking noise; a
-#: fit whose steps are not is solved again with twice as many.
-STEP_ERROR_NOISES = 0.1
 #: A fit that moved the model's parameters and misfits by more than this many noise
 #: levels (rms) gets two more passes (see ``_best_of_starts``).
 SECOND_PASS_NOISES = 1.2
-#: How often the release or lift-off frame may be moved before the fit stops moving it
-#: (in each stage: placing the nuisances, then the whole fit).
-MAX_EVENT_MOVES = 12
-
-
-@functools.lru_cache(maxsize=16)
-def _dynamics(problem, effect_names: tuple[str, ...]) -> JumpDynamics:
-    from tmpopt.calibration.effects import LIBRARY
-
-    return JumpDynamics(problem, [LIBRARY[name] for name in effect_names])
-
-
-@functools.lru_cache(maxsize=32)
-def _nlp(problem, effect_names, keys, noise, substeps=SUBSTEPS) -> ShootingNLP:
-    trials = [TrialFrames(np.array(k[0]), k[1], k[2]) for k in keys]
-    return ShootingNLP(_dynamics(problem, effect_names), trials, noise, substeps)
 
 
 def fit_trajectories(
@@ -116,7 +73,7 @@ def fit_trajectories(
     DataError, SolveError
     """
     effects = check_applicable(data, TRAJECTORIES, "a trajectory fit", effects)
-    dynamics = _dynamics(problem, tuple(e.name for e in effects))
+    dynamics = jump_dynamics(problem, tuple(e.name for e in effects))
     layout = dynamics.layout.holding(held or {})
     frame = data.frame
     n_rows = len(frame)
@@ -159,7 +116,7 @@ def _best_of_starts(problem, effects, dynamics, layout, trials, rows, noise, sta
         if best is not None and isinstance(q, tuple):
             break  # the measured heights are a fallback when no model start converged
         try:
-            solved = _solve(problem, effects, dynamics, layout, trials, rows, noise, q)
+            solved = solve_from_start(problem, effects, dynamics, layout, trials, rows, noise, q)
         except SolveError as exc:
             failures.append(f"from {label}: {exc}")
             continue
@@ -183,7 +140,7 @@ def _best_of_starts(problem, effects, dynamics, layout, trials, rows, noise, sta
         q_fit = best[2][: best[1].n_q]
         for q in (q_fit, 2 * q_start - q_fit):
             try:
-                again = _solve(problem, effects, dynamics, layout, trials, rows, noise,
+                again = solve_from_start(problem, effects, dynamics, layout, trials, rows, noise,
                                np.clip(q, layout.lower, layout.upper))  # fmt: skip
             except SolveError:
                 continue
@@ -201,171 +158,8 @@ def _worth_a_second_pass(best, starts, trials, rows) -> bool:
     q_start = next(q for _, q in starts if isinstance(q, np.ndarray))
     if nlp.n_q == 0 or np.allclose(w[: nlp.n_q], q_start, rtol=1e-3, atol=1e-6):
         return False
-    fitted = 2 * sum(float(_frames_for(t, rows)["weight"].sum()) for t in trials)
+    fitted = 2 * sum(float(frames_for(t, rows)["weight"].sum()) for t in trials)
     return fitted > 0 and math.sqrt(2 * f / fitted) > SECOND_PASS_NOISES
-
-
-def _frames_for(trial: Trial, rows: np.ndarray) -> dict:
-    keep = slice(0, trial.end)
-    return {
-        "y1": trial.y1[keep],
-        "y2": trial.y2[keep],
-        "weight": rows[trial.index[keep]].astype(float),
-    }
-
-
-def _solve(problem, effects, dynamics, layout, trials, rows, noise, q0):
-    """Solve from one start (a parameter vector, or a warm ``solution``), moving the
-    release and lift-off frames until each event lies inside its frame interval."""
-    names = tuple(e.name for e in effects)
-    frames = [_frames_for(t, rows) for t in trials]
-    held_out = [not f["weight"].any() for f in frames]
-    warm = None
-    if isinstance(q0, dict):  # a warm start: the full fit's events and solution
-        nlp = _nlp(problem, names, q0["keys"], noise, q0["substeps"])
-        w, warm = q0["w"].copy(), q0
-    elif isinstance(q0, tuple):  # the model's events, the measured heights as nodes
-        nlp, w = _start_from_simulation(problem, names, dynamics, trials, noise, q0[1])
-        for block, trial, frames_ in zip(nlp.blocks, trials, nlp.trials, strict=True):
-            measured = _measured_nodes(trial, frames_)
-            measured[:, 0] = _angle(measured[:, 0], dynamics)
-            w[block["nodes"]] = measured.ravel()
-        w = fill_lengths(nlp, w)
-    else:
-        nlp, w = _start_from_simulation(problem, names, dynamics, trials, noise, q0)
-    # A trial predicted without any fitted frame keeps the guesses made from its rest.
-    heights = [(t.h0, t.off1, t.off2) for t in trials]
-    # A cold start fits the bench's nuisances first, with the model held at its start and
-    # only the frames up to shortly after the lift-off weighted: with the release times and
-    # offsets right, the model's parameters are fitted from inside their basin (measured:
-    # the linear jumper's clean video otherwise ends in a local optimum trading kM_scale
-    # against kS_scale, at twice the noise). The early frames are where a model that lacks
-    # an effect is still close to the jump; fitted to the whole flight, the nuisances of a
-    # model short of 8 g of moving sheet drifted the release 12 frames early and the
-    # offsets 30 mm off, a basin the effect that explains the data could not leave.
-    staged = warm is None
-    q_start = w[: nlp.n_q].copy()
-    last = None
-    placed = None  # the NLP and solution of the last converged staged solve
-    staged_moves = moves = 0
-    while True:
-        lower, upper = (q_start, q_start) if staged else (layout.lower, layout.upper)
-        lbx, ubx, lbg, ubg = nlp.bounds(lower, upper, held_out, heights)
-        p = nlp.data(_early(frames, nlp) if staged else frames)
-        args = {"x0": np.clip(w, lbx, ubx), "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
-        solver = nlp.solver
-        if warm is not None:
-            solver = nlp.warm_solver
-            args.update(lam_x0=warm["lam_x"], lam_g0=warm["lam_g"])
-            warm = None  # an event moved: the next placement starts cold
-        solution = solver(**args)
-        status = solver.stats()["return_status"]
-        if not ipopt.converged(status) and staged and placed is not None:
-            # A move of the nuisances' stage led to a start the dynamics cannot integrate
-            # (measured: a linear jumper's clean video near full extension, whose lift-off
-            # moved one frame, started at a defect of 1.6e17). Back to the last placement
-            # that converged: the whole fit moves the events itself.
-            (nlp, w), placed, staged = placed, None, False
-            continue
-        if not ipopt.converged(status) and last is not None:
-            break  # a move of the whole fit failed: the last fit, its event on an edge
-        if not ipopt.converged(status):
-            raise SolveError(status)
-        w = np.asarray(solution["x"]).ravel()
-        if staged:
-            placed = (nlp, w)
-        moved = nlp.moved_events(w)
-        if staged and (moved is None or staged_moves >= MAX_EVENT_MOVES):
-            # The nuisances are in place, or as near as the declared model can place them
-            # (measured: a wide bellow's video with Coulomb friction, which the declared
-            # model lacks, kept moving its release through every move): now the model too.
-            staged = False
-            continue
-        if staged:
-            staged_moves += 1
-        else:
-            multipliers = (
-                np.asarray(solution["lam_x"]).ravel(),
-                np.asarray(solution["lam_g"]).ravel(),
-            )
-            last = (float(solution["f"]), nlp, w, p, (lbx, ubx, lbg, ubg), status, multipliers)
-            if moved is None and not _steps_too_coarse(nlp, w, noise):
-                return (*last, ())
-            if moved is None:  # the same frames with twice the steps, from this solution
-                finer = _nlp(problem, names, tuple(t.key for t in nlp.trials), noise,
-                             2 * nlp.substeps)  # fmt: skip
-                w, nlp = fill_lengths(finer, transfer(nlp, finer, w, None)), finer
-                continue
-            if moves == MAX_EVENT_MOVES:
-                break
-            moves += 1
-        new = _nlp(problem, names, tuple(m.key for m in moved), noise, nlp.substeps)
-
-        def model_state(j, k, w=w, old=nlp):
-            # A frame that becomes a node: the old release state (a frame that was at rest).
-            return np.array([_angle(w[old.blocks[j]["h0"]], dynamics), 0.0])
-
-        w, nlp = fill_lengths(new, transfer(nlp, new, w, model_state)), new
-    # Still moving after every allowed move (or the fit after a move failed): the model
-    # wants the event further than the frames it can be placed between, as a model that
-    # lacks an effect does (its jump too short or too long). The last fit is a
-    # least-squares optimum with the event on the edge of its interval, reported as such,
-    # not a failure that loses the fit.
-    return (
-        *last,
-        (
-            f"{MODEL_MISTIMES}: the release or lift-off of a trial still sits on the edge of "
-            f"its frame interval after {MAX_EVENT_MOVES} moves",
-        ),
-    )
-
-
-def _steps_too_coarse(nlp: ShootingNLP, w: np.ndarray, noise: float) -> bool:
-    """Whether the fit's Runge-Kutta steps are off by more than
-    :data:`STEP_ERROR_NOISES` of the tracking noise (and finer steps are allowed)."""
-    if nlp.substeps >= MAX_SUBSTEPS:
-        return False
-    return integration_error(nlp, w) > STEP_ERROR_NOISES * noise
-
-
-def _early(frames: list[dict], nlp: ShootingNLP) -> list[dict]:
-    """The frames with only those up to :data:`EARLY_FLIGHT` pre-jump durations after each
-    lift-off weighted (the stage that places the nuisances)."""
-    out = []
-    for f, trial in zip(frames, nlp.trials, strict=True):
-        end = trial.liftoff + 1 + max(round(EARLY_FLIGHT * (trial.liftoff - trial.rest)), 4)
-        weight = f["weight"].copy()
-        weight[end:] = 0.0
-        out.append({**f, "weight": weight})
-    return out
-
-
-def _start_from_simulation(problem, names, dynamics, trials, noise, q0):
-    """The NLP and a start from the model's own jump with parameters ``q0``."""
-    guesses, plan = [], []
-    for trial in trials:
-        times = trial.t[: trial.end]
-        t_rel = release_guess(dynamics, trial, q0)
-        nodes, r, a, t_lo = simulate_frames(dynamics, times, trial.h0, t_rel, q0)
-        guesses.append((nodes, t_rel, t_lo))
-        plan.append(TrialFrames(times, r, a))
-    nlp = _nlp(problem, names, tuple(p.key for p in plan), noise)
-    w = np.zeros(nlp.n_w)
-    w[: nlp.n_q] = q0
-    for block, trial, (nodes, t_rel, t_lo), p in zip(
-        nlp.blocks, trials, guesses, plan, strict=True
-    ):
-        w[block["h0"]], w[block["off1"]], w[block["off2"]] = trial.h0, trial.off1, trial.off2
-        w[block["release"]], w[block["liftoff"]] = t_rel, t_lo
-        angles = np.column_stack([_angle(nodes[:, 0], dynamics), nodes[:, 1]])
-        w[block["nodes"]] = angles[p.rest + 1 :].ravel()
-    return nlp, fill_lengths(nlp, w)
-
-
-def _angle(height, dynamics):
-    """The main-fold angle of a bellow height (inside the model's domain)."""
-    s = np.clip(np.asarray(height, float) / dynamics.full_height, 1e-3, MAX_NODE_FOLD_STATE)
-    return np.arcsin(s)
 
 
 def _result(solved, layout, effects, trials, rows, n_rows, noise, covariance) -> ModelFit:
@@ -498,17 +292,3 @@ def _limit_notes(trials, nlp, w) -> tuple[str, ...]:
             f"{(beyond.max() - full) * 1e3:.2f} mm: tracking noise, fitted as measured"
         )
     return tuple(notes)
-
-
-def _measured_nodes(trial: Trial, frames: TrialFrames) -> np.ndarray:
-    """Nodes on the measured bellow heights (less the guessed offsets), with rates by a
-    Savitzky-Golay derivative (a cubic over 9 frames, fewer in a short trial), which
-    differentiates video noise far less than a difference quotient."""
-    times = trial.t[: trial.end]
-    heights = (trial.y2 - trial.y1)[: trial.end] - (trial.off2 - trial.off1)
-    window = min(9, times.size if times.size % 2 else times.size - 1)
-    rates = savgol_filter(
-        heights, window, min(3, window - 1), deriv=1, delta=float(np.median(np.diff(times)))
-    )
-    nodes = np.column_stack([heights, rates])[frames.rest + 1 :]
-    return nodes
