@@ -75,12 +75,22 @@ def _run_cli(out, *extra):
     return (out / "front.csv").read_bytes()
 
 
+@pytest.fixture(scope="module")
+def cli_fronts(tmp_path_factory):
+    """The small front traced by the CLI on 1 and on 2 local workers: each run once, for
+    the three tests that compare other runs with them (one xdist group, so that they
+    share it)."""
+    base = tmp_path_factory.mktemp("cli_fronts")
+    return {w: (_run_cli(base / f"workers{w}", "--workers", str(w)), base / f"workers{w}")
+            for w in (1, 2)}  # fmt: skip
+
+
 @pytest.mark.slow
-def test_same_seed_gives_the_same_front_csv_with_any_worker_count(tmp_path):
-    serial = _run_cli(tmp_path / "a", "--workers", "1")
-    parallel = _run_cli(tmp_path / "b", "--workers", "2")
+@pytest.mark.xdist_group("cli_fronts")
+def test_same_seed_gives_the_same_front_csv_with_any_worker_count(cli_fronts):
+    (serial, folder), (parallel, _) = cli_fronts[1], cli_fronts[2]
     assert serial == parallel
-    names = {p.name for p in (tmp_path / "a").iterdir()}
+    names = {p.name for p in folder.iterdir()}
     assert names == {
         "front.csv",
         "sweep.csv",
@@ -89,14 +99,15 @@ def test_same_seed_gives_the_same_front_csv_with_any_worker_count(tmp_path):
         "front.png",
         "run.json",
     }
-    summary = pd.read_csv(tmp_path / "a" / "summary.csv")
+    summary = pd.read_csv(folder / "summary.csv")
     assert list(summary.front) == ["epsilon", "nsga2"]
 
 
 @pytest.mark.slow
-def test_dask_cluster_gives_the_same_front(tmp_path):
+@pytest.mark.xdist_group("cli_fronts")
+def test_dask_cluster_gives_the_same_front(tmp_path, cli_fronts):
     distributed = pytest.importorskip("distributed")
-    local = _run_cli(tmp_path / "local", "--workers", "2")
+    local = cli_fronts[2][0]
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
     ) as cluster:
@@ -141,7 +152,10 @@ def test_linear_reference_beside_the_knee(tmp_path):
 
 
 @pytest.mark.slow
-def test_interrupted_sweep_keeps_finished_points_and_resumes_to_the_same_front(tmp_path):
+@pytest.mark.xdist_group("cli_fronts")
+def test_interrupted_sweep_keeps_finished_points_and_resumes_to_the_same_front(
+    tmp_path, cli_fronts
+):
     import os
     import subprocess
     import sys
@@ -192,8 +206,7 @@ def test_interrupted_sweep_keeps_finished_points_and_resumes_to_the_same_front(t
     assert resumed.returncode == 0, resumed.stderr
     assert "resuming: 5 finished tasks" in resumed.stdout
     assert not partial.exists()  # removed once the results are written
-    uninterrupted = _run_cli(tmp_path / "clean", "--workers", "1")
-    assert (out / "front.csv").read_bytes() == uninterrupted
+    assert (out / "front.csv").read_bytes() == cli_fronts[1][0]  # the uninterrupted run
 
 
 def test_a_chain_point_in_a_local_optimum_is_re_solved_from_the_design_dominating_it(problem):

@@ -105,10 +105,7 @@ def evaluate(problem: Problem, parameter: str, value: float, base: dict, jump: b
     design = Design(*(float(values[k]) for k in ("c", "d", "l", "m", "alpha_deg")))
     geometry = design.geometry(N)
     crease = problem.crease_model()
-    violations = [
-        f"Eq. {v.equation}" if v.equation[0].isdigit() else v.equation
-        for v in problem.violations(geometry)
-    ]
+    violations = [v.label for v in problem.violations(geometry)]
     u_f = problem.compression_m(geometry)
     u_flat = N * design.d * (math.sin(crease.theta_M0) - MIN_FOLD_STATE)
     if u_f > u_flat:  # a fixed displacement that would fold this design flat

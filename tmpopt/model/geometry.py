@@ -53,10 +53,14 @@ class ConstraintViolation:
     description: str
     margin_m: float
 
+    @property
+    def label(self) -> str:
+        """The constraint as named in messages: Eq. 2.13, Eq. 2.14 or slenderness."""
+        return f"Eq. {self.equation}" if self.equation[0].isdigit() else self.equation
+
     def message(self) -> str:
         """A one-line explanation with the size of the violation."""
-        name = f"Eq. {self.equation}" if self.equation[0].isdigit() else self.equation
-        return f"violates {name} ({self.description}) by {-self.margin_m * 1e3:.3g} mm"
+        return f"violates {self.label} ({self.description}) by {-self.margin_m * 1e3:.3g} mm"
 
 
 def check_design(geometry: Geometry) -> list[ConstraintViolation]:
