@@ -83,3 +83,42 @@ def test_sweep_all_command_writes_the_table_2_1_study(tmp_path):
 def test_bad_sweep_options_are_one_line_errors(args, words, tmp_path, capsys):
     assert main(["sweep", str(THESIS), "--out", str(tmp_path), *args]) == 2
     assert words in capsys.readouterr().err
+
+
+def test_robust_bands_collapse_to_the_nominal_jump_without_scatter(tmp_path):
+    # A scatter section whose only spread is zero: every Monte Carlo jump is the nominal
+    # one, so the 10, 50 and 90 % quantiles and the mean equal the sweep's own air-time and
+    # clearance (both at the verification tolerance), and no jump fails.
+    out = tmp_path / "bands"
+    code = main([
+        "sweep", str(THESIS), "--param", "alpha_deg", "--values", "40,50", "--response", "jump",
+        "--robust", "--out", str(out), "--set", "scatter.samples=3",
+        "--set", "scatter.parameters={crease.theta_M0_deg: {sd: 0.0}}",
+    ])  # fmt: skip
+    assert code == 0
+    table = pd.read_csv(out / "sweep.csv")
+    for quantity, unit in (("airtime", "s"), ("clearance", "m")):
+        nominal = table[f"{quantity}_{unit}"]
+        for column in (
+            f"{quantity}_mean_{unit}",
+            *(f"{quantity}_q{q}_{unit}" for q in (10, 50, 90)),
+        ):
+            np.testing.assert_allclose(table[column], nominal, atol=1e-9, rtol=0)
+    assert (table.scatter_samples == 3).all() and (table.scatter_failed_share == 0).all()
+    assert (out / "sweep_alpha_deg_bands.png").stat().st_size > 0
+
+
+def test_robust_bands_spread_with_scatter_and_refuse_what_they_cannot_band(tmp_path, capsys):
+    scattered = PROBLEMS / "thesis_optimum_scatter.yaml"
+    out = tmp_path / "bands"
+    args = ["sweep", str(scattered), "--param", "alpha_deg", "--values", "30,50", "--out", str(out)]
+    assert main([*args, "--robust"]) == 2  # the force response has nothing to band
+    assert "--response jump" in capsys.readouterr().err
+    assert main(["sweep", str(THESIS), "--param", "d", "--response", "jump", "--robust"]) == 2
+    assert "scatter:" in capsys.readouterr().err
+    code = main([*args, "--response", "jump", "--robust", "--set", "scatter.samples=20"])
+    assert code == 0
+    table = pd.read_csv(out / "sweep.csv")
+    violating, built = table.iloc[0], table.iloc[1]  # alpha = 30 deg violates Eq. 2.14 here
+    assert violating.violates and math.isnan(violating.airtime_q50_s)
+    assert built.airtime_q10_s < built.airtime_q50_s < built.airtime_q90_s

@@ -69,7 +69,7 @@ def run(args) -> int:
 def _write_footprint(path, problem, geometry, theta_M0) -> None:
     """footprint.png: the bellow's plan and side view at rest, with its slenderness."""
     from tmpopt.model import geometry as geo
-    from tmpopt.report import plot
+    from tmpopt.report import design_plots, plot
     from tmpopt.runtime import files
 
     width, depth = (float(v) for v in geo.footprint(geometry, theta_M0))
@@ -80,7 +80,9 @@ def _write_footprint(path, problem, geometry, theta_M0) -> None:
         + (f" (limit {limit:g})" if limit is not None else "")
     )
     fig, axes = plot.new_figure(ncols=2, width=10.0, height=4.5)
-    plot.plot_footprint(axes, geometry, theta_M0, limit, title=f"{problem.name}: N = {geometry.N}")
+    design_plots.plot_footprint(
+        axes, geometry, theta_M0, limit, title=f"{problem.name}: N = {geometry.N}"
+    )
     files.write_figure(path, fig)
 
 

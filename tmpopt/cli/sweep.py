@@ -23,18 +23,29 @@ def register(sub) -> None:
         default="mid",
         help="fixed values: the middle of the bounds (default) or the problem's tmp design",
     )
-    options.workers(p, 1, "the values")
+    p.add_argument("--robust", action="store_true", help="with --response jump: simulate "
+                   "every design for scatter.samples draws of the problem's scatter: section "
+                   "and add 10/50/90 %% bands (sweep_<param>_bands.png)")  # fmt: skip
+    options.workers(p, 1, "the values (and the Monte Carlo jumps)")
+    options.scheduler(p, "the Monte Carlo jumps of --robust")
     options.report(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     """Sweep and write sweep.csv, the figures and run.json."""
+    import pandas as pd
+
     from tmpopt.design.sweep import parse_values, run_sweep, sweep_frame
+    from tmpopt.errors import ProblemError
     from tmpopt.report import plot
     from tmpopt.runtime import files
 
     problem = load_problem(args)
+    if args.robust and args.response != "jump":
+        raise ProblemError("--robust bands the jump: give --response jump")
+    if args.robust and not problem.scatter.spreads():
+        raise ProblemError("--robust needs a scatter: section with parameters to scatter")
     out = output_folder(problem, args.out, "sweep")
     values = parse_values(problem, args.param, args.values, args.range, args.all)
     points = run_sweep(
@@ -50,6 +61,13 @@ def run(args) -> int:
     columns = ["parameter", "value", "final_force_N", "stored_energy_J", "energy_ratio_to_ideal"]
     if args.response == "jump":
         columns += ["airtime_s", "clearance_m"]
+    if args.robust:
+        from tmpopt.design.sweep_bands import sweep_bands
+
+        bands = sweep_bands(problem, points, workers=args.workers or 1,
+                            scheduler=args.scheduler, progress=progress_bar)  # fmt: skip
+        frame = pd.concat([frame, bands.drop(columns=["parameter", "value"])], axis=1)
+        columns += ["airtime_q10_s", "airtime_q50_s", "airtime_q90_s"]
     print(frame[[*columns, "violates"]].to_string(index=False))
     files.write_csv(out / "sweep.csv", frame)
     written = ["sweep.csv"]
@@ -66,14 +84,33 @@ def run(args) -> int:
         plot.plot_sweep([ax], points, [parameter])
         files.write_figure(out / f"sweep_{parameter}.png", fig)
         written.append(f"sweep_{parameter}.png")
+    if args.robust:
+        written.append(_write_bands(out, problem, frame, list(values)))
     files.write_json(
         out / "run.json",
-        files.run_record(args.argv, problem, values=values, base=args.base, response=args.response),
-    )
+        files.run_record(args.argv, problem, values=values, base=args.base,
+                         response=args.response, robust=args.robust),
+    )  # fmt: skip
     print(f"wrote {out}/" + ", ".join([*written, "run.json"]))
     if args.report:
         _report(out)
     return 0
+
+
+def _write_bands(out, problem, frame, parameters) -> str:
+    """The air-time bands of every swept parameter in one figure; returns its name."""
+    import numpy as np
+
+    from tmpopt.report import design_plots, plot
+    from tmpopt.runtime import files
+
+    name = f"sweep_{parameters[0]}_bands.png" if len(parameters) == 1 else "sweep_all_bands.png"
+    fig, axes = plot.new_figure(ncols=len(parameters), width=4.5 * len(parameters), height=4.0)
+    axes = list(np.atleast_1d(axes))
+    title = f"{problem.name}: {int(frame.scatter_samples.max())} scattered jumps per design"
+    design_plots.plot_sweep_bands(axes, frame, parameters, title=title)
+    files.write_figure(out / name, fig)
+    return name
 
 
 def _report(out) -> None:

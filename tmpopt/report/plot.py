@@ -1,4 +1,4 @@
-"""Figures. The only module that uses matplotlib.
+"""Figures. With :mod:`tmpopt.report.design_plots`, the only modules that use matplotlib.
 
 Each ``plot_*`` function draws into a given ``ax`` and returns it; nothing here
 calls ``show()``. :func:`new_figure` makes a figure with the non-interactive
@@ -394,39 +394,3 @@ def plot_robust(ax, result, objective: str, title: str = ""):
     ax.set_title(title)
     ax.legend(fontsize=8)
     return ax
-
-
-def plot_footprint(axes, geometry, theta_M0: float, limit: float | None = None, title: str = ""):
-    """The bellow at rest: its section at a main fold in plan, and its side view.
-
-    ``axes`` is a pair. Plan: both sheets' centre face ``2 l``, side faces ``m`` turned by
-    theta_G (Eq. 2.3) and glued flanges ``c``. Side: the rest height ``N d sin(theta_M0)``
-    over the footprint's depth, the slenderness (tmpopt.model.geometry.footprint).
-    """
-    from tmpopt.model import geometry as geo
-
-    g = geometry
-    theta_G = float(geo.side_face_turn(g.alpha, theta_M0))
-    width, depth = (float(v) for v in geo.footprint(g, theta_M0))
-    height = float(geo.rest_height(g, theta_M0))
-    x = np.array([0.0, g.l, g.l + g.m * np.cos(theta_G), g.l + g.m * np.cos(theta_G) + g.c])
-    y = np.array([0.0, 0.0, -g.m * np.sin(theta_G), -g.m * np.sin(theta_G)])
-    plan, side = axes
-    for sheet_y, name in ((y, "sheet A"), (-depth - y, "sheet B")):
-        xs, ys = np.r_[-x[::-1], x] * 1e3, np.r_[sheet_y[::-1], sheet_y] * 1e3
-        plan.plot(xs, ys, marker="o", ms=3, label=name)
-    plan.set_aspect("equal")
-    plan.set_xlabel("width [mm]")
-    plan.set_ylabel("depth [mm]")
-    plan.set_title(f"plan at a main fold: {width * 1e3:.1f} x {depth * 1e3:.1f} mm")
-    plan.legend(fontsize=8)
-    short = min(width, depth)
-    side.fill([0, short * 1e3, short * 1e3, 0], [0, 0, height * 1e3, height * 1e3], alpha=0.3)
-    side.set_aspect("equal")
-    side.set_xlabel("smaller footprint dimension [mm]")
-    side.set_ylabel("rest height [mm]")
-    limit_text = f", limit {limit:g}" if limit is not None else ""
-    side.set_title(f"slenderness {height / short:.2f}{limit_text}")
-    if title:
-        plan.figure.suptitle(title)
-    return axes
