@@ -139,9 +139,9 @@ def _best_of_starts(problem, effects, dynamics, layout, trials, rows, noise, sta
         q_start = next(q for _, q in starts if isinstance(q, np.ndarray))
         q_fit = best[2][: best[1].n_q]
         for q in (q_fit, 2 * q_start - q_fit):
+            q = np.clip(q, layout.lower, layout.upper)
             try:
-                again = solve_from_start(problem, effects, dynamics, layout, trials, rows, noise,
-                               np.clip(q, layout.lower, layout.upper))  # fmt: skip
+                again = solve_from_start(problem, effects, dynamics, layout, trials, rows, noise, q)
             except SolveError:
                 continue
             if again[0] < best[0]:
