@@ -271,7 +271,9 @@ def summary(frame: pd.DataFrame) -> list[str]:
         f"cases: {len(frame)}",
         f"right: {int(frame.right.sum())} of {len(frame)} "
         f"({100 * frame.right.mean():.1f} %, target >= 95 %)",
-        f"effects claimed on clean cases: {int((clean.effects_selected != 'none').sum())} of "
+        # A clean case that crashed claimed nothing: it counts under the exit codes.
+        f"effects claimed on clean cases: "
+        f"{int(((clean.exit_code == 0) & (clean.effects_selected != 'none')).sum())} of "
         f"{len(clean)} (target 0)",
         f"nonzero exit codes: {int((frame.exit_code != 0).sum())} (target 0)",
     ]
