@@ -68,18 +68,13 @@ def run(args) -> int:
 
 def _write_footprint(path, problem, geometry, theta_M0) -> None:
     """footprint.png: the bellow's plan and side view at rest, with its slenderness."""
-    from tmpopt.model import geometry as geo
+    from tmpopt.design.buildability import describe
     from tmpopt.report import design_plots, plot
     from tmpopt.runtime import files
 
-    width, depth = (float(v) for v in geo.footprint(geometry, theta_M0))
-    value = float(geo.slenderness(geometry, theta_M0))
-    limit = problem.design.max_slenderness
-    print(
-        f"  footprint at rest {width * 1e3:.1f} x {depth * 1e3:.1f} mm, slenderness {value:.2f}"
-        + (f" (limit {limit:g})" if limit is not None else "")
-    )
+    print(f"  {describe(problem, geometry)}")
     fig, axes = plot.new_figure(ncols=2, width=10.0, height=4.5)
+    limit = problem.design.max_slenderness
     design_plots.plot_footprint(
         axes, geometry, theta_M0, limit, title=f"{problem.name}: N = {geometry.N}"
     )

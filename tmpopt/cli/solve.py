@@ -180,13 +180,7 @@ def print_buildability(problem, N, design) -> None:
     """The design's footprint and slenderness, and a warning when it is too slender."""
     from tmpopt.design import buildability
 
-    values = buildability.measures(problem, N, design)
-    limit = problem.design.max_slenderness
-    print(
-        f"footprint {values['footprint_width_m'] * 1e3:.1f} x "
-        f"{values['footprint_depth_m'] * 1e3:.1f} mm at rest, slenderness "
-        f"{values['slenderness']:.2f}" + (f" (limit {limit:g})" if limit is not None else "")
-    )
+    print(buildability.describe(problem, design.geometry(N)))
     warning = buildability.warning(problem, N, design)
     if warning:
         print(f"warning: {warning}")

@@ -31,14 +31,29 @@ COLUMNS = ("footprint_width_m", "footprint_depth_m", "slenderness")
 
 def measures(problem: Problem, N: int, design: Design) -> dict[str, float]:
     """Footprint width and depth at rest [m] and slenderness [-] of a design at N."""
+    return geometry_measures(problem, design.geometry(N))
+
+
+def geometry_measures(problem: Problem, geometry) -> dict[str, float]:
+    """:func:`measures` of a bellow geometry (its N included), at the problem's rest angle."""
     theta_M0 = problem.crease_model().theta_M0
-    geometry = design.geometry(N)
     width, depth = geo.footprint(geometry, theta_M0)
     return {
         "footprint_width_m": float(width),
         "footprint_depth_m": float(depth),
         "slenderness": float(geo.slenderness(geometry, theta_M0)),
     }
+
+
+def describe(problem: Problem, geometry) -> str:
+    """One line: the footprint at rest and the slenderness, with the problem's limit."""
+    values = geometry_measures(problem, geometry)
+    limit = problem.design.max_slenderness
+    return (
+        f"footprint {values['footprint_width_m'] * 1e3:.1f} x "
+        f"{values['footprint_depth_m'] * 1e3:.1f} mm at rest, slenderness "
+        f"{values['slenderness']:.2f}" + (f" (limit {limit:g})" if limit is not None else "")
+    )
 
 
 def with_buildability(frame: pd.DataFrame, problem: Problem) -> pd.DataFrame:
