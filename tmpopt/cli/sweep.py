@@ -44,8 +44,10 @@ def run(args) -> int:
     problem = load_problem(args)
     if args.robust and args.response != "jump":
         raise ProblemError("--robust bands the jump: give --response jump")
-    if args.robust and not problem.scatter.spreads():
-        raise ProblemError("--robust needs a scatter: section with parameters to scatter")
+    if args.robust:
+        from tmpopt.design.scatter import require_scatter
+
+        require_scatter(problem)  # before the sweep, not after it
     out = output_folder(problem, args.out, "sweep")
     values = parse_values(problem, args.param, args.values, args.range, args.all)
     points = run_sweep(

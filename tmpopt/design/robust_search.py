@@ -20,7 +20,7 @@ import pandas as pd
 
 from tmpopt.design.optimum import solve_design
 from tmpopt.design.robust import RobustPoint, solve_robust
-from tmpopt.design.scatter import MonteCarlo, monte_carlo, statistics
+from tmpopt.design.scatter import MonteCarlo, monte_carlo, require_scatter, statistics
 from tmpopt.errors import ProblemError, SolveError
 from tmpopt.numerics.simulate import simulate_design
 
@@ -45,10 +45,9 @@ class RobustResult:
         """robust.csv: one row per design (robust, nominal) and statistic."""
         rows = []
         for name, point in (("robust", self.robust), ("nominal", self.nominal)):
-            d = point.design
+            design = point.design.as_dict()
             for statistic, value in self.stats[name].items():
-                rows.append({"design": name, "N": point.N, "c": d.c, "d": d.d, "l": d.l,
-                             "m": d.m, "alpha_deg": d.alpha_deg, "statistic": statistic,
+                rows.append({"design": name, "N": point.N, **design, "statistic": statistic,
                              "value": value})  # fmt: skip
         return pd.DataFrame(rows)
 
@@ -88,8 +87,7 @@ def robust_design(problem, statistic="quantile", level=0.1, objective=None, work
     nominal : DesignResult, optional
         The nominal search, done before (else it is run here).
     """
-    if not problem.scatter.spreads():
-        raise ProblemError("--robust needs a scatter: section with parameters to scatter")
+    require_scatter(problem)
     objective = objective or problem.objective
     times: dict[str, float] = {}
     clock = time.perf_counter()

@@ -36,6 +36,12 @@ CHUNK = 100
 MONTE_CARLO_SEED_OFFSET = 1
 
 
+def require_scatter(problem) -> None:
+    """Raise a ProblemError unless the problem's ``scatter:`` scatters at least one key."""
+    if not problem.scatter.spreads():
+        raise ProblemError("--robust needs a scatter: section with parameters to scatter")
+
+
 def nominal_value(problem, key: str) -> float:
     """The value of a scatterable key (``jumper.attached_mass_kg.0`` indexes the pair)."""
     raw = problem.model_dump(mode="python")

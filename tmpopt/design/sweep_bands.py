@@ -14,9 +14,8 @@ import math
 import numpy as np
 import pandas as pd
 
-from tmpopt.design.scatter import monte_carlo
+from tmpopt.design.scatter import monte_carlo, require_scatter
 from tmpopt.design.sweep import SweepPoint
-from tmpopt.errors import ProblemError
 from tmpopt.model.problem import Problem
 
 #: The quantiles of each band [-].
@@ -47,8 +46,7 @@ def sweep_bands(
     ProblemError
         When the problem has no ``scatter:`` parameters.
     """
-    if not problem.scatter.spreads():
-        raise ProblemError("--robust needs a scatter: section with parameters to scatter")
+    require_scatter(problem)
     rows = []
     for point in points:
         row = {"parameter": point.parameter, "value": point.value}
