@@ -100,6 +100,13 @@ def design_bounds(
     return lbx, ubx
 
 
+def design_from(lengths_mm, alpha_rad) -> Design:
+    """The design held by the NLP's design variables: ``lengths_mm`` (c, d, l, m [mm]) and
+    ``alpha_rad`` (one value [rad])."""
+    c, d, l, m = (float(v) / MM for v in np.ravel(lengths_mm))  # noqa: E741
+    return Design(c=c, d=d, l=l, m=m, alpha_deg=math.degrees(float(np.ravel(alpha_rad)[0])))
+
+
 def constraint_bounds(problem: Problem, nlp: JumpNLP) -> tuple[np.ndarray, np.ndarray]:
     """The NLP's constraint bounds; refuses an NLP without the slenderness rows for a
     problem with ``design.max_slenderness`` (build it with ``problem_jump_nlp``)."""

@@ -24,7 +24,6 @@ jump instead (and the solve reports how many did).
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 
@@ -35,6 +34,7 @@ from tmpopt.design.nlp_inputs import (
     GUESS_SETTINGS,
     constraint_bounds,
     design_bounds,
+    design_from,
     guess_from_simulation,
     nlp_parameters,
 )
@@ -43,7 +43,7 @@ from tmpopt.design.scatter import draw, scattered
 from tmpopt.errors import ProblemError
 from tmpopt.model.design import Design
 from tmpopt.numerics import ipopt
-from tmpopt.numerics.jump_nlp import MM, Grid, problem_jump_nlp
+from tmpopt.numerics.jump_nlp import Grid, problem_jump_nlp
 from tmpopt.numerics.simulate import JumpModel, simulate_model
 
 STATISTICS = ("mean", "quantile", "cvar")
@@ -234,8 +234,10 @@ def solve_robust(problem, N: int, start: Design, statistic="mean", level=0.1, sc
     elapsed = time.perf_counter() - began
     stats = robust.solver.stats()
     x = np.asarray(solution["x"]).ravel()
-    lengths = x[: robust.n_design - 1] / MM
-    design = Design(*(float(v) for v in lengths), alpha_deg=math.degrees(x[robust.n_design - 1]))
+    # IPOPT relaxes bounds by 1e-8 relative while it iterates: project the design back, as
+    # the nominal solve does (tmpopt.design.solve), so that it never sits outside its bounds.
+    shared = np.clip(x[: robust.n_design], lbx[d], ubx[d])
+    design = design_from(shared[:-1], shared[-1:])
     values = np.asarray(robust.values(x, P)).ravel()
     value = float(np.mean(values)) if statistic == "mean" else float(-solution["f"])
     return RobustPoint(

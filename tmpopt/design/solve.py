@@ -20,6 +20,7 @@ from tmpopt.design.nlp_inputs import (
     GUESS_SETTINGS,
     constraint_bounds,
     design_bounds,
+    design_from,
     guess_from_simulation,
     nlp_parameters,
 )
@@ -28,7 +29,7 @@ from tmpopt.design.probes import EXTENSION_TOLERANCE, within_extension_limit
 from tmpopt.model.design import Design
 from tmpopt.model.problem import Problem
 from tmpopt.numerics import ipopt
-from tmpopt.numerics.jump_nlp import MM, Grid, JumpNLP, problem_jump_nlp
+from tmpopt.numerics.jump_nlp import Grid, JumpNLP, problem_jump_nlp
 from tmpopt.numerics.simulate import JumpModel, JumpResult, simulate_design, simulate_model
 
 #: The IPOPT status of a point whose start does not complete a jump (no NLP was solved).
@@ -305,14 +306,7 @@ def _evaluate(
     x = np.clip(np.asarray(solution["x"]).ravel(), lbx, ubx)
     p = nlp_parameters(nlp, problem, N, objective, epsilon)
     blocks = nlp.variables.unpack(x)
-    lengths = blocks["lengths_mm"].ravel() / MM
-    design = Design(
-        c=float(lengths[0]),
-        d=float(lengths[1]),
-        l=float(lengths[2]),
-        m=float(lengths[3]),
-        alpha_deg=math.degrees(float(blocks["alpha"].ravel()[0])),
-    )
+    design = design_from(blocks["lengths_mm"], blocks["alpha"])
     out = nlp.outputs(x, p)
     nlp_airtime, nlp_clearance = float(out[0]), float(out[1])
     max_defect = float(out[3])
