@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from tmpopt.calibration.video_trials import FINE_SUBSTEPS
 from tmpopt.numerics import ipopt
 
 #: Classical Runge-Kutta substeps per frame interval, in transformed time (at 240
@@ -39,8 +40,6 @@ from tmpopt.numerics import ipopt
 #: as many (:func:`integration_error`), up to :data:`MAX_SUBSTEPS`.
 SUBSTEPS = 4
 MAX_SUBSTEPS = 32
-#: Runge-Kutta steps per frame interval of the reference that checks a fit's steps.
-CHECK_SUBSTEPS = 64
 #: IPOPT iterations of one solve before it counts as failed.
 MAX_ITERATIONS = 500
 
@@ -382,14 +381,14 @@ def integration_error(nlp: ShootingNLP, w: np.ndarray) -> float:
     """The largest error of the NLP's Runge-Kutta steps at a solution, in bellow height [m].
 
     Each frame interval between two nodes of the same phase is integrated again from its
-    start node with :data:`CHECK_SUBSTEPS` steps in time, over the interval's real
+    start node with ``video_trials.FINE_SUBSTEPS`` steps in time, over the interval's real
     duration, and compared with the end node. Near full extension the force of Eq. 2.1
     grows like ``1 / cos(theta_M)`` and a few steps per frame fall short (measured: a
     linear jumper reaching s = 0.998, fitted at 4 steps per frame, misfit its clean video
     by 0.96 mm rms against 0.51 mm at the truth; at 8 steps the fit reached the noise).
     """
     q = w[: nlp.n_q]
-    steps = {ph: nlp.dynamics.step(ph, CHECK_SUBSTEPS) for ph in ("prejump", "flight")}
+    steps = {ph: nlp.dynamics.step(ph, FINE_SUBSTEPS) for ph in ("prejump", "flight")}
     full = nlp.dynamics.full_height
     worst = 0.0
     for block, trial in zip(nlp.blocks, nlp.trials, strict=True):

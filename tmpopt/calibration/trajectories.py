@@ -127,7 +127,9 @@ def _best_of_starts(problem, effects, dynamics, layout, trials, rows, noise, sta
     if best is None:
         label = ", ".join(e.name for e in effects) or "baseline"
         raise SolveError(f"the trajectory fit ({label}) did not converge: " + "; ".join(failures))
-    if _worth_a_second_pass(best, starts, trials, rows):
+    q_start = next(q for _, q in starts if isinstance(q, np.ndarray))
+    warm = any(isinstance(q, dict) for _, q in starts)
+    if not warm and _worth_a_second_pass(best, q_start, trials, rows):
         # The nuisances were placed with the model at its start; a fit that moved the
         # model's parameters and still misfits may owe it to that placement (measured: a
         # wide bellow's video with a 3 deg rest-angle shift fitted to 1.2 mm rms from the
@@ -136,7 +138,6 @@ def _best_of_starts(problem, effects, dynamics, layout, trials, rows, noise, sta
         # the shift fitted as -2.1 deg at 17 mm rms; the truth is +3 deg). Two more
         # passes: from the model's own jump at its optimum, and with the moved parameters
         # reflected about their start.
-        q_start = next(q for _, q in starts if isinstance(q, np.ndarray))
         q_fit = best[2][: best[1].n_q]
         for q in (q_fit, 2 * q_start - q_fit):
             q = np.clip(q, layout.lower, layout.upper)
@@ -149,13 +150,10 @@ def _best_of_starts(problem, effects, dynamics, layout, trials, rows, noise, sta
     return best
 
 
-def _worth_a_second_pass(best, starts, trials, rows) -> bool:
-    """Whether a converged fit moved the model's parameters from its start and misfits
-    the data by more than :data:`SECOND_PASS_NOISES` of the noise (not for warm starts)."""
-    if any(isinstance(q, dict) for _, q in starts):
-        return False
+def _worth_a_second_pass(best, q_start, trials, rows) -> bool:
+    """Whether a converged fit moved the model's parameters from ``q_start`` and misfits
+    the data by more than :data:`SECOND_PASS_NOISES` of the noise."""
     f, nlp, w = best[0], best[1], best[2]
-    q_start = next(q for _, q in starts if isinstance(q, np.ndarray))
     if nlp.n_q == 0 or np.allclose(w[: nlp.n_q], q_start, rtol=1e-3, atol=1e-6):
         return False
     fitted = 2 * sum(float(frames_for(t, rows)["weight"].sum()) for t in trials)

@@ -24,8 +24,9 @@ DEFAULT_NOISE_M = 0.5e-3
 RISEN_M, LANDED_M = 5e-3, 2e-3
 #: A frame counts as moving once the upper marker is this many noise levels above rest.
 MOVING_NOISES = 6.0
-#: Runge-Kutta steps a frame of the model's own jump that starts a fit: enough for the
-#: bounce of a bellow within half a millimetre of full extension (9 um of error at 64).
+#: Runge-Kutta steps a frame of the model's own jump that starts a fit, and of the
+#: reference that checks a fitted fit's steps (tmpopt.calibration.shooting): enough for
+#: the bounce of a bellow within half a millimetre of full extension (9 um of error at 64).
 FINE_SUBSTEPS = 64
 
 

@@ -337,8 +337,8 @@ def build_jump_nlp(
     if grid.slenderness:
         rest = geo.rest_height(geometry, crease.theta_M0)
         footprint = ca.vertcat(*geo.footprint(geometry, crease.theta_M0))
-        slack = GEOMETRY_SLACK_MM
-        G.expression("slenderness", MM * (max_slenderness * footprint - rest), slack, np.inf)
+        margins = MM * (max_slenderness * footprint - rest)
+        G.expression("slenderness", margins, GEOMETRY_SLACK_MM, np.inf)
 
     # A smooth surrogate of the air-time for a first, global-ish stage: the ballistic flight
     # time of the centre of mass from lift-off until it is back at its resting height

@@ -1,14 +1,12 @@
 """Figures of a design as built: its footprint, and a sweep's bands under scatter.
 
 Each ``plot_*`` function draws into given axes and returns them, like
-:mod:`tmpopt.report.plot` (whose import selects the non-interactive backend).
+:mod:`tmpopt.report.plot`, whose :func:`~tmpopt.report.plot.new_figure` makes them.
 """
 
 from __future__ import annotations
 
 import numpy as np
-
-from tmpopt.report.plot import plt  # noqa: F401 - the Agg backend, set by that import
 
 
 def plot_footprint(axes, geometry, theta_M0: float, limit: float | None = None, title: str = ""):
