@@ -43,11 +43,23 @@ def test_front_is_non_dominated_and_verified(front):
 
 @pytest.mark.slow
 def test_ends_match_the_single_objective_optima(problem, front):
-    for objective, index in (("airtime", 0), ("clearance", -1)):
-        solved = solve_design(problem, objective, starts=3, workers=2).selected
-        end = front.front[index].point
-        assert end.airtime_s == pytest.approx(solved.airtime_s, abs=1e-6)
-        assert end.clearance_m == pytest.approx(solved.clearance_m, abs=1e-6)
+    for objective, other, index in (
+        ("airtime_s", "clearance_m", 0),
+        ("clearance_m", "airtime_s", -1),
+    ):
+        result = solve_design(problem, objective.split("_")[0], starts=3, workers=2)
+        solved, end = result.selected, front.front[index].point
+        assert getattr(end, objective) == pytest.approx(getattr(solved, objective), abs=1e-6)
+        # The other objective is only as determined as the optimum's ridge: at the
+        # air-time optimum, the solve's own three N = 10 starts end within 3e-9 s of
+        # air-time but up to 1.1e-6 m apart in clearance (measured). So the end's other
+        # value must lie among those of the optima the solve itself finds, to 1e-6.
+        optima = [
+            getattr(p, other)
+            for p in result.points
+            if p.N == solved.N and abs(getattr(p, objective) - getattr(solved, objective)) < 1e-6
+        ]
+        assert min(optima) - 1e-6 <= getattr(end, other) <= max(optima) + 1e-6
 
 
 def test_epsilon_beyond_an_N_is_reported_infeasible_and_never_written(front):

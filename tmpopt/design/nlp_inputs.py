@@ -27,8 +27,15 @@ from tmpopt.numerics.simulate import JumpResult, SimulationSettings
 #: Integration of a start design's jump, which only shapes IPOPT's initial guess: looser
 #: than the reference and without the kink restarts (about 3x faster).
 GUESS_SETTINGS = SimulationSettings(rtol=1e-9, atol=1e-11, sample_dt_s=0.01, restart_at_kinks=False)
-#: Samples of the simulated jump per segment that map it to the NLP's Sundman time.
-GUESS_SAMPLES = 40001
+#: Samples of the simulated jump per segment that map it to the NLP's Sundman time (odd:
+#: Simpson's rule on pairs of intervals, then Hermite interpolation, both of fourth
+#: order). Measured on six Latin-hypercube starts at N = 6, 8, 10 against the trapezoidal
+#: rule on 400001 samples: the mapped times agree to 1e-7 to 1e-4 relative, as the
+#: trapezoidal rule on 40001 samples did (1e-6 to 6e-5), for a tenth of the dense-output
+#: steps, which had been two thirds of a solve's time. (IPOPT's iteration count from a
+#: start is chaotic in such 1e-7 changes; 2001 samples once cost one start 213 iterations
+#: instead of 28, 4001 samples none.)
+GUESS_SAMPLES = 4001
 
 
 def nlp_parameters(
@@ -123,7 +130,8 @@ def guess_from_simulation(nlp: JumpNLP, result: JumpResult, N: int, design: Desi
 
     Each segment's transformed time ``tau`` satisfies ``dt = S cos(theta_M) dtau``;
     it is found from the simulator's dense output by integrating
-    ``dtau/dt = 1 / (S cos(theta_M))`` on a fine grid.
+    ``dtau/dt = 1 / (S cos(theta_M))`` on a fine grid (Simpson's rule) and inverting
+    ``tau(t)`` by Hermite interpolation with the exact slope ``S cos(theta_M)``.
     """
     full = N * design.d
     t_lo, t_apex, t_land = result.liftoff_time_s, result.clearance_time_s, result.landing_time_s
@@ -141,13 +149,35 @@ def guess_from_simulation(nlp: JumpNLP, result: JumpResult, N: int, design: Desi
     for segment, (block, n) in segments(nlp).items():
         t0, t1 = spans[segment]
         fine_t = np.linspace(t0, t1, GUESS_SAMPLES)
-        inverse_cos = 1.0 / np.cos(angle(result.states_at(fine_t)))
-        elapsed_tau = np.concatenate(
-            [[0.0], np.cumsum(0.5 * (inverse_cos[1:] + inverse_cos[:-1]) * np.diff(fine_t))]
-        )
+        cos_theta = np.cos(angle(result.states_at(fine_t)))
+        node_t, elapsed_tau = _cumulative_simpson(fine_t, 1.0 / cos_theta)
         scale = elapsed_tau[-1]
-        times = np.interp(segment_taus(n, nlp.scheme), elapsed_tau / scale, fine_t)
+        # t(u) for u = tau / S in [0, 1], with its exact slope dt/du = S cos(theta_M).
+        u = segment_taus(n, nlp.scheme)
+        times = _hermite(elapsed_tau / scale, node_t, scale * cos_theta[::2], u)
+        times = np.clip(times, t0, t1)
         states = result.states_at(times)
         blocks[f"S_{segment}"] = scale
         blocks[block] = np.vstack([angle(states), states["v2_m_s"] - states["v1_m_s"], times])
     return nlp.variables.pack(blocks)
+
+
+def _cumulative_simpson(t: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The integral of ``f`` from ``t[0]`` to every second sample, by Simpson's rule.
+
+    ``t`` is evenly spaced with an odd number of samples; returns ``(t[::2], integrals)``.
+    """
+    h = t[1] - t[0]
+    pairs = h / 3.0 * (f[:-2:2] + 4.0 * f[1:-1:2] + f[2::2])
+    return t[::2], np.concatenate([[0.0], np.cumsum(pairs)])
+
+
+def _hermite(x: np.ndarray, y: np.ndarray, slope: np.ndarray, at) -> np.ndarray:
+    """The cubic Hermite interpolant of ``y(x)`` with slopes ``slope``, at ``at``."""
+    at = np.asarray(at, dtype=float)
+    k = np.clip(np.searchsorted(x, at, side="right") - 1, 0, x.size - 2)
+    h = x[k + 1] - x[k]
+    r = (at - x[k]) / h
+    h00, h10 = (1 + 2 * r) * (1 - r) ** 2, r * (1 - r) ** 2
+    h01, h11 = r**2 * (3 - 2 * r), r**2 * (r - 1)
+    return h00 * y[k] + h10 * h * slope[k] + h01 * y[k + 1] + h11 * h * slope[k + 1]
