@@ -162,7 +162,8 @@ def test_cuts_at_kinks_keep_the_solution_and_always_progress():
     # points.
     import casadi as ca
 
-    from tmpopt.numerics.integrate import Dense, Step, dop853_stepper, integrate
+    from tmpopt.numerics.dense_output import Dense
+    from tmpopt.numerics.integrate import Step, dop853_stepper, integrate
 
     x, p = ca.SX.sym("x", 2), ca.SX.sym("p", 4)
     rhs = ca.Function("oscillator", [x, p], [ca.vertcat(x[1], -x[0])])
@@ -206,3 +207,80 @@ def test_a_design_compressed_flat_scores_nan_instead_of_crashing_the_screening()
     assert model.rest_height - model.compression <= FOLDED_FLAT_S * model.full_height
     result = simulate_model(model)
     assert not result.success and result.status == "over_compressed"
+
+
+def test_compiled_batches_take_the_same_steps_as_the_python_loop():
+    """The oscillator of the test above, with kinks and a non-terminal event (the turning
+    points): the batched loop stops for every kink and locates every event as the Python
+    loop does, to the last bit of every point."""
+    import casadi as ca
+
+    from tmpopt.numerics.integrate import EventSpec, Step, dop853_stepper, integrate
+    from tmpopt.numerics.step_batch import Batch, batch_stepper
+
+    x, p = ca.SX.sym("x", 2), ca.SX.sym("p", 4)
+    rhs = ca.Function("oscillator", [x, p], [ca.vertcat(x[1], -x[0])])
+    turns = (EventSpec("turn", 0, 0),)
+    kinks = (1, 2, 3, 4)
+    g = ca.Function("g", [x, p], [ca.vertcat(x[1], *[x[0] - p[k - 1] for k in kinks])])
+    stepper = dop853_stepper(rhs, g, "oscillator_events_step", turns, kinks)
+    values = np.array([-0.999999, -0.5, 0.5, 0.999999])
+    x0 = np.array([1.0, 0.0])
+    g0 = np.concatenate([[0.0], x0[0] - values])
+
+    def run(batch):
+        step = Step(stepper, values, 1e-11, 1e-13)
+        return integrate(
+            step, x0, 0.0, 20.0, g0, list(turns), list(kinks),
+            lambda z: np.array([z[1], -z[0]]), batch=batch,
+        )  # fmt: skip
+
+    python = run(None)
+    batched = run(Batch(batch_stepper(stepper, turns, kinks), values, 1e-11, 1e-13, 2, 5))
+    assert python.times == batched.times
+    assert np.array_equal(np.array(python.states), np.array(batched.states))
+    # cos t turns at k pi: 6 turns in (0, 20], each located in both.
+    assert len(python.events["turn"]) == 6
+    assert [t for t, _ in python.events["turn"]] == [t for t, _ in batched.events["turn"]]
+    assert [t for t, _ in python.events["turn"]] == pytest.approx(
+        [k * math.pi for k in range(1, 7)], abs=1e-9
+    )
+
+
+@pytest.mark.parametrize("settings", ["verify", "fit", "screen"])
+def test_batched_jumps_equal_the_python_loop_across_the_design_bounds(settings):
+    """Latin-hypercube designs of the Table 2.2 bounds at N = 6..10, damped, simulated at
+    the verification, calibration and screening tolerances (with and without the kink
+    restarts): the batched integrator's jumps are the Python loop's, bit for bit."""
+    from tmpopt.design.starts import start_designs
+    from tmpopt.numerics import simulate as sim
+    from tmpopt.numerics.jumpmodel import SimulationSettings
+
+    chosen = {
+        "verify": SimulationSettings(),
+        "fit": SimulationSettings(rtol=1e-10, atol=1e-12, restart_at_kinks=True),
+        "screen": SimulationSettings(rtol=1e-8, atol=1e-10, restart_at_kinks=False),
+    }[settings]
+    problem = tmpopt.load_problem(Path(__file__).parents[1] / "problems" / "thesis_optimum.yaml")
+    problem = problem.with_updates({"jumper.damping_Ns_m": 0.05})
+    designs = start_designs(problem, 5, seed=11)
+    completed = 0
+    for N, design in zip(range(6, 11), designs, strict=True):
+        model = sim.JumpModel.from_design(problem, N, design)
+        results = []
+        for batched in (False, True):
+            sim.BATCHED = batched
+            try:
+                results.append(sim.simulate_model(model, chosen))
+            finally:
+                sim.BATCHED = True
+        python, fast = results
+        assert python.status == fast.status
+        for name in ("airtime_s", "clearance_m", "max_fold_state", "liftoff_time_s"):
+            assert getattr(python, name) == getattr(fast, name) or (
+                math.isnan(getattr(python, name)) and math.isnan(getattr(fast, name))
+            )
+        if python.success:
+            completed += 1
+            assert python.trajectory.to_frame().equals(fast.trajectory.to_frame())
+    assert completed >= 4

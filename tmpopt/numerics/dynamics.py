@@ -22,6 +22,7 @@ from tmpopt.model import geometry as geo
 from tmpopt.numerics.compiled_cache import native
 from tmpopt.numerics.integrate import EventSpec, dop853_stepper
 from tmpopt.numerics.jumpmodel import EXTRA_PARAMETERS, MAX_KINKS
+from tmpopt.numerics.step_batch import batch_stepper
 
 #: Fold state treated as full extension (theta_M = 90 deg) by the simulator's event.
 FULL_EXTENSION_S = 1.0 - 1e-9
@@ -64,17 +65,21 @@ class Phase:
     events : tuple of EventSpec
     kinks : tuple of int
         The event vector's entries ``s - kink``.
+    batch : casadi.Function
+        The same step, up to :data:`~tmpopt.numerics.step_batch.BATCH_ATTEMPTS` times in
+        one call (:func:`~tmpopt.numerics.step_batch.batch_stepper`).
     """
 
     rhs: ca.Function
     stepper: ca.Function
     events: tuple
     kinks: tuple
+    batch: ca.Function
 
 
 def stepper_of(stiffening: bool, index: int):
     """The compiled step of phase ``index`` (0 pre-jump, 1 flight): what a
-    :class:`tmpopt.numerics.integrate.Dense` output asks for after a pickle."""
+    :class:`tmpopt.numerics.dense_output.Dense` output asks for after a pickle."""
     return phases(stiffening)[index].stepper
 
 
@@ -129,19 +134,21 @@ def phases(stiffening: bool = True) -> tuple[Phase, Phase]:
     pre_kinks = tuple(range(len(PREJUMP_EVENTS), len(PREJUMP_EVENTS) + MAX_KINKS))
     first_kink = 1 + max(e.index for e in FLIGHT_EVENTS)  # the apex and trough share v1
     flight_kinks = tuple(range(first_kink, first_kink + MAX_KINKS))
+    pre_step = dop853_stepper(pre_rhs, pre_g, "step_prejump", PREJUMP_EVENTS, pre_kinks)
+    flight_step = dop853_stepper(flight_rhs, flight_g, "step_flight", FLIGHT_EVENTS, flight_kinks)
     return (
         Phase(
             pre_rhs,
-            native(dop853_stepper(pre_rhs, pre_g, "step_prejump", PREJUMP_EVENTS, pre_kinks)),
+            native(pre_step),
             PREJUMP_EVENTS,
             pre_kinks,
+            native(batch_stepper(pre_step, PREJUMP_EVENTS, pre_kinks)),
         ),
         Phase(
             flight_rhs,
-            native(
-                dop853_stepper(flight_rhs, flight_g, "step_flight", FLIGHT_EVENTS, flight_kinks)
-            ),
+            native(flight_step),
             FLIGHT_EVENTS,
             flight_kinks,
+            native(batch_stepper(flight_step, FLIGHT_EVENTS, flight_kinks)),
         ),
     )

@@ -15,20 +15,24 @@ right-hand-side evaluations.
 * **Kinks** of the force law (where it is C1 but not C2, at the fold limits) are never
   stepped across: a step that would cross one is cut to end on it, and the integration
   continues from there, which keeps the method's order.
-* **Dense output** is a DOP853 step from the last accepted point before each requested
-  time, so states anywhere in the jump are as accurate as the steps themselves.
+* **Dense output** (:mod:`tmpopt.numerics.dense_output`) is a DOP853 step from the last
+  accepted point before each requested time, so states anywhere in the jump are as
+  accurate as the steps themselves.
 """
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
 from tmpopt.numerics import dop853_tableau as tableau
+
+if TYPE_CHECKING:
+    from tmpopt.numerics.step_batch import Batch
 
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
 ERROR_EXPONENT = -1.0 / 8.0
@@ -36,8 +40,6 @@ ERROR_EXPONENT = -1.0 / 8.0
 EVENT_TIME_TOL = 1e-14
 #: At most this many steps in one integration: a guard, far above any jump.
 MAX_STEPS = 2_000_000
-#: Requested times evaluated per mapped call of the dense output.
-DENSE_CHUNK = 256
 
 
 def dop853_stepper(rhs: ca.Function, event_values: ca.Function, name: str, events, kinks):
@@ -258,6 +260,7 @@ def integrate(
     kinks: list[int],
     rhs,
     first_step: float | None = None,
+    batch: Batch | None = None,
 ) -> Path:
     """Integrate from ``(t0, x0)`` until ``t_end`` or a terminal event.
 
@@ -279,6 +282,9 @@ def integrate(
         ``rhs(x) -> dx/dt`` (an array), for the first step size.
     first_step : float, optional
         The first step size to try (e.g. the one reached before a restart).
+    batch : tmpopt.numerics.step_batch.Batch, optional
+        The same stepper's compiled batch: the steps between events and kinks run in it,
+        many to a call, instead of one Python pass each (the same points to the bit).
 
     Returns
     -------
@@ -295,36 +301,57 @@ def integrate(
     all_kinks = list(step_kinks(step))
     sides = {k: (1.0 if g[k] > 0 else -1.0) for k in kinks if math.isfinite(g[k])}
     step.sides[:] = [sides.get(k, 0.0) for k in all_kinks]
-    for _ in range(MAX_STEPS):
+    rejected = False
+    accepted = 0
+    while accepted < MAX_STEPS:
         if t >= t_end:
             return path
         step.g_old[:] = g
-        rejected = False
-        while True:
-            h = min(h, t_end - t)
-            error = step(x, h)
-            if error < 1.0:
-                factor = (
-                    MAX_FACTOR if error == 0.0 else min(MAX_FACTOR, SAFETY * error**ERROR_EXPONENT)
-                )
-                h_next = h * (min(1.0, factor) if rejected else factor)
-                break
-            factor = (
-                MIN_FACTOR
-                if not math.isfinite(error)
-                else max(MIN_FACTOR, SAFETY * error**ERROR_EXPONENT)
-            )
-            h *= factor
-            rejected = True
-            if h < 1e-15:
+        if batch is not None:
+            # Compiled attempts until a step Python must handle (or the end time).
+            carry, records = batch(x, t, h, rejected, g, step.sides, t_end)
+            accepted += batch.append_accepted(step, path, events, x, t, g, records)
+            nx, ng = batch.nx, batch.ng
+            x, (t, h, rejected, stop) = carry[:nx], carry[nx : nx + 4]
+            g, h_next, rejected = carry[nx + 4 : nx + 4 + ng], carry[-1], bool(rejected)
+            if stop == 0 or stop == 1:
+                continue
+            if stop == 3:
                 raise RuntimeError(f"the step size fell below 1e-15 s at t = {t:.6g} s")
-        if not step.alert:  # the common case: nothing happened in the step
-            t += h
-            x, g = step.x_new.copy(), step.g.copy()
-            path.times.append(t)
-            path.states.append(x)
-            h = h_next
-            continue
+            step.g_old[:] = g
+            step(x, h)  # the step the batch left to Python: it crosses something
+        else:
+            rejected = False
+            while True:
+                h = min(h, t_end - t)
+                error = step(x, h)
+                if error < 1.0:
+                    factor = (
+                        MAX_FACTOR
+                        if error == 0.0
+                        else min(MAX_FACTOR, SAFETY * error**ERROR_EXPONENT)
+                    )
+                    h_next = h * (min(1.0, factor) if rejected else factor)
+                    break
+                factor = (
+                    MIN_FACTOR
+                    if not math.isfinite(error)
+                    else max(MIN_FACTOR, SAFETY * error**ERROR_EXPONENT)
+                )
+                h *= factor
+                rejected = True
+                if h < 1e-15:
+                    raise RuntimeError(f"the step size fell below 1e-15 s at t = {t:.6g} s")
+            if not step.alert:  # the common case: nothing happened in the step
+                t += h
+                x, g = step.x_new.copy(), step.g.copy()
+                path.times.append(t)
+                path.states.append(x)
+                h = h_next
+                accepted += 1
+                continue
+        rejected = False
+        accepted += 1
         g_new = step.g.copy()
         x_new = step.x_new.copy()
         # A kink crossed inside the step: cut the step to end on the kink.
@@ -339,19 +366,8 @@ def integrate(
         else:
             h_used = h
         # Events inside the (possibly cut) step, in time order.
-        hits = []
-        for e in events:
-            if _crossed(g[e.index], g_new[e.index], e.direction):
-                tau, x_event = _locate(step, x, h_used, e.index, g[e.index], g_new[e.index])
-                hits.append((tau, e, x_event))
-        hits.sort(key=lambda item: item[0])
-        for tau, e, x_event in hits:
-            path.events[e.name].append((t + tau, x_event))
-            if e.terminal:
-                path.times.append(t + tau)
-                path.states.append(x_event)
-                path.stopped_by = e.name
-                return path
+        if record_events(step, path, events, t, x, h_used, g, g_new):
+            return path
         # A cut ends on the kink it was cut for, on the far side by construction; every
         # other kink keeps the side the step's end is on.
         for j in sides:
@@ -366,54 +382,25 @@ def integrate(
     raise RuntimeError(f"more than {MAX_STEPS} steps")
 
 
+def record_events(step: Step, path: Path, events, t: float, x, h: float, g, g_new) -> bool:
+    """Locate the events crossed in the step of length ``h`` from ``(t, x)`` and record
+    them in time order; True (with the path ended there) at a terminal one."""
+    hits = []
+    for e in events:
+        if _crossed(g[e.index], g_new[e.index], e.direction):
+            tau, x_event = _locate(step, x, h, e.index, g[e.index], g_new[e.index])
+            hits.append((tau, e, x_event))
+    hits.sort(key=lambda item: item[0])
+    for tau, e, x_event in hits:
+        path.events[e.name].append((t + tau, x_event))
+        if e.terminal:
+            path.times.append(t + tau)
+            path.states.append(x_event)
+            path.stopped_by = e.name
+            return True
+    return False
+
+
 def step_kinks(step: Step) -> range:
     """The kink entries of a stepper's event vector: the last ``len(sides)`` entries."""
     return range(step.g.size - step.sides.size, step.g.size)
-
-
-class Dense:
-    """The states of a :class:`Path` at arbitrary times, each by one DOP853 step from the
-    last accepted point before it.
-
-    ``stepper`` is a zero-argument callable returning the compiled step (a module-level
-    function or a ``functools.partial`` of one), so that a result can be pickled to
-    another process without the compiled function.
-    """
-
-    def __init__(self, stepper, p, rtol: float, atol: float, path: Path):
-        self._stepper, self._p = stepper, np.asarray(p, float)
-        self._tol = (rtol, atol)
-        self._times = np.asarray(path.times, float)
-        self._states = np.asarray(path.states, float)
-
-    @property
-    def t_min(self) -> float:
-        return float(self._times[0])
-
-    @property
-    def t_max(self) -> float:
-        return float(self._times[-1])
-
-    def __call__(self, times) -> np.ndarray:
-        """States at ``times`` (within the path's span) as a (n_state, len) array."""
-        times = np.atleast_1d(np.asarray(times, float))
-        k = np.clip(np.searchsorted(self._times, times, side="right") - 1, 0, len(self._times) - 1)
-        starts = self._states[k]
-        h = times - self._times[k]
-        out = np.empty((self._states.shape[1], times.size))
-        stepper = self._stepper()
-        mapped = _mapped(stepper)
-        quiet = (np.zeros(stepper.size1_in(5)), np.zeros(stepper.size1_in(6)))
-        for i in range(0, times.size, DENSE_CHUNK):
-            j = min(i + DENSE_CHUNK, times.size)
-            x = np.zeros((self._states.shape[1], DENSE_CHUNK))
-            hh = np.zeros(DENSE_CHUNK)
-            x[:, : j - i], hh[: j - i] = starts[i:j].T, h[i:j]
-            result = mapped(x, hh, self._p, *self._tol, *quiet)[0]
-            out[:, i:j] = np.asarray(result)[:, : j - i]
-        return out
-
-
-@functools.lru_cache(maxsize=8)
-def _mapped(stepper: ca.Function) -> ca.Function:
-    return stepper.map(DENSE_CHUNK)

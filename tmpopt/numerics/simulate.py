@@ -32,8 +32,10 @@ import numpy as np
 from tmpopt.errors import SolveError
 from tmpopt.model import compiled
 from tmpopt.model.problem import Problem
+from tmpopt.numerics.compiled_cache import compiler
+from tmpopt.numerics.dense_output import Dense
 from tmpopt.numerics.dynamics import FOLDED_FLAT_S, Phase, phases, stepper_of
-from tmpopt.numerics.integrate import Dense, Step, integrate
+from tmpopt.numerics.integrate import Step, integrate
 from tmpopt.numerics.jump_outcomes import (
     failed_jump,
     flight_stop,
@@ -42,6 +44,7 @@ from tmpopt.numerics.jump_outcomes import (
 )
 from tmpopt.numerics.jumpmodel import JumpModel, SimulationSettings
 from tmpopt.numerics.results import EnergyLedger, JumpResult, Trajectory
+from tmpopt.numerics.step_batch import Batch
 
 __all__ = [
     "JumpModel",
@@ -54,6 +57,11 @@ __all__ = [
     "simulate_model",
 ]
 
+#: Whether the integrator runs its steps in compiled batches (the same points either way;
+#: off only to compare the two). Without a C compiler the batch would run in CasADi's
+#: virtual machine, slower than the Python loop (measured 13.2 ms against 11.6 ms a
+#: verification jump), so it is used only compiled.
+BATCHED = True
 #: Events closer than this to lift-off are the lift-off itself, not a flight extremum [s].
 LIFTOFF_EVENT_GUARD_S = 1e-7
 
@@ -88,11 +96,14 @@ def _events_at(phase: Phase, x, p) -> np.ndarray:
 
 def _run(phase: Phase, model_p, x0, t0, t_end, settings, restart_at_kinks):
     step = Step(phase.stepper, model_p, settings.rtol, settings.atol)
+    batch = None
+    if BATCHED and compiler() is not None:
+        batch = Batch(phase.batch, model_p, settings.rtol, settings.atol, step.nx, step.g.size)
     rhs = _Evaluator(phase.rhs, model_p)
     kinks = list(phase.kinks) if restart_at_kinks else []
     return integrate(
         step, x0, t0, t_end, _events_at(phase, x0, model_p), list(phase.events), kinks,
-        rhs.derivative,
+        rhs.derivative, batch=batch,
     )  # fmt: skip
 
 
