@@ -311,9 +311,9 @@ def integrate(
             # Compiled attempts until a step Python must handle (or the end time).
             carry, records = batch(x, t, h, rejected, g, step.sides, t_end)
             accepted += batch.append_accepted(step, path, events, x, t, g, records)
-            nx, ng = batch.nx, batch.ng
-            x, (t, h, rejected, stop) = carry[:nx], carry[nx : nx + 4]
-            g, h_next, rejected = carry[nx + 4 : nx + 4 + ng], carry[-1], bool(rejected)
+            x, t, h, rejected, stop, g, h_next, batch_sides = batch.unpack(carry)
+            step.sides[:] = batch_sides  # the batch's kink cuts changed sides
+            sides = {k: batch_sides[all_kinks.index(k)] for k in sides}
             if stop == 0 or stop == 1:
                 continue
             if stop == 3:

@@ -15,6 +15,7 @@ import numpy as np
 
 from tmpopt.numerics.integrate import (
     ERROR_EXPONENT,
+    EVENT_TIME_TOL,
     MAX_FACTOR,
     MIN_FACTOR,
     SAFETY,
@@ -25,65 +26,152 @@ from tmpopt.numerics.integrate import (
 
 #: Step attempts per call of a compiled batch.
 BATCH_ATTEMPTS = 32
+#: Illinois passes a kink cut may take inside the batch (``integrate._locate`` allows
+#: 200; a cut that needs more is left to Python, which repeats it).
+ILLINOIS_PASSES = 40
+
+
+def _crossed(g, g_new, e):
+    """Whether event ``e`` crossed zero from ``g`` to ``g_new`` (as ``integrate``'s)."""
+    rising = ca.logic_and(g[e.index] < 0, g_new[e.index] >= 0)
+    falling = ca.logic_and(g[e.index] > 0, g_new[e.index] <= 0)
+    return rising if e.direction > 0 else falling if e.direction < 0 else rising + falling
+
+
+def _side(value):
+    return ca.if_else(value > 0, 1, -1)
+
+
+class _Layout:
+    """Symbols of the carry ``[x, t, h, rejected, stop, g, h_next, sides]`` and of the
+    constants ``[p, rtol, atol, t_end]`` of one stepper."""
+
+    def __init__(self, stepper: ca.Function):
+        self.nx, self.ng = stepper.size1_in(0), stepper.size1_out(2)
+        self.nk = stepper.size1_in(6)
+        self.carry = ca.SX.sym("carry", self.nx + 5 + self.ng + self.nk)
+        self.constants = ca.SX.sym("constants", stepper.size1_in(2) + 3)
+        c, nx, ng = self.carry, self.nx, self.ng
+        self.x, self.g = c[:nx], c[nx + 4 : nx + 4 + ng]
+        self.t, self.h, self.rejected, self.stop = c[nx], c[nx + 1], c[nx + 2], c[nx + 3]
+        self.h_kept, self.sides = c[nx + 4 + ng], c[nx + 5 + ng :]
+        k = self.constants
+        self.p, (self.rtol, self.atol, self.t_end) = k[:-3], (k[-3], k[-2], k[-1])
+
+    def pack(self, x, t, h, rejected, stop, g, h_kept, sides):
+        return ca.vertcat(x, t, h, rejected, stop, g, h_kept, sides)
+
+    def step(self, stepper, x, h):
+        """``(x_new, error, g_new)`` of a step of length ``h`` from ``x``."""
+        x_new, error, g_new, _ = stepper(x, h, self.p, self.rtol, self.atol, self.g, self.sides)
+        return x_new, error, g_new
 
 
 def _attempt(stepper: ca.Function, events, kinks) -> ca.Function:
-    """One pass of the integrator's loop on ``(carry, constants)`` (:class:`Batch`)."""
-    nx, ng, nk = stepper.size1_in(0), stepper.size1_out(2), stepper.size1_in(6)
-    x, g = ca.SX.sym("x", nx), ca.SX.sym("g", ng)
-    t, h, rejected, stop, h_kept = (ca.SX.sym(n) for n in ("t", "h", "rej", "stop", "hk"))
-    p = ca.SX.sym("p", stepper.size1_in(2))
-    rtol, atol, t_end, sides = (
-        ca.SX.sym("rtol"),
-        ca.SX.sym("atol"),
-        ca.SX.sym("t_end"),
-        ca.SX.sym("sides", nk),
-    )
-    h1 = ca.fmin(h, t_end - t)
-    x_new, error, g_new, _ = stepper(x, h1, p, rtol, atol, g, sides)
+    """One pass of the integrator's loop: ``(carry, constants) -> (carry, record, cut,
+    cut_info)``; ``cut`` is 1 when the accepted step crossed exactly one kink and no
+    terminal event, and ``cut_info = [kink number, g0, g1, h]`` is what locating it needs.
+    """
+    L = _Layout(stepper)
+    h1 = ca.fmin(L.h, L.t_end - L.t)
+    x_new, error, g_new = L.step(stepper, L.x, h1)
+    # integrate's step control, operation for operation.
     grow = ca.if_else(error == 0, MAX_FACTOR, ca.fmin(MAX_FACTOR, SAFETY * error**ERROR_EXPONENT))
-    h_next = h1 * ca.if_else(rejected != 0, ca.fmin(1.0, grow), grow)
+    h_next = h1 * ca.if_else(L.rejected != 0, ca.fmin(1.0, grow), grow)
     shrink = ca.if_else(
         ca.fabs(error) < ca.inf, ca.fmax(MIN_FACTOR, SAFETY * error**ERROR_EXPONENT), MIN_FACTOR
     )
     h_shrunk = h1 * shrink
+    terminal = sum((_crossed(L.g, g_new, e) for e in events if e.terminal), ca.SX(0))
+    note = sum((_crossed(L.g, g_new, e) for e in events if not e.terminal), ca.SX(0)) > 0
+    crossing = [ca.fabs(_side(g_new[k]) - L.sides[j]) > 1 for j, k in enumerate(kinks)]
+    n_crossing = sum(crossing, ca.SX(0))
+    which = sum((j * c for j, c in enumerate(crossing)), ca.SX(0))
+    g0 = sum((ca.if_else(which == j, L.g[k], 0) for j, k in enumerate(kinks)), ca.SX(0))
+    g1 = sum((ca.if_else(which == j, g_new[k], 0) for j, k in enumerate(kinks)), ca.SX(0))
 
-    def crossed(e):
-        rising = ca.logic_and(g[e.index] < 0, g_new[e.index] >= 0)
-        falling = ca.logic_and(g[e.index] > 0, g_new[e.index] <= 0)
-        return rising if e.direction > 0 else falling if e.direction < 0 else rising + falling
-
-    halt = sum((crossed(e) for e in events if e.terminal), ca.SX(0))
-    for j, k in enumerate(kinks):
-        halt += ca.fabs(ca.if_else(g_new[k] > 0, 1, -1) - sides[j]) > 1
-    note = sum((crossed(e) for e in events if not e.terminal), ca.SX(0)) > 0
-
-    running = stop == 0
-    at_end = t >= t_end
-    accept = ca.logic_and(ca.logic_and(running, ca.logic_not(at_end)), error < 1)
-    clean = ca.logic_and(accept, halt == 0)
-    retry = ca.logic_and(ca.logic_and(running, ca.logic_not(at_end)), ca.logic_not(error < 1))
-    new_stop = ca.if_else(
-        ca.logic_not(running), stop,
-        ca.if_else(at_end, 1,
-                   ca.if_else(accept, ca.if_else(halt == 0, 0, 2),
+    going = ca.logic_and(L.stop == 0, L.t < L.t_end)
+    accept = ca.logic_and(going, error < 1)
+    clean = ca.logic_and(accept, terminal + n_crossing == 0)
+    cut = ca.logic_and(ca.logic_and(accept, terminal == 0), n_crossing == 1)
+    retry = ca.logic_and(going, ca.logic_not(error < 1))
+    stop = ca.if_else(
+        L.stop != 0, L.stop,
+        ca.if_else(L.t >= L.t_end, 1,
+                   ca.if_else(accept, ca.if_else(clean, 0, 2),
                               ca.if_else(h_shrunk < 1e-15, 3, 0))),
     )  # fmt: skip
-    carry = ca.vertcat(
-        ca.if_else(clean, x_new, x),
-        ca.if_else(clean, t + h1, t),
-        ca.if_else(clean, h_next, ca.if_else(retry, h_shrunk, ca.if_else(accept, h1, h))),
-        ca.if_else(clean, 0, ca.if_else(retry, 1, rejected)),
-        new_stop,
-        ca.if_else(clean, g_new, g),
-        ca.if_else(accept, h_next, h_kept),
+    carry = L.pack(
+        ca.if_else(clean, x_new, L.x),
+        ca.if_else(clean, L.t + h1, L.t),
+        ca.if_else(clean, h_next, ca.if_else(retry, h_shrunk, ca.if_else(accept, h1, L.h))),
+        ca.if_else(clean, 0, ca.if_else(retry, 1, L.rejected)),
+        stop,
+        ca.if_else(clean, g_new, L.g),
+        ca.if_else(accept, h_next, L.h_kept),
+        L.sides,
     )
-    record = ca.vertcat(clean, ca.logic_and(clean, note), t + h1, h1, x_new, g_new)
-    inputs = [
-        ca.vertcat(x, t, h, rejected, stop, g, h_kept),
-        ca.vertcat(p, rtol, atol, t_end, sides),
-    ]
-    return ca.Function("attempt", inputs, [carry, record])
+    record = ca.vertcat(clean, ca.logic_and(clean, note), L.t + h1, h1, x_new, g_new)
+    return ca.Function(
+        "attempt", [L.carry, L.constants], [carry, record, cut, ca.vertcat(which, g0, g1, h1)]
+    )
+
+
+def _illinois_iteration(stepper: ca.Function, kinks) -> ca.Function:
+    """One pass of ``integrate._locate``'s loop for the kink ``which``: ``(state, carry,
+    constants, which, h) -> state`` with ``state = [lo, hi, f_lo, f_hi, side, done]``."""
+    L = _Layout(stepper)
+    state, which, h = ca.SX.sym("state", 6), ca.SX.sym("which"), ca.SX.sym("h")
+    lo, hi, f_lo, f_hi, side, done = (state[i] for i in range(6))
+    converged = hi - lo <= EVENT_TIME_TOL * ca.fmax(h, 1e-300)
+    tau = ca.if_else(f_hi != f_lo, (lo * f_hi - hi * f_lo) / (f_hi - f_lo), 0.5 * (lo + hi))
+    tau = ca.if_else(ca.logic_and(lo < tau, tau < hi), tau, 0.5 * (lo + hi))
+    _, _, g_tau = L.step(stepper, L.x, tau)
+    f = sum((ca.if_else(which == j, g_tau[k], 0) for j, k in enumerate(kinks)), ca.SX(0))
+    same = (f > 0) == (f_lo > 0)
+    moved = ca.vertcat(
+        ca.if_else(same, tau, lo),
+        ca.if_else(same, hi, tau),
+        ca.if_else(same, f, ca.if_else(side == 1, f_lo * 0.5, f_lo)),
+        ca.if_else(same, ca.if_else(side == -1, f_hi * 0.5, f_hi), f),
+        ca.if_else(same, -1, 1),
+        0,
+    )
+    on_zero = ca.vertcat(tau, tau, f_lo, f_hi, side, 1)
+    stepped = ca.if_else(f == 0, on_zero, moved)
+    finished = ca.vertcat(lo, hi, f_lo, f_hi, side, 1)
+    result = ca.if_else(ca.logic_or(done != 0, converged), finished, stepped)
+    return ca.Function("illinois", [state, L.carry, L.constants, which, h], [result])
+
+
+def _finish_cut(stepper: ca.Function, events, kinks) -> ca.Function:
+    """The step cut to end on the kink, as ``integrate``'s loop continues after it:
+    ``(carry, constants, which, h, tau, located) -> (carry, record)``; a cut that was not
+    located within the batch's iterations, or that crosses a terminal event, is left to
+    Python (stop 2, the carry as at the step's start)."""
+    L = _Layout(stepper)
+    which, h, tau, located = (ca.SX.sym(n) for n in ("which", "h", "tau", "located"))
+    x_cut, _, g_cut = L.step(stepper, L.x, tau)
+    terminal = sum((_crossed(L.g, g_cut, e) for e in events if e.terminal), ca.SX(0))
+    note = sum((_crossed(L.g, g_cut, e) for e in events if not e.terminal), ca.SX(0)) > 0
+    ok = ca.logic_and(located != 0, terminal == 0)
+    sides = ca.vertcat(*[
+        ca.if_else(L.sides[j] == 0, 0, ca.if_else(which == j, -L.sides[j], _side(g_cut[k])))
+        for j, k in enumerate(kinks)
+    ])  # fmt: skip
+    carry = L.pack(
+        ca.if_else(ok, x_cut, L.x),
+        ca.if_else(ok, L.t + tau, L.t),
+        h,  # the step continues with the size reached (Python: h_next = h), or retries it
+        0,
+        ca.if_else(ok, 0, 2),
+        ca.if_else(ok, g_cut, L.g),
+        h,
+        ca.if_else(ok, sides, L.sides),
+    )
+    record = ca.vertcat(ok, ca.logic_and(ok, note), L.t + tau, tau, x_cut, g_cut)
+    inputs = [L.carry, L.constants, which, h, tau, located]
+    return ca.Function("finish_cut", inputs, [carry, record])
 
 
 def batch_stepper(stepper: ca.Function, events, kinks, attempts: int = BATCH_ATTEMPTS):
@@ -91,16 +179,17 @@ def batch_stepper(stepper: ca.Function, events, kinks, attempts: int = BATCH_ATT
 
     Each attempt is what one pass of :func:`~tmpopt.numerics.integrate.integrate`'s
     Python loop does: clip the step to the end time, take it, accept it (``error < 1``)
-    and grow the step, or reject it and shrink the step. The batch stops, and lets Python
-    take over, at the end time, on a step that crosses a terminal event or changes a
-    kink's side (Python cuts or ends it), and when the step size underflows. A step that
-    crosses a non-terminal event is accepted and flagged; Python locates the event.
+    and grow the step, or reject it and shrink the step; a step across one kink is cut
+    to end on it (located by the same Illinois iterations). The batch stops, and lets
+    Python take over, at the end time, on a step that crosses a terminal event or
+    several kinks, and when the step size underflows. A step that crosses a non-terminal
+    event is accepted and flagged; Python locates the event.
 
     Parameters
     ----------
     stepper : casadi.Function
         The SX step of :func:`~tmpopt.numerics.integrate.dop853_stepper` (inlined, so the
-        batch compiles to one loop).
+        batch compiles to loops around it).
     events : sequence of EventSpec
     kinks : sequence of int
         The stepper's kink entries.
@@ -112,46 +201,68 @@ def batch_stepper(stepper: ca.Function, events, kinks, attempts: int = BATCH_ATT
         ``(carry, constants) -> (carries, records)`` (see :class:`Batch` for the layouts).
     """
     attempt = _attempt(stepper, events, kinks)
+    finish = _finish_cut(stepper, events, kinks)
+    illinois = _illinois_iteration(stepper, kinks)
+    # Switches, not if_else, so that skipped work is not evaluated: the Illinois passes
+    # after convergence, the cut when there is none, the attempts after a stop.
+    iterate = ca.Function.conditional("illinois_or_skip", [illinois], _identity(illinois))
+    carry, constants = ca.MX.sym("carry", attempt.size1_in(0)), ca.MX.sym("k", attempt.size1_in(1))
+    state, which, h = ca.MX.sym("state", 6), ca.MX.sym("which"), ca.MX.sym("h")
+    one_pass = ca.Function(
+        "illinois_pass", [state, carry, constants, which, h],
+        [iterate(state[5], state, carry, constants, which, h)],
+    )  # fmt: skip
+    passes = one_pass.mapaccum("illinois_passes", ILLINOIS_PASSES)
+    info = ca.MX.sym("info", 4)
+    g0, g1 = info[1], info[2]
+    start = ca.vertcat(0, info[3], g0, g1, 0, 0)
+    located = passes(start, carry, constants, info[0], info[3])[:, -1]
+    cut_carry, cut_record = finish(carry, constants, info[0], info[3], located[1], located[5])
+    cut_fn = ca.Function("cut", [carry, constants, info], [cut_carry, cut_record])
+    plain_carry = ca.MX.sym("plain_carry", attempt.size1_out(0))
+    plain_record = ca.MX.sym("plain_record", attempt.size1_out(1))
+    inputs = [carry, constants, info, plain_carry, plain_record]
+    keep = ca.Function("keep", inputs, [plain_carry, plain_record])
+    cut_wrapped = ca.Function("cut_wrapped", inputs, cut_fn(carry, constants, info))
+    cut_or_keep = ca.Function.conditional("cut_or_keep", [keep], cut_wrapped)
+    c1, r1, is_cut, cut_info = attempt(carry, constants)
+    full = ca.Function(
+        "attempt_full", [carry, constants],
+        cut_or_keep(is_cut, carry, constants, cut_info, c1, r1),
+    )  # fmt: skip
+    zeros = ca.MX.zeros(attempt.size1_out(1))
+    skip = ca.Function("skip", [carry, constants], [carry, zeros])
+    either = ca.Function.conditional("attempt_or_skip", [skip], full)
     nx = stepper.size1_in(0)
-    # After the batch stopped, the remaining attempts skip the step altogether (a switch,
-    # not an if_else, which would evaluate both sides).
-    carry_sx = ca.SX.sym("carry", attempt.size1_in(0))
-    constants_sx = ca.SX.sym("constants", attempt.size1_in(1))
-    zeros = ca.SX.zeros(attempt.size1_out(1))
-    skip = ca.Function("skip", [carry_sx, constants_sx], [carry_sx, zeros])
-    either = ca.Function.conditional("attempt_or_skip", [skip], attempt)
-    carry_in = ca.MX.sym("carry", attempt.size1_in(0))
-    constants_in = ca.MX.sym("constants", attempt.size1_in(1))
-    running_mx = carry_in[nx + 3] == 0
     step_mx = ca.Function(
-        "attempt_if_running", [carry_in, constants_in], either(running_mx, carry_in, constants_in)
+        "attempt_if_running", [carry, constants], either(carry[nx + 3] == 0, carry, constants)
     )
     accumulated = step_mx.mapaccum("attempts", attempts)
-    carry0 = ca.MX.sym("carry", attempt.size1_in(0))
-    constants = ca.MX.sym("constants", attempt.size1_in(1))
-    carries, records = accumulated(carry0, ca.repmat(constants, 1, attempts))
-    return ca.Function(f"batch_{stepper.name()}", [carry0, constants], [carries, records])
+    carries, records = accumulated(carry, ca.repmat(constants, 1, attempts))
+    return ca.Function(f"batch_{stepper.name()}", [carry, constants], [carries, records])
+
+
+def _identity(f: ca.Function) -> ca.Function:
+    """A function with ``f``'s inputs that returns its first input (a skipped pass)."""
+    inputs = [ca.MX.sym(f"i{i}", f.sparsity_in(i)) for i in range(f.n_in())]
+    return ca.Function(f"{f.name()}_skip", inputs, [inputs[0]])
 
 
 class Batch:
     """Calls of a compiled batch (:func:`batch_stepper`) through its buffer API.
 
-    The carry is ``[x, t, h, rejected, stop, g, h_next]``; ``stop`` is 0 while running
-    (and when the attempts ran out), 1 at the end time, 2 at a step for Python (its
-    accepted ``h`` and the next ``h_next`` are in the carry), 3 when the step size fell
-    below 1e-15 s. A record per attempt is ``[accepted, noted, t_new, h, x_new, g_new]``.
+    The carry is ``[x, t, h, rejected, stop, g, h_next, sides]``; ``stop`` is 0 while
+    running (and when the attempts ran out), 1 at the end time, 2 at a step for Python
+    (its accepted ``h`` and the next ``h_next`` are in the carry), 3 when the step size
+    fell below 1e-15 s. A record per attempt is ``[accepted, noted, t_new, h, x_new,
+    g_new]``.
     """
 
     def __init__(self, batch: ca.Function, p, rtol: float, atol: float, nx: int, ng: int):
         self.nx, self.ng = nx, ng
         self.attempts = batch.size2_out(0)
         self._carry = np.zeros(batch.size1_in(0))
-        self._constants = np.zeros(batch.size1_in(1))
-        n_p = len(p)
-        self._constants[:n_p] = p
-        self._constants[n_p : n_p + 2] = rtol, atol
-        self._t_end_index = n_p + 2
-        self._sides = slice(n_p + 3, None)
+        self._constants = np.concatenate([np.asarray(p, float), [rtol, atol, 0.0]])
         self._carries = np.zeros(batch.size1_out(0) * self.attempts)
         self._records = np.zeros(batch.size1_out(1) * self.attempts)
         self._buffer, self._eval = batch.buffer()
@@ -161,32 +272,42 @@ class Batch:
         self._buffer.set_res(1, memoryview(self._records))
 
     def __call__(self, x, t: float, h: float, rejected: bool, g, sides, t_end: float):
-        """Run the attempts; returns ``(final carry, records)`` as arrays (copies), the
-        records one row per attempt."""
+        """Run the attempts; returns ``(carry, records)`` as arrays (copies): the carry
+        after the last attempt, and one record row per attempt."""
         nx, ng = self.nx, self.ng
         self._carry[:nx] = x
         self._carry[nx : nx + 4] = t, h, float(rejected), 0.0
         self._carry[nx + 4 : nx + 4 + ng] = g
-        self._carry[-1] = 0.0
-        self._constants[self._t_end_index] = t_end
-        self._constants[self._sides] = sides
+        self._carry[nx + 4 + ng] = 0.0
+        self._carry[nx + 5 + ng :] = sides
+        self._constants[-1] = t_end
         self._eval()
         carries = self._carries.reshape(self.attempts, -1)
         records = self._records.reshape(self.attempts, -1)
         return carries[-1].copy(), records.copy()
 
+    def unpack(self, carry):
+        """``(x, t, h, rejected, stop, g, h_next, sides)`` of a carry."""
+        nx, ng = self.nx, self.ng
+        t, h, rejected, stop = carry[nx : nx + 4]
+        g = carry[nx + 4 : nx + 4 + ng]
+        return carry[:nx], t, h, bool(rejected), stop, g, carry[nx + 4 + ng], carry[nx + 5 + ng :]
+
     def append_accepted(self, step: Step, path: Path, events, x, t: float, g, records) -> int:
         """Append a batch's accepted points to ``path``, from the start ``(t, x)`` with
         events ``g``, locating the non-terminal events flagged on the way; returns how many
         points were accepted."""
-        nx = x.size
+        nx = self.nx
         kept = records[records[:, 0] != 0.0]
-        for row in kept:
-            t_new, h = row[2], row[3]
-            x_new, g_new = row[4 : 4 + nx], row[4 + nx :]
-            if row[1] != 0.0:
-                record_events(step, path, events, t, x, h, g, g_new)
-            path.times.append(t_new)
-            path.states.append(x_new.copy())
-            x, t, g = x_new, t_new, g_new
+        if not len(kept):
+            return 0
+        # The start of each accepted step: the batch's start, then the previous point.
+        start_t = np.concatenate([[t], kept[:-1, 2]])
+        start_x = np.vstack([x, kept[:-1, 4 : 4 + nx]])
+        start_g = np.vstack([g, kept[:-1, 4 + nx :]])
+        for i in np.flatnonzero(kept[:, 1]):
+            h, g_new = kept[i, 3], kept[i, 4 + nx :]
+            record_events(step, path, events, start_t[i], start_x[i], h, start_g[i], g_new)
+        path.times.extend(kept[:, 2].tolist())
+        path.states.extend(kept[:, 4 : 4 + nx])
         return len(kept)
