@@ -12,6 +12,7 @@ is a test.
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
 import subprocess
 import sys
@@ -26,9 +27,10 @@ import tmpopt
 from tmpopt.design.nsga2 import run_nsga2
 from tmpopt.design.optimum import solve_design
 from tmpopt.design.solve import solve_point
-from tmpopt.design.starts import start_designs
+from tmpopt.design.starts import screened_starts, start_designs
 from tmpopt.model.design import Design
 from tmpopt.numerics.jump_nlp import Grid, build_jump_nlp, problem_jump_nlp
+from tmpopt.numerics.simulate import simulate_design
 from tmpopt.runtime import files
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -67,6 +69,29 @@ def main() -> None:
         record("solve_per_N", f"N={N} verified", float(point.success), "bool")
         record("solve_per_N", f"N={N} air-time", point.airtime_s, "s")
     del nlp
+
+    print("one solve_point, the whole call (simulated guess, IPOPT, verification), screened starts")
+    whole = []
+    for N in range(6, 11):
+        start_N = screened_starts(problem, N, "airtime", count=1, samples=300)[0]
+        solve_point(problem, N, "airtime", start_N)  # warm: the NLP and the steppers exist
+        began = time.perf_counter()
+        point = solve_point(problem, N, "airtime", start_N)
+        whole.append(time.perf_counter() - began)
+        record("solve_point", f"N={N} whole call", whole[-1], "s")
+        record("solve_point", f"N={N} of it in IPOPT", point.solve_time_s, "s")
+    record("solve_point", "median whole call over N = 6..10", statistics.median(whole), "s")
+
+    print("one verification simulation (the simulator's default tolerance, every event)")
+    optimum = Design(0.02, 0.036976, 0.04, 0.02, 31.644)
+    simulate_design(problem, 10, optimum)
+    times = []
+    for _ in range(20):
+        began = time.perf_counter()
+        simulate_design(problem, 10, optimum)
+        times.append(time.perf_counter() - began)
+    median = statistics.median(times)
+    record("verification", "simulate_design at the optimum, median of 20", median, "s")
 
     print("scaling with the number of flight intervals (N = 10, thesis start)")
     thesis_start = Design(0.0211, 0.0342, 0.0399, 0.0232, 30.0)
@@ -116,6 +141,9 @@ def main() -> None:
             capture_output=True,
         )
         record("command", f"solve --starts {starts} wall time", time.perf_counter() - began, "s")
+        stages = json.loads((out / "run.json").read_text()).get("stage_times_s", {})
+        for stage, seconds in stages.items():
+            record("command", f"solve --starts {starts} stage {stage}", seconds, "s")
         frame = pd.read_csv(out / "design.csv")
         best_airtime = frame.loc[frame["selected"], "airtime_s"].iloc[0]
         record("command", f"solve --starts {starts} best air-time", best_airtime, "s")

@@ -3,10 +3,11 @@
 Sample-average approximation. The design NLP of one jump (:mod:`tmpopt.numerics.jump_nlp`)
 is a function of its decision vector ``x`` and parameters ``p``. For ``S`` scenarios (the
 problem's ``scatter:``, drawn once with its seed), the robust NLP has the design variables
-(c, d, l, m, alpha) once and each scenario's trajectory variables of its own; the
-scenario function is mapped over the scenarios (``casadi.Function.map``), each with its own
-parameter column (its crease stiffness, rest angle, masses ...). IPOPT solves it as one
-NLP. The objective is a statistic of the scenarios' air-times (or clearances):
+(c, d, l, m, alpha) once, each scenario a copy of them held equal to it by linear rows,
+and each scenario's trajectory variables of its own; the scenario function is mapped over
+the scenarios (``casadi.Function.map``), each with its own parameter column (its crease
+stiffness, rest angle, masses ...). IPOPT solves it as one NLP. The objective is a
+statistic of the scenarios' air-times (or clearances):
 
 * ``mean``: their average;
 * ``cvar``: the conditional value at risk at ``level`` (the mean of the worst ``level``
@@ -88,16 +89,24 @@ def _build(base, scenarios: int, statistic: str, level: float) -> RobustNLP:
     maximize_airtime = p[base.parameters.index("maximize_airtime")]
     value = maximize_airtime * out[0] + (1 - maximize_airtime) * out[1]
     scenario = ca.Function("scenario", [x, p], [base.problem["f"], base.problem["g"], value])
-    mapped = scenario.map(scenarios, "serial")
+    # Two threads: the scenarios' evaluations are half of an iteration (27.6 s instead of
+    # 35.8 s at 16 scenarios, the same iterates).
+    mapped = scenario.map(scenarios, "thread", 2)
     xd = ca.MX.sym("design", design.size)
+    copies = ca.MX.sym("design_copies", design.size, scenarios)
     z = ca.MX.sym("trajectories", other.size, scenarios)
     P = ca.MX.sym("P", n_p, scenarios)
-    # Sparse selections put the shared design and each scenario's own variables back into
-    # one jump's decision vector (dense ones would couple every variable to every other).
+    # Each scenario has its own copy of the design, held equal to the shared one by linear
+    # rows. With the shared design in every scenario's equations instead, the Lagrangian's
+    # Hessian had dense rows coupling every scenario's variables, and building the solver
+    # (its Hessian colouring) took 9, 14 and 37 s at 4, 8 and 16 scenarios.
+    # Sparse selections put a design and a scenario's own variables back into one jump's
+    # decision vector (dense ones would couple every variable to every other).
     select_d = _selection(n, design)
     select_z = _selection(n, other)
-    X = ca.mtimes(select_d, ca.repmat(xd, 1, scenarios)) + ca.mtimes(select_z, z)
+    X = ca.mtimes(select_d, copies) + ca.mtimes(select_z, z)
     f_all, g_all, v_all = mapped(X, P)
+    links = ca.vec(copies - ca.repmat(xd, 1, scenarios))
     # Eq. 2.13 and 2.14 constrain the shared design alone: kept once (the first scenario's),
     # since S copies of an active constraint are linearly dependent, and IPOPT then stalls
     # (measured: 1000 iterations at a dual infeasibility of 5e-4 with 4 scenarios).
@@ -108,8 +117,8 @@ def _build(base, scenarios: int, statistic: str, level: float) -> RobustNLP:
     design_rows = np.r_[tuple(np.arange(n_g)[base.constraints.index(n)] for n in names)]
     scenario_rows = [int(i) for i in np.setdiff1d(np.arange(n_g), design_rows)]
     rest = g_all[scenario_rows, 1:] if scenarios > 1 else ca.MX(0, 1)
-    variables = [xd, ca.vec(z)]
-    constraints = [g_all[:, 0], ca.vec(rest)]
+    variables = [xd, ca.vec(copies), ca.vec(z)]
+    constraints = [links, g_all[:, 0], ca.vec(rest)]
     if statistic == "mean":
         objective = ca.sum2(f_all) / scenarios
     else:  # cvar (and quantile through it)
@@ -128,6 +137,10 @@ def _build(base, scenarios: int, statistic: str, level: float) -> RobustNLP:
     # acceptable tolerances for 5 iterations.
     options.update({"ipopt.acceptable_tol": 1e-6, "ipopt.acceptable_iter": 5,
                     "ipopt.acceptable_dual_inf_tol": 1e-3})  # fmt: skip
+    # MUMPS's approximate-minimum-fill ordering. Measured at N = 10 from the nominal
+    # optimum, 16 scenarios: 39 iterations to Solve_Succeeded (27.6 s); with the default
+    # ordering each iteration took twice as long and 200 did not converge (nor did AMD).
+    options["ipopt.mumps_pivot_order"] = 2
     solver = ca.nlpsol("tmp_robust_design", "ipopt", nlp, options)
     values = ca.Function("scenario_values", [nlp["x"], nlp["p"]], [v_all])
     return RobustNLP(solver, scenarios, int(design.size), int(other.size), design, other,
@@ -211,12 +224,13 @@ def solve_robust(problem, N: int, start: Design, statistic="mean", level=0.1, sc
     lbx, ubx = design_bounds(problem, base)
     lbg, ubg = constraint_bounds(problem, base)
     d, o = robust.design_index, robust.other_index
-    x0 = [nominal_guess[d], np.concatenate([g[o] for g in guesses])]
-    lb = [lbx[d], np.tile(lbx[o], S)]
-    ub = [ubx[d], np.tile(ubx[o], S)]
+    x0 = [nominal_guess[d], np.tile(nominal_guess[d], S), np.concatenate([g[o] for g in guesses])]
+    lb = [lbx[d], np.tile(lbx[d], S), np.tile(lbx[o], S)]
+    ub = [ubx[d], np.tile(ubx[d], S), np.tile(ubx[o], S)]
     rows = robust.scenario_rows
-    glb = [lbg, np.tile(lbg[rows], S - 1)]
-    gub = [ubg, np.tile(ubg[rows], S - 1)]
+    links = np.zeros(robust.n_design * S)
+    glb = [links, lbg, np.tile(lbg[rows], S - 1)]
+    gub = [links, ubg, np.tile(ubg[rows], S - 1)]
     if robust.statistic == "cvar":
         values0 = np.array([float(base.outputs(g, c)[0 if objective == "airtime" else 1])
                             for g, c in zip(guesses, columns, strict=True)])  # fmt: skip
