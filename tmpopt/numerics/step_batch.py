@@ -1,9 +1,11 @@
 """The integrator's loop as compiled batches of step attempts.
 
 :func:`tmpopt.numerics.integrate.integrate` runs one Python pass per step: a compiled
-DOP853 step (a few microseconds) wrapped in as many microseconds of Python. Between the
-events and kinks, nothing needs Python, so :func:`batch_stepper` compiles the loop's pass
-itself, step control included, and runs up to :data:`BATCH_ATTEMPTS` of them in one call.
+DOP853 step (a few microseconds) wrapped in as many microseconds of Python. Between
+terminal events, nothing needs Python, so :func:`batch_stepper` compiles the loop's pass
+itself, step control and the cut of a step at a kink included, and runs up to
+:data:`BATCH_ATTEMPTS` of them in one call; Python locates the non-terminal events the
+batch flags, and takes over at a terminal event.
 The arithmetic is the Python loop's, operation for operation, so the accepted points are
 the same to the last bit (``tests/test_simulate.py`` checks it across the design bounds).
 """
