@@ -98,8 +98,8 @@ def _build(base, scenarios: int, statistic: str, level: float) -> RobustNLP:
     P = ca.MX.sym("P", n_p, scenarios)
     # Each scenario has its own copy of the design, held equal to the shared one by linear
     # rows. With the shared design in every scenario's equations instead, the Lagrangian's
-    # Hessian had dense rows coupling every scenario's variables, and building the solver
-    # (its Hessian colouring) took 9, 14 and 37 s at 4, 8 and 16 scenarios.
+    # Hessian had dense rows coupling every scenario's variables, and nlpsol took 9.1, 13.7
+    # and 36.9 s at 4, 8 and 16 scenarios (5.3, 5.1 and 7.0 s with the copies).
     # Sparse selections put a design and a scenario's own variables back into one jump's
     # decision vector (dense ones would couple every variable to every other).
     select_d = _selection(n, design)
