@@ -141,6 +141,9 @@ def _build(base, scenarios: int, statistic: str, level: float) -> RobustNLP:
     # optimum, 16 scenarios: 39 iterations to Solve_Succeeded (27.6 s); with the default
     # ordering each iteration took twice as long and 200 did not converge (nor did AMD).
     options["ipopt.mumps_pivot_order"] = 2
+    # The single jump's probing oracle was not measured here; keep the quality function
+    # with which the 16 scenarios converge.
+    options["ipopt"] = {**options["ipopt"], "mu_oracle": "quality-function"}
     solver = ca.nlpsol("tmp_robust_design", "ipopt", nlp, options)
     values = ca.Function("scenario_values", [nlp["x"], nlp["p"]], [v_all])
     return RobustNLP(solver, scenarios, int(design.size), int(other.size), design, other,
