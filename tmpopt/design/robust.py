@@ -135,15 +135,14 @@ def _build(base, scenarios: int, statistic: str, level: float) -> RobustNLP:
     # within 240 iterations, and the dual infeasibility then alternates between 7e-6 and
     # 5e-4 at mu = 1e-11 instead of reaching tol. Accept a point that stays within the
     # acceptable tolerances for 5 iterations.
-    options.update({"ipopt.acceptable_tol": 1e-6, "ipopt.acceptable_iter": 5,
-                    "ipopt.acceptable_dual_inf_tol": 1e-3})  # fmt: skip
-    # MUMPS's approximate-minimum-fill ordering. Measured at N = 10 from the nominal
-    # optimum, 16 scenarios: 39 iterations to Solve_Succeeded (27.6 s); with the default
+    # MUMPS's approximate-minimum-fill ordering: measured at N = 10 from the nominal
+    # optimum, 16 scenarios, 39 iterations to Solve_Succeeded (27.6 s); with the default
     # ordering each iteration took twice as long and 200 did not converge (nor did AMD).
-    options["ipopt.mumps_pivot_order"] = 2
     # The single jump's probing oracle was not measured here; keep the quality function
     # with which the 16 scenarios converge.
-    options["ipopt"] = {**options["ipopt"], "mu_oracle": "quality-function"}
+    options["ipopt"] = {**options["ipopt"], "acceptable_tol": 1e-6, "acceptable_iter": 5,
+                        "acceptable_dual_inf_tol": 1e-3, "mumps_pivot_order": 2,
+                        "mu_oracle": "quality-function"}  # fmt: skip
     solver = ca.nlpsol("tmp_robust_design", "ipopt", nlp, options)
     values = ca.Function("scenario_values", [nlp["x"], nlp["p"]], [v_all])
     return RobustNLP(solver, scenarios, int(design.size), int(other.size), design, other,

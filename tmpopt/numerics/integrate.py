@@ -95,18 +95,21 @@ def dop853_stepper(rhs: ca.Function, event_values: ca.Function, name: str, event
     sides = ca.SX.sym("sides", len(kinks))
     alert = ca.SX(0)
     for e in events:
-        rising = ca.logic_and(g_old[e.index] < 0, g[e.index] >= 0)
-        falling = ca.logic_and(g_old[e.index] > 0, g[e.index] <= 0)
-        if e.direction > 0:
-            alert += rising
-        elif e.direction < 0:
-            alert += falling
-        else:
-            alert += rising + falling
+        alert += crossed_symbolic(g_old, g, e)
     for j, k in enumerate(kinks):
         side_new = ca.if_else(g[k] > 0, 1, -1)
         alert += ca.fabs(side_new - sides[j]) > 1
     return ca.Function(name, [x, h, p, rtol, atol, g_old, sides], [x_new, error, g, alert])
+
+
+def crossed_symbolic(g_old, g_new, event) -> ca.SX:
+    """Whether ``event`` crossed zero from ``g_old`` to ``g_new``, as a CasADi expression
+    (:func:`_crossed` for numbers): non-zero when it did, in the event's direction."""
+    rising = ca.logic_and(g_old[event.index] < 0, g_new[event.index] >= 0)
+    falling = ca.logic_and(g_old[event.index] > 0, g_new[event.index] <= 0)
+    if event.direction > 0:
+        return rising
+    return falling if event.direction < 0 else rising + falling
 
 
 class Step:
@@ -313,11 +316,12 @@ def integrate(
             accepted += batch.append_accepted(step, path, events, x, t, g, records)
             x, t, h, rejected, stop, g, h_next, batch_sides = batch.unpack(carry)
             step.sides[:] = batch_sides  # the batch's kink cuts changed sides
-            sides = {k: batch_sides[all_kinks.index(k)] for k in sides}
-            if stop == 0 or stop == 1:
+            if stop in (batch.RUNNING, batch.AT_END):
                 continue
-            if stop == 3:
+            if stop == batch.UNDERFLOW:
                 raise RuntimeError(f"the step size fell below 1e-15 s at t = {t:.6g} s")
+            # batch.TO_PYTHON: a step to handle here, with the sides the batch reached.
+            sides = {k: batch_sides[all_kinks.index(k)] for k in sides}
             step.g_old[:] = g
             step(x, h)  # the step the batch left to Python: it crosses something
         else:

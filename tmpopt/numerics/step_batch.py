@@ -23,6 +23,7 @@ from tmpopt.numerics.integrate import (
     SAFETY,
     Path,
     Step,
+    crossed_symbolic,
     record_events,
 )
 
@@ -33,15 +34,19 @@ BATCH_ATTEMPTS = 32
 ILLINOIS_PASSES = 40
 
 
-def _crossed(g, g_new, e):
-    """Whether event ``e`` crossed zero from ``g`` to ``g_new`` (as ``integrate``'s)."""
-    rising = ca.logic_and(g[e.index] < 0, g_new[e.index] >= 0)
-    falling = ca.logic_and(g[e.index] > 0, g_new[e.index] <= 0)
-    return rising if e.direction > 0 else falling if e.direction < 0 else rising + falling
+#: The batch's stop codes: still running (or out of attempts), at the end time, at a step
+#: for Python (a terminal event, several kinks, or a cut not located in the batch), and
+#: the step size below 1e-15 s.
+RUNNING, AT_END, TO_PYTHON, UNDERFLOW = 0, 1, 2, 3
 
 
 def _side(value):
     return ca.if_else(value > 0, 1, -1)
+
+
+def _kink_value(values, which, kinks):
+    """The entry of ``values`` of kink number ``which`` (an expression), exactly."""
+    return sum((ca.if_else(which == j, values[k], 0) for j, k in enumerate(kinks)), ca.SX(0))
 
 
 class _Layout:
@@ -84,24 +89,23 @@ def _attempt(stepper: ca.Function, events, kinks) -> ca.Function:
         ca.fabs(error) < ca.inf, ca.fmax(MIN_FACTOR, SAFETY * error**ERROR_EXPONENT), MIN_FACTOR
     )
     h_shrunk = h1 * shrink
-    terminal = sum((_crossed(L.g, g_new, e) for e in events if e.terminal), ca.SX(0))
-    note = sum((_crossed(L.g, g_new, e) for e in events if not e.terminal), ca.SX(0)) > 0
+    terminal = sum((crossed_symbolic(L.g, g_new, e) for e in events if e.terminal), ca.SX(0))
+    note = sum((crossed_symbolic(L.g, g_new, e) for e in events if not e.terminal), ca.SX(0)) > 0
     crossing = [ca.fabs(_side(g_new[k]) - L.sides[j]) > 1 for j, k in enumerate(kinks)]
     n_crossing = sum(crossing, ca.SX(0))
     which = sum((j * c for j, c in enumerate(crossing)), ca.SX(0))
-    g0 = sum((ca.if_else(which == j, L.g[k], 0) for j, k in enumerate(kinks)), ca.SX(0))
-    g1 = sum((ca.if_else(which == j, g_new[k], 0) for j, k in enumerate(kinks)), ca.SX(0))
+    g0, g1 = _kink_value(L.g, which, kinks), _kink_value(g_new, which, kinks)
 
-    going = ca.logic_and(L.stop == 0, L.t < L.t_end)
+    going = ca.logic_and(L.stop == RUNNING, L.t < L.t_end)
     accept = ca.logic_and(going, error < 1)
     clean = ca.logic_and(accept, terminal + n_crossing == 0)
     cut = ca.logic_and(ca.logic_and(accept, terminal == 0), n_crossing == 1)
     retry = ca.logic_and(going, ca.logic_not(error < 1))
     stop = ca.if_else(
-        L.stop != 0, L.stop,
-        ca.if_else(L.t >= L.t_end, 1,
-                   ca.if_else(accept, ca.if_else(clean, 0, 2),
-                              ca.if_else(h_shrunk < 1e-15, 3, 0))),
+        L.stop != RUNNING, L.stop,
+        ca.if_else(L.t >= L.t_end, AT_END,
+                   ca.if_else(accept, ca.if_else(clean, RUNNING, TO_PYTHON),
+                              ca.if_else(h_shrunk < 1e-15, UNDERFLOW, RUNNING))),
     )  # fmt: skip
     carry = L.pack(
         ca.if_else(clean, x_new, L.x),
@@ -129,7 +133,7 @@ def _illinois_iteration(stepper: ca.Function, kinks) -> ca.Function:
     tau = ca.if_else(f_hi != f_lo, (lo * f_hi - hi * f_lo) / (f_hi - f_lo), 0.5 * (lo + hi))
     tau = ca.if_else(ca.logic_and(lo < tau, tau < hi), tau, 0.5 * (lo + hi))
     _, _, g_tau = L.step(stepper, L.x, tau)
-    f = sum((ca.if_else(which == j, g_tau[k], 0) for j, k in enumerate(kinks)), ca.SX(0))
+    f = _kink_value(g_tau, which, kinks)
     same = (f > 0) == (f_lo > 0)
     moved = ca.vertcat(
         ca.if_else(same, tau, lo),
@@ -150,12 +154,12 @@ def _finish_cut(stepper: ca.Function, events, kinks) -> ca.Function:
     """The step cut to end on the kink, as ``integrate``'s loop continues after it:
     ``(carry, constants, which, h, tau, located) -> (carry, record)``; a cut that was not
     located within the batch's iterations, or that crosses a terminal event, is left to
-    Python (stop 2, the carry as at the step's start)."""
+    Python (:data:`TO_PYTHON`, the carry as at the step's start)."""
     L = _Layout(stepper)
     which, h, tau, located = (ca.SX.sym(n) for n in ("which", "h", "tau", "located"))
     x_cut, _, g_cut = L.step(stepper, L.x, tau)
-    terminal = sum((_crossed(L.g, g_cut, e) for e in events if e.terminal), ca.SX(0))
-    note = sum((_crossed(L.g, g_cut, e) for e in events if not e.terminal), ca.SX(0)) > 0
+    terminal = sum((crossed_symbolic(L.g, g_cut, e) for e in events if e.terminal), ca.SX(0))
+    note = sum((crossed_symbolic(L.g, g_cut, e) for e in events if not e.terminal), ca.SX(0)) > 0
     ok = ca.logic_and(located != 0, terminal == 0)
     sides = ca.vertcat(*[
         ca.if_else(L.sides[j] == 0, 0, ca.if_else(which == j, -L.sides[j], _side(g_cut[k])))
@@ -166,7 +170,7 @@ def _finish_cut(stepper: ca.Function, events, kinks) -> ca.Function:
         ca.if_else(ok, L.t + tau, L.t),
         h,  # the step continues with the size reached (Python: h_next = h), or retries it
         0,
-        ca.if_else(ok, 0, 2),
+        ca.if_else(ok, RUNNING, TO_PYTHON),
         ca.if_else(ok, g_cut, L.g),
         h,
         ca.if_else(ok, sides, L.sides),
@@ -237,7 +241,7 @@ def batch_stepper(stepper: ca.Function, events, kinks, attempts: int = BATCH_ATT
     either = ca.Function.conditional("attempt_or_skip", [skip], full)
     nx = stepper.size1_in(0)
     step_mx = ca.Function(
-        "attempt_if_running", [carry, constants], either(carry[nx + 3] == 0, carry, constants)
+        "attempt_if_running", [carry, constants], either(carry[nx + 3] == RUNNING, carry, constants)
     )
     accumulated = step_mx.mapaccum("attempts", attempts)
     carries, records = accumulated(carry, ca.repmat(constants, 1, attempts))
@@ -253,12 +257,13 @@ def _identity(f: ca.Function) -> ca.Function:
 class Batch:
     """Calls of a compiled batch (:func:`batch_stepper`) through its buffer API.
 
-    The carry is ``[x, t, h, rejected, stop, g, h_next, sides]``; ``stop`` is 0 while
-    running (and when the attempts ran out), 1 at the end time, 2 at a step for Python
-    (its accepted ``h`` and the next ``h_next`` are in the carry), 3 when the step size
-    fell below 1e-15 s. A record per attempt is ``[accepted, noted, t_new, h, x_new,
-    g_new]``.
+    The carry is ``[x, t, h, rejected, stop, g, h_next, sides]``; ``stop`` is one of the
+    module's stop codes (at :data:`TO_PYTHON` the step's accepted ``h`` and the next
+    ``h_next`` are in the carry). A record per attempt is ``[accepted, noted, t_new, h,
+    x_new, g_new]``.
     """
+
+    RUNNING, AT_END, TO_PYTHON, UNDERFLOW = RUNNING, AT_END, TO_PYTHON, UNDERFLOW
 
     def __init__(self, batch: ca.Function, p, rtol: float, atol: float, nx: int, ng: int):
         self.nx, self.ng = nx, ng
