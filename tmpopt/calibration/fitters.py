@@ -159,7 +159,8 @@ class SummariesFitter(Fitter):
             held=None, warm=None):  # fmt: skip
         from tmpopt.calibration.summaries import fit_summaries
 
-        return fit_summaries(problem, data, effects, fit_rows, start=start, held=held)
+        return fit_summaries(problem, data, effects, fit_rows, start=start, held=held,
+                             warm=warm, covariance=covariance)  # fmt: skip
 
     def folds(self, data):
         n = len(data.frame)

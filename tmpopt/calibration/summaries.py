@@ -135,7 +135,8 @@ def _simulable_start(jumps: _Jumps, layout) -> tuple[np.ndarray, str]:
     return values + high * (towards - values), first_failure
 
 
-def fit_summaries(problem, data, effects=(), fit_rows=None, start=None, held=None, warm=None):
+def fit_summaries(problem, data, effects=(), fit_rows=None, start=None, held=None, warm=None,
+                  covariance=True):  # fmt: skip
     """Weighted least-squares fit of the simulated jump to air-times and clearances.
 
     Parameters
@@ -157,6 +158,9 @@ def fit_summaries(problem, data, effects=(), fit_rows=None, start=None, held=Non
     warm : object, optional
         The ``solution`` of a fit of the same model: the only start (a fold of
         cross-validation).
+    covariance : bool
+        Whether to estimate the intervals (one more Jacobian); a fold of cross-validation
+        needs only the residual.
 
     Returns
     -------
@@ -198,7 +202,7 @@ def fit_summaries(problem, data, effects=(), fit_rows=None, start=None, held=Non
     measured = (airtime, clearance)
     if not free.any():
         return _result(layout, effects, simulable, standardised, jumps, group, measured, fitted,
-                       declared_message, "nothing to fit")  # fmt: skip
+                       declared_message, "nothing to fit", covariance)  # fmt: skip
     starts = [warm["values"]] if warm is not None else _starts(layout, simulable, start, residual)
 
     def jacobian(x):
@@ -206,7 +210,7 @@ def fit_summaries(problem, data, effects=(), fit_rows=None, start=None, held=Non
 
     best = _best_least_squares(residual, jacobian, layout, starts, effects)
     return _result(layout, effects, full(best.x), standardised, jumps, group, measured, fitted,
-                   declared_message, best.message)  # fmt: skip
+                   declared_message, best.message, covariance)  # fmt: skip
 
 
 def _best_least_squares(residual, jacobian, layout, starts, effects):
@@ -254,7 +258,17 @@ def _starts(layout, simulable, start, residual):
 
 
 def _result(
-    layout, effects, values, standardised, jumps, group, measured, fitted, declared_message, status
+    layout,
+    effects,
+    values,
+    standardised,
+    jumps,
+    group,
+    measured,
+    fitted,
+    declared_message,
+    status,
+    covariance=True,
 ):
     airtime, clearance = measured
     a, c, _ = jumps(values)
@@ -263,7 +277,10 @@ def _result(
     chi2 = float(z[fitted] @ z[fitted])
     free = np.flatnonzero(layout.free)
     n = int(fitted.sum())
-    if free.size:
+    if free.size and not covariance:
+        identification = ("estimated",) * free.size
+        ci95, correlation = np.full(free.size, np.nan), np.full((free.size,) * 2, np.nan)
+    elif free.size:
         G = _jacobian(standardised, values, free, layout)[fitted]
         identification, ci95, correlation = assess(
             G, values[free], layout.lower[free], layout.upper[free], chi2, n, known_noise=True
