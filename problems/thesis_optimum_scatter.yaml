@@ -24,6 +24,10 @@ scatter:
   scenarios: 16
   samples: 2000
   seed: 0
+  # One scenario in 16 may leave the extension limit (solver.max_fold_state) instead of
+  # holding every jumper back: 4 % of the nominal optimum's Monte Carlo jumpers go beyond
+  # it (docs/robust.md).
+  discard: 1
   parameters:
     crease.kM_hat: {relative_sd: 0.10}
     crease.kS_hat: {relative_sd: 0.10}

@@ -3,16 +3,19 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 import yaml
 
 import tmpopt
 from tmpopt.cli import main
 from tmpopt.design.robust import solve_robust
+from tmpopt.design.robust_search import sample_statistic
 from tmpopt.design.scatter import TRUNCATE_SD, draw, monte_carlo, nominal_value
 from tmpopt.design.solve import solve_point
 from tmpopt.model.design import Design
@@ -41,6 +44,35 @@ def test_with_zero_scatter_the_robust_optimum_is_the_nominal_one():
     assert robust.scenario_values == pytest.approx([robust.value] * 2, abs=1e-6)
     for key in ("c", "d", "l", "m"):
         assert getattr(robust.design, key) == pytest.approx(getattr(nominal.design, key), abs=1e-6)
+
+
+def test_a_scenario_held_at_the_extension_limit_is_discarded_and_frees_the_others():
+    """A resting angle 4 deg above the nominal takes the nominal optimum beyond the
+    extension limit. Kept, it holds the design back; discarded, the only scenario left is
+    the nominal jumper, so the robust optimum must be the nominal one again (to 1e-6 s)."""
+    problem = tmpopt.load_problem("problems/thesis_optimum.yaml")
+    nominal = solve_point(problem, 10, "airtime", OPTIMUM)
+    wider = problem.with_updates({"crease.theta_M0_deg": problem.crease.theta_M0_deg + 4.0})
+    limit = problem.solver.max_fold_state
+    assert simulate_design(wider, 10, nominal.design).max_fold_state > limit + 1e-4
+    robust = solve_robust(problem, 10, OPTIMUM, "mean", scenarios=[problem, wider], discard=1)
+    assert robust.converged and robust.discarded == (1,)
+    verified = simulate_design(problem, 10, robust.design).airtime_s
+    assert verified == pytest.approx(nominal.airtime_s, abs=1e-6)
+    assert robust.value == pytest.approx(verified, abs=problem.solver.verify_airtime_s)
+    # The discarded jumper is still a jump of the model, beyond the extension limit.
+    assert limit < simulate_design(wider, 10, robust.design).max_fold_state < 1.0
+
+
+def test_the_selection_statistics_are_the_mean_the_quantile_and_the_lower_tail_mean():
+    """On 1..10 s (and a failed jump's NaN, which is left out): the mean 5.5 s, the 20 %
+    quantile 2.8 s (numpy's linear interpolation: 1 + 0.2 * 9), the CVaR at 20 % the mean
+    of the lowest two, 1.5 s."""
+    values = np.r_[np.arange(10.0, 0.0, -1.0), np.nan]
+    assert sample_statistic(values, "mean", 0.2) == pytest.approx(5.5)
+    assert sample_statistic(values, "quantile", 0.2) == pytest.approx(2.8)
+    assert sample_statistic(values, "cvar", 0.2) == pytest.approx(1.5)
+    assert math.isnan(sample_statistic(np.array([np.nan]), "mean", 0.2))
 
 
 def test_draws_are_seeded_truncated_and_scatter_only_the_declared_keys(scatter_problem):

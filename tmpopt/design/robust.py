@@ -21,10 +21,21 @@ Carlo check reports the quantile itself.
 Each scenario starts from its own simulated jump at the start design; a scenario whose
 jump at the start does not complete within the extension limit starts from the nominal
 jump instead (and the solve reports how many did).
+
+**Discarding** (``scatter.discard``, sampling-and-discarding after Campi and Garatti, 2011):
+every scenario must keep the extension limit (``solver.max_fold_state``), as the nominal
+jump does, and one stiff draw at the limit can hold every other jumper back. The robust
+NLP may discard up to ``discard`` scenarios: after each solve, of the scenarios held at
+the extension limit, the one whose limit has the largest price (the sum of its
+multipliers on the fold-angle bound) gets weight zero in the statistic and the model's
+own limit (:data:`DISCARDED_FOLD_STATE`) instead of the extension limit, and the NLP is
+solved again from the last solution. The scenarios' weights are NLP parameters, so
+discarding rebuilds nothing.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -49,6 +60,14 @@ from tmpopt.numerics.simulate import JumpModel, simulate_model
 
 STATISTICS = ("mean", "quantile", "cvar")
 
+#: A discarded scenario's bound on the fold state: still a jump of the model (Eq. 2.1's
+#: force diverges at s = 1), no longer held at the extension limit.
+DISCARDED_FOLD_STATE = 0.99999
+
+#: A scenario is held at the extension limit when its peak fold state at the collocation
+#: points is this close to it.
+AT_LIMIT = 1e-6
+
 
 @dataclass(frozen=True)
 class RobustNLP:
@@ -61,9 +80,22 @@ class RobustNLP:
     design_index: np.ndarray
     other_index: np.ndarray
     scenario_rows: np.ndarray  # the constraint rows every scenario has (not Eq. 2.13/2.14)
+    theta_rows: np.ndarray  # the fold angles' positions in a scenario's own variables
     statistic: str
-    values: ca.Function  # (x_robust, P) -> the scenarios' objective values
+    values: ca.Function  # (x_robust, p_robust) -> the scenarios' objective values
     build_time_s: float
+
+    def parameters(self, columns: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """The NLP's parameter vector: each scenario's jump parameters (one column each,
+        ``columns``) and the scenarios' weights in the statistic."""
+        return np.r_[columns.ravel(order="F"), weights]
+
+    def own_variables(self, x: np.ndarray) -> np.ndarray:
+        """Each scenario's trajectory variables of a robust decision vector, one column each."""
+        start = self.n_design * (self.scenarios + 1)
+        return x[start : start + self.n_other * self.scenarios].reshape(
+            (self.n_other, self.scenarios), order="F"
+        )
 
 
 _BUILT: dict = {}
@@ -85,6 +117,8 @@ def _build(base, scenarios: int, statistic: str, level: float) -> RobustNLP:
     design = np.r_[np.arange(n)[base.variables.index("lengths_mm")],
                    np.arange(n)[base.variables.index("alpha")]]  # fmt: skip
     other = np.setdiff1d(np.arange(n), design)
+    theta = np.r_[tuple(np.arange(n)[base.variables.index(f"x_{segment}")][0::3]
+                        for segment in ("prejump", "rise", "descent"))]  # fmt: skip
     out = base.outputs(x, p)
     maximize_airtime = p[base.parameters.index("maximize_airtime")]
     value = maximize_airtime * out[0] + (1 - maximize_airtime) * out[1]
@@ -96,6 +130,7 @@ def _build(base, scenarios: int, statistic: str, level: float) -> RobustNLP:
     copies = ca.MX.sym("design_copies", design.size, scenarios)
     z = ca.MX.sym("trajectories", other.size, scenarios)
     P = ca.MX.sym("P", n_p, scenarios)
+    weights = ca.MX.sym("weights", scenarios)
     # Each scenario has its own copy of the design, held equal to the shared one by linear
     # rows. With the shared design in every scenario's equations instead, the Lagrangian's
     # Hessian had dense rows coupling every scenario's variables, and nlpsol took 9.1, 13.7
@@ -120,15 +155,15 @@ def _build(base, scenarios: int, statistic: str, level: float) -> RobustNLP:
     variables = [xd, ca.vec(copies), ca.vec(z)]
     constraints = [links, g_all[:, 0], ca.vec(rest)]
     if statistic == "mean":
-        objective = ca.sum2(f_all) / scenarios
+        objective = ca.mtimes(f_all, weights) / ca.sum1(weights)
     else:  # cvar (and quantile through it)
         t = ca.MX.sym("t")
         u = ca.MX.sym("u", scenarios)
         variables += [t, u]
         # f_s = -J_s + penalty * slack: u_s >= t - J_s  <=>  u_s - t - f_s >= 0
         constraints.append(u - t - f_all.T)
-        objective = -(t - ca.sum1(u) / (level * scenarios))
-    nlp = {"x": ca.vertcat(*variables), "p": ca.vec(P), "f": objective,
+        objective = -(t - ca.dot(weights, u) / (level * ca.sum1(weights)))
+    nlp = {"x": ca.vertcat(*variables), "p": ca.vertcat(ca.vec(P), weights), "f": objective,
            "g": ca.vertcat(*constraints)}  # fmt: skip
     options = dict(base.solver_options)
     # Measured at 16 scenarios: the scenarios' trajectories converge to 1e-10 feasibility
@@ -146,7 +181,7 @@ def _build(base, scenarios: int, statistic: str, level: float) -> RobustNLP:
     solver = ca.nlpsol("tmp_robust_design", "ipopt", nlp, options)
     values = ca.Function("scenario_values", [nlp["x"], nlp["p"]], [v_all])
     return RobustNLP(solver, scenarios, int(design.size), int(other.size), design, other,
-                     np.array(scenario_rows), statistic, values,
+                     np.array(scenario_rows), np.searchsorted(other, theta), statistic, values,
                      time.perf_counter() - began)  # fmt: skip
 
 
@@ -172,6 +207,7 @@ class RobustPoint:
     build_time_s: float
     nominal_starts: int
     message: str
+    discarded: tuple[int, ...] = ()  # scenarios discarded at the extension limit
 
     @property
     def converged(self) -> bool:
@@ -186,7 +222,7 @@ def scenarios_of(problem, count: int | None = None) -> list:
 
 
 def solve_robust(problem, N: int, start: Design, statistic="mean", level=0.1, scenarios=None,
-                 objective=None) -> RobustPoint:  # fmt: skip
+                 objective=None, discard=None) -> RobustPoint:  # fmt: skip
     """Maximise a statistic of the scenarios' objective over the design, for one N.
 
     Parameters
@@ -203,6 +239,9 @@ def solve_robust(problem, N: int, start: Design, statistic="mean", level=0.1, sc
         Defaults to :func:`scenarios_of` the problem.
     objective : {"airtime", "clearance"}, optional
         Defaults to the problem's.
+    discard : int, optional
+        How many scenarios held at the extension limit may be discarded (see the module);
+        defaults to the problem's ``scatter.discard``.
     """
     if statistic not in STATISTICS:
         raise ProblemError(f"--statistic must be one of {', '.join(STATISTICS)}, got {statistic!r}")
@@ -210,10 +249,50 @@ def solve_robust(problem, N: int, start: Design, statistic="mean", level=0.1, sc
         raise ProblemError(f"--level must be in (0, 1), got {level}")
     objective = objective or problem.objective
     scenarios = scenarios_of(problem) if scenarios is None else scenarios
+    discard = problem.scatter.discard if discard is None else discard
     S = len(scenarios)
+    if not 0 <= discard < S:
+        raise ProblemError(f"scatter.discard must be in [0, {S - 1}] for {S} scenarios")
     grid = Grid.from_problem(problem)
     base = problem_jump_nlp(problem, grid)
     robust = build_robust_nlp(base, S, "mean" if statistic == "mean" else "cvar", level)
+    start_point = _start(robust, base, problem, N, start, scenarios, objective, level)
+    run = _solve_discarding(robust, grid, start_point, discard)
+    # IPOPT relaxes bounds by 1e-8 relative while it iterates: project the design back, as
+    # the nominal solve does (tmpopt.design.solve), so that it never sits outside its bounds.
+    lbx, ubx = design_bounds(problem, base)
+    d = robust.design_index
+    shared = np.clip(run.x[: robust.n_design], lbx[d], ubx[d])
+    values = np.asarray(robust.values(run.x, run.p)).ravel()
+    kept = run.weights > 0
+    value = float(np.mean(values[kept])) if statistic == "mean" else run.objective
+    message = f"{S} scenarios; {start_point.fallbacks} started from the nominal jump"
+    if run.discarded:
+        message += f"; discarded at the extension limit: {', '.join(map(str, run.discarded))}"
+    return RobustPoint(
+        N=N, design=design_from(shared[:-1], shared[-1:]), statistic=statistic, level=level,
+        value=value, scenario_values=values, status=run.status, iterations=run.iterations,
+        solve_time_s=run.solve_time_s, build_time_s=robust.build_time_s,
+        nominal_starts=start_point.fallbacks, message=message, discarded=run.discarded,
+    )  # fmt: skip
+
+
+@dataclass
+class _Start:
+    """The robust NLP's start: decision vector, bounds, scenario parameter columns."""
+
+    x0: np.ndarray
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    columns: np.ndarray  # one column of jump parameters per scenario
+    fallbacks: int  # scenarios started from the nominal jump
+
+
+def _start(robust: RobustNLP, base, problem, N, start, scenarios, objective, level) -> _Start:
+    """Every scenario along its own simulated jump at the start design (see the module)."""
+    S = len(scenarios)
     nominal_guess = _guess(base, problem, N, start)
     if nominal_guess is None:
         raise ProblemError(f"the start design does not jump within the extension limit (N={N})")
@@ -242,27 +321,64 @@ def solve_robust(problem, N: int, start: Design, statistic="mean", level=0.1, sc
         ub += [np.array([np.inf]), np.full(S, np.inf)]
         glb.append(np.zeros(S))
         gub.append(np.full(S, np.inf))
-    P = np.column_stack(columns).ravel(order="F")
-    began = time.perf_counter()
-    solution = robust.solver(x0=np.concatenate(x0), p=P, lbx=np.concatenate(lb),
-                             ubx=np.concatenate(ub), lbg=np.concatenate(glb),
-                             ubg=np.concatenate(gub))  # fmt: skip
-    elapsed = time.perf_counter() - began
-    stats = robust.solver.stats()
-    x = np.asarray(solution["x"]).ravel()
-    # IPOPT relaxes bounds by 1e-8 relative while it iterates: project the design back, as
-    # the nominal solve does (tmpopt.design.solve), so that it never sits outside its bounds.
-    shared = np.clip(x[: robust.n_design], lbx[d], ubx[d])
-    design = design_from(shared[:-1], shared[-1:])
-    values = np.asarray(robust.values(x, P)).ravel()
-    value = float(np.mean(values)) if statistic == "mean" else float(-solution["f"])
-    return RobustPoint(
-        N=N, design=design, statistic=statistic, level=level, value=value,
-        scenario_values=values, status=stats["return_status"],
-        iterations=int(stats.get("iter_count", 0)), solve_time_s=elapsed,
-        build_time_s=robust.build_time_s, nominal_starts=fallbacks,
-        message=f"{S} scenarios; {fallbacks} started from the nominal jump",
-    )  # fmt: skip
+    return _Start(*(np.concatenate(v) for v in (x0, lb, ub, glb, gub)),
+                  np.column_stack(columns), fallbacks)  # fmt: skip
+
+
+@dataclass
+class _Run:
+    """The last solve of the robust NLP and what was discarded before it."""
+
+    x: np.ndarray
+    p: np.ndarray
+    weights: np.ndarray
+    discarded: tuple[int, ...]
+    objective: float  # the statistic, as the NLP maximises it
+    status: str
+    iterations: int  # summed over the solves
+    solve_time_s: float
+
+
+def _solve_discarding(robust: RobustNLP, grid, start: _Start, discard: int) -> _Run:
+    """Solve; while fewer than ``discard`` are discarded and a kept scenario is held at the
+    extension limit, discard the highest priced one and solve again from the last point."""
+    x, ubx = start.x0, start.ubx.copy()
+    weights, discarded = np.ones(robust.scenarios), []
+    elapsed, iterations = 0.0, 0
+    while True:
+        p = robust.parameters(start.columns, weights)
+        began = time.perf_counter()
+        solution = robust.solver(x0=x, p=p, lbx=start.lbx, ubx=ubx, lbg=start.lbg,
+                                 ubg=start.ubg)  # fmt: skip
+        elapsed += time.perf_counter() - began
+        stats = robust.solver.stats()
+        iterations += int(stats.get("iter_count", 0))
+        x = np.asarray(solution["x"]).ravel()
+        chosen = _to_discard(robust, grid, x, np.asarray(solution["lam_x"]).ravel(), weights)
+        converged = ipopt.converged(stats["return_status"])
+        if len(discarded) == discard or chosen is None or not converged:
+            break
+        discarded.append(chosen)
+        weights = weights.copy()
+        weights[chosen] = 0.0
+        own = robust.own_variables(np.arange(ubx.size))[:, chosen]
+        ubx[own[robust.theta_rows]] = math.asin(DISCARDED_FOLD_STATE)
+    return _Run(x, p, weights, tuple(discarded), float(-solution["f"]), stats["return_status"],
+                iterations, elapsed)  # fmt: skip
+
+
+def _to_discard(robust: RobustNLP, grid, x, lam_x, weights) -> int | None:
+    """The kept scenario held at the extension limit whose limit is priced highest, or None.
+
+    Held: its peak fold state ``sin(theta)`` within :data:`AT_LIMIT` of the limit. Price:
+    the sum of its multipliers on the fold angles' upper bound (positive at an upper bound).
+    """
+    theta = robust.own_variables(x)[robust.theta_rows]
+    price = np.maximum(robust.own_variables(lam_x)[robust.theta_rows], 0.0).sum(axis=0)
+    held = (np.sin(theta.max(axis=0)) >= grid.max_fold_state - AT_LIMIT) & (weights > 0)
+    if not held.any():
+        return None
+    return int(np.flatnonzero(held)[np.argmax(price[held])])
 
 
 def _guess(nlp, problem, N, design, strict=True):

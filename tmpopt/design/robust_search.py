@@ -4,10 +4,19 @@
    local optima; the best two of each N (a tenth of the ranges apart) start the robust NLP
    (:func:`tmpopt.design.robust.solve_robust`), whose scenarios are the problem's
    ``scatter:`` draws.
-2. The robust design is the converged one of best statistic.
+2. The robust design is chosen by a *selection* Monte Carlo: every converged robust
+   optimum and the nominal optimum are simulated for ``scatter.samples`` draws of their
+   own seed (``scatter.seed`` + :data:`SELECTION_SEED_OFFSET`), the same jumpers for
+   every candidate, and the one of best statistic there (the mean, the quantile or the
+   CVaR at the level, over the jumps that land) is the robust design. The NLP's statistic
+   is over a few scenarios and says less: at 16 scenarios the best robust NLP optimum
+   had a better scenario mean and a 3.4 ms worse 10 % quantile than the nominal optimum
+   (measured, scatter seed 2). When the nominal optimum wins, it is the robust design,
+   and the result says so.
 3. Both designs, robust and nominal, are simulated for ``scatter.samples`` fresh draws
-   (another seed than the scenarios') at the verification tolerance
-   (:func:`tmpopt.design.scatter.monte_carlo`), and their statistics compared.
+   (seed ``scatter.seed`` + 1: neither the scenarios nor the selection's) at the
+   verification tolerance (:func:`tmpopt.design.scatter.monte_carlo`), and their
+   statistics compared.
 """
 
 from __future__ import annotations
@@ -27,6 +36,13 @@ from tmpopt.numerics.simulate import simulate_design
 #: Robust starts per N: its best nominal local optima.
 STARTS_PER_N = 2
 
+#: The selection Monte Carlo's seed: ``scatter.seed`` + this (the robust NLP's scenarios
+#: use ``scatter.seed``, the check ``scatter.seed`` + 1).
+SELECTION_SEED_OFFSET = 2
+
+#: The label of the nominal optimum among the candidates.
+NOMINAL = "nominal optimum"
+
 
 @dataclass(frozen=True)
 class RobustResult:
@@ -35,11 +51,17 @@ class RobustResult:
     statistic: str
     level: float
     points: tuple[RobustPoint, ...]
-    robust: RobustPoint
+    robust: RobustPoint | object  # the selected candidate: a RobustPoint or the nominal's
     nominal: object  # DesignPoint
     monte_carlo: dict[str, MonteCarlo]
     stats: dict[str, dict]
+    selection: pd.DataFrame  # every candidate's statistic on the selection Monte Carlo
     stage_times_s: dict = field(default_factory=dict)
+
+    @property
+    def nominal_is_robust(self) -> bool:
+        """Whether the nominal optimum won the selection (no robust optimum beat it)."""
+        return self.robust is self.nominal
 
     def robust_frame(self) -> pd.DataFrame:
         """robust.csv: one row per design (robust, nominal) and statistic."""
@@ -62,9 +84,11 @@ class RobustResult:
         return pd.DataFrame([
             {"N": p.N, **(p.design.as_dict() if p.design else {}), "statistic": p.statistic,
              "value": p.value, "status": p.status, "iterations": p.iterations,
-             "solve_time_s": p.solve_time_s, "message": p.message,
+             "solve_time_s": p.solve_time_s, "discarded": " ".join(map(str, p.discarded)),
+             "message": p.message,
+             "selection_value": self.selection.value.iloc[k],
              "selected": p is self.robust}
-            for p in self.points
+            for k, p in enumerate(self.points)
         ])  # fmt: skip
 
 
@@ -102,23 +126,57 @@ def robust_design(problem, statistic="quantile", level=0.1, objective=None, work
             points.append(solve_robust(problem, N, design, statistic, level, objective=objective))
         except ProblemError:
             continue  # a start that does not jump within the limit is no start
-    converged = [p for p in points if p.converged]
-    if not converged:
+    if not any(p.converged for p in points):
         raise SolveError(f"{problem.name}: no robust solve converged")
-    robust = max(converged, key=lambda p: p.value)
     times["robust"] = time.perf_counter() - clock
     clock = time.perf_counter()
-    chosen = {"robust": robust, "nominal": nominal.selected}
+    column = "airtime_s" if objective == "airtime" else "clearance_m"
+    run = {"workers": workers or 1, "scheduler": scheduler, "progress": progress}
+    candidates = [p if p.converged else None for p in points] + [nominal.selected]
+    selection = _selection(problem, candidates, statistic, level, column, run)
+    robust = candidates[int(selection.value.idxmax())]
+    times["selection"] = time.perf_counter() - clock
+    clock = time.perf_counter()
     mcs, stats = {}, {}
-    for name, point in chosen.items():
-        mcs[name] = monte_carlo(problem, point.N, point.design, workers=workers or 1,
-                                scheduler=scheduler, progress=progress)  # fmt: skip
-        reference = simulate_design(problem, point.N, point.design)
-        column = "airtime_s" if objective == "airtime" else "clearance_m"
-        stats[name] = statistics(mcs[name], reference, column)
+    for name, point in (("robust", robust), ("nominal", nominal.selected)):
+        same = name == "nominal" and robust is nominal.selected
+        mcs[name] = mcs["robust"] if same else monte_carlo(problem, point.N, point.design, **run)
+        stats[name] = statistics(mcs[name], simulate_design(problem, point.N, point.design),
+                                 column)  # fmt: skip
     times["monte_carlo"] = time.perf_counter() - clock
     return RobustResult(statistic, level, tuple(points), robust, nominal.selected, mcs, stats,
-                        times)  # fmt: skip
+                        selection, times)  # fmt: skip
+
+
+def sample_statistic(values: np.ndarray, statistic: str, level: float) -> float:
+    """A statistic of Monte Carlo values: their mean, their lower ``level`` quantile, or
+    their CVaR at ``level`` (the mean of the lowest ``level`` share); NaN without values."""
+    values = np.sort(values[np.isfinite(values)])
+    if not values.size:
+        return float("nan")
+    if statistic == "mean":
+        return float(np.mean(values))
+    if statistic == "quantile":
+        return float(np.quantile(values, level))
+    return float(np.mean(values[: max(1, int(np.ceil(level * values.size)))]))
+
+
+def _selection(problem, candidates, statistic, level, column, run) -> pd.DataFrame:
+    """Each candidate's statistic over the selection Monte Carlo's jumps that land (NaN
+    for a robust solve that did not converge: no candidate), one row per candidate."""
+    seed = problem.scatter.seed + SELECTION_SEED_OFFSET
+    rows = []
+    for k, point in enumerate(candidates):
+        label = NOMINAL if k == len(candidates) - 1 else f"robust NLP {k}"
+        if point is None:
+            rows.append({"candidate": label, "N": None, "value": float("nan")})
+            continue
+        frame = monte_carlo(problem, point.N, point.design, seed=seed, **run).frame
+        landed = frame.loc[frame.status == "landed", column].to_numpy()
+        rows.append({"candidate": label, "N": point.N, **point.design.as_dict(),
+                     "value": sample_statistic(landed, statistic, level),
+                     "failed_share": float(np.mean(frame.status != "landed"))})  # fmt: skip
+    return pd.DataFrame(rows)
 
 
 def _starts(nominal) -> list:

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from tmpopt.design.probes import EXTENSION_TOLERANCE
 from tmpopt.errors import ProblemError
 from tmpopt.model.design import Design
 from tmpopt.numerics.simulate import JumpModel, simulate_model
@@ -109,6 +110,7 @@ def _chunk_task(task) -> list[dict]:
         rows.append({
             "sample": first + k, **values, "status": result.status,
             "airtime_s": result.airtime_s, "clearance_m": result.clearance_m,
+            "max_fold_state": result.max_fold_state,
         })  # fmt: skip
     return rows
 
@@ -116,11 +118,13 @@ def _chunk_task(task) -> list[dict]:
 @dataclass(frozen=True)
 class MonteCarlo:
     """The Monte Carlo jumps of one design: ``frame`` has one row per sample (the drawn
-    values, ``status``, ``airtime_s``, ``clearance_m``)."""
+    values, ``status``, ``airtime_s``, ``clearance_m``, ``max_fold_state``); ``limit`` is
+    the problem's extension limit (``solver.max_fold_state``)."""
 
     N: int
     design: Design
     frame: pd.DataFrame
+    limit: float = 1.0
 
 
 def monte_carlo(problem, N: int, design: Design, samples=None, seed=None, workers=1,
@@ -133,7 +137,8 @@ def monte_carlo(problem, N: int, design: Design, samples=None, seed=None, worker
     tasks = [(problem, N, design, draws[i : i + CHUNK], i) for i in range(0, samples, CHUNK)]
     chunks = run_tasks(_chunk_task, tasks, workers=workers, scheduler=scheduler,
                        progress=progress)  # fmt: skip
-    return MonteCarlo(N, design, pd.DataFrame([row for chunk in chunks for row in chunk]))
+    frame = pd.DataFrame([row for chunk in chunks for row in chunk])
+    return MonteCarlo(N, design, frame, problem.solver.max_fold_state)
 
 
 def oscillation_period(result) -> float:
@@ -148,14 +153,16 @@ def oscillation_period(result) -> float:
 
 def statistics(mc: MonteCarlo, nominal, column: str = "airtime_s") -> dict:
     """Mean, 5/10/50 % quantiles and standard deviation of a Monte Carlo column over the
-    jumps that landed, the share that failed, and the share that touched down early (an
-    air-time more than one bellow period below the nominal design's), with the Monte
-    Carlo standard errors of the mean and of the 10 % quantile."""
+    jumps that landed, the share that failed, the share that touched down early (an
+    air-time more than one bellow period below the nominal design's) and the share that
+    landed beyond the extension limit (outside the domain the design NLP keeps), with the
+    Monte Carlo standard errors of the mean and of the 10 % quantile."""
     frame = mc.frame
     landed = frame[frame.status == "landed"][column].to_numpy()
     n = len(frame)
     period = oscillation_period(nominal)
     early = frame.airtime_s.to_numpy() < nominal.airtime_s - period
+    beyond = frame.max_fold_state.to_numpy() > mc.limit + EXTENSION_TOLERANCE
     out = {
         "samples": n,
         "mean": float(np.mean(landed)) if landed.size else math.nan,
@@ -165,6 +172,7 @@ def statistics(mc: MonteCarlo, nominal, column: str = "airtime_s") -> dict:
         "q50": float(np.quantile(landed, 0.50)) if landed.size else math.nan,
         "failed_share": float(np.mean(frame.status != "landed")),
         "early_share": float(np.mean(early & (frame.status == "landed").to_numpy())),
+        "beyond_limit_share": float(np.mean(beyond & (frame.status == "landed").to_numpy())),
         "period_s": period,
         "nominal": float(getattr(nominal, column)),
     }
@@ -180,3 +188,22 @@ def _quantile_se(values: np.ndarray, q: float, boots: int = 400) -> float:
     rng = np.random.default_rng(12345)
     picks = rng.integers(0, values.size, size=(boots, values.size))
     return float(np.std(np.quantile(values[picks], q, axis=1), ddof=1))
+
+
+def paired_quantile_difference(
+    a: MonteCarlo, b: MonteCarlo, q: float, column: str = "airtime_s", boots: int = 400
+) -> tuple[float, float]:
+    """The difference of two designs' ``q`` quantiles (``a`` - ``b``) over the jumps that
+    landed, and its standard error by a seeded bootstrap that resamples the same jumpers
+    for both (their Monte Carlo draws are the same, sample by sample)."""
+    if not a.frame["sample"].equals(b.frame["sample"]):
+        raise ValueError("a paired difference needs the same samples in both")
+    values = [f[column].where(f.status == "landed").to_numpy() for f in (a.frame, b.frame)]
+    diff = float(np.nanquantile(values[0], q) - np.nanquantile(values[1], q))
+    if values[0].size < 10:
+        return diff, math.nan
+    rng = np.random.default_rng(12345)
+    picks = rng.integers(0, values[0].size, size=(boots, values[0].size))
+    tails = [np.nanquantile(v[picks], q, axis=1) for v in values]
+    spread = tails[0] - tails[1]
+    return diff, float(np.std(spread, ddof=1))

@@ -226,12 +226,15 @@ class ScatterParameter(Spec):
 class ScatterSpec(Spec):
     """Fabrication scatter for robust design (``tmpopt solve --robust``): ``scenarios``
     jumps side by side in the robust NLP, ``samples`` fresh Monte Carlo jumps per design
-    for its check, drawn with ``seed``. Without ``--robust`` nothing here changes a
-    result."""
+    for its check, drawn with ``seed``; up to ``discard`` scenarios held at the extension
+    limit may be dropped from the robust statistic (:mod:`tmpopt.design.robust`). Without
+    ``--robust`` nothing here changes a result."""
 
     scenarios: Annotated[int, BeforeValidator(not_bool), AfterValidator(interval_count)] = 16
     samples: Annotated[int, BeforeValidator(not_bool), AfterValidator(sample_count)] = 2000
     seed: Annotated[int, BeforeValidator(not_bool), AfterValidator(non_negative)] = 0
+    #: how many scenarios held at the extension limit the robust NLP may discard
+    discard: Annotated[int, BeforeValidator(not_bool), AfterValidator(non_negative)] = 0
     parameters: dict[str, ScatterParameter] = {}
 
     def spreads(self) -> dict[str, ScatterParameter]:
@@ -241,7 +244,16 @@ class ScatterSpec(Spec):
     def __hash__(self) -> int:
         # A problem is hashable (its solvers and fits are cached by it); a dict field is
         # not, so the section hashes its pairs.
-        return hash((self.scenarios, self.samples, self.seed, tuple(self.parameters.items())))
+        return hash((self.scenarios, self.samples, self.seed, self.discard,
+                     tuple(self.parameters.items())))  # fmt: skip
+
+    @model_validator(mode="after")
+    def _discard_fewer_than_scenarios(self):
+        if self.discard >= self.scenarios:
+            raise ValueError(
+                f"discard ({self.discard}) must be fewer than the scenarios ({self.scenarios})"
+            )
+        return self
 
     @model_validator(mode="after")
     def _known_keys(self):
