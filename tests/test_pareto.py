@@ -13,6 +13,7 @@ from tmpopt.design import epsilon as eps_method
 from tmpopt.design.optimum import solve_design
 from tmpopt.design.pareto import trace_front
 from tmpopt.design.pareto_result import FRONT_COLUMNS
+from tmpopt.design.pareto_robust import nondominated, robust_front
 
 from .conftest import PROBLEMS
 
@@ -85,6 +86,37 @@ def _run_cli(out, *extra):
     args += ["--points", "5", "--population", "12", "--generations", "2", "--screen", "300"]
     assert main([*args, *extra]) == 0
     return (out / "front.csv").read_bytes()
+
+
+def test_without_scatter_the_robust_front_is_the_nominal_one(problem, front):
+    """A scatter of zero: every Monte Carlo jump is the nominal jumper's, so each design's
+    robust statistics are its verified values, and the robust front is the front."""
+    still = problem.with_updates(
+        {"scatter": {"samples": 3, "parameters": {"crease.kM_hat": {"sd": 0.0}}}}
+    )
+    for statistic in ("mean", "quantile"):
+        table = robust_front(still, front, statistic, 0.1, workers=1)
+        assert len(table) == len(front.front) and (table.samples == 3).all()
+        assert table.airtime_statistic_s.to_numpy() == pytest.approx(table.airtime_s, abs=1e-12)
+        assert table.clearance_statistic_m.to_numpy() == pytest.approx(table.clearance_m, abs=1e-12)
+        assert (
+            table.robust_nondominated.tolist()
+            == nondominated(table.airtime_s, table.clearance_m).tolist()
+        )
+
+
+def test_robust_dominance_keeps_ties_and_drops_nans():
+    a = np.array([0.6, 0.5, 0.5, 0.4, np.nan, 0.7])
+    b = np.array([0.1, 0.2, 0.2, 0.2, 0.9, 0.05])
+    # 3 is beaten by 1 (same clearance, more air-time); 1 and 2 tie, neither beats the other.
+    assert nondominated(a, b).tolist() == [True, True, True, False, False, True]
+
+
+def test_robust_front_without_scatter_is_refused_before_the_sweep(tmp_path, capsys):
+    args = ["pareto", str(THESIS), "--out", str(tmp_path), "--robust"]
+    assert main(args) == 2
+    assert "--robust needs a scatter: section" in capsys.readouterr().err
+    assert not (tmp_path / "front.csv").exists()
 
 
 @pytest.fixture(scope="module")

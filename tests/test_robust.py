@@ -15,8 +15,7 @@ import yaml
 import tmpopt
 from tmpopt.cli import main
 from tmpopt.design.robust import solve_robust
-from tmpopt.design.robust_search import sample_statistic
-from tmpopt.design.scatter import TRUNCATE_SD, draw, monte_carlo, nominal_value
+from tmpopt.design.scatter import TRUNCATE_SD, draw, monte_carlo, nominal_value, sample_statistic
 from tmpopt.design.solve import solve_point
 from tmpopt.model.design import Design
 from tmpopt.numerics.simulate import simulate_design

@@ -78,6 +78,22 @@ def screening(parser: argparse.ArgumentParser, starts: int, what: str = "") -> N
     )
 
 
+def robust_statistic(parser: argparse.ArgumentParser, what: str, default: str) -> None:
+    """``--statistic`` and ``--level`` of ``--robust``."""
+    parser.add_argument(
+        "--statistic",
+        choices=("mean", "quantile", "cvar"),
+        default=default,
+        help=f"--robust: {what} (default {default})",
+    )
+    parser.add_argument(
+        "--level",
+        type=float,
+        default=0.1,
+        help="--robust: the lower tail share of quantile and cvar (default 0.1)",
+    )
+
+
 def report(parser: argparse.ArgumentParser) -> None:
     """``--report``: also write report.html, the interactive page of the results."""
     parser.add_argument(

@@ -32,6 +32,13 @@ def register(sub) -> None:
         help="hypervolume reference point AIRTIME_S,CLEARANCE_M (default: 10 %% below the "
         "fronts; give one to compare runs)",
     )
+    p.add_argument(
+        "--robust",
+        action="store_true",
+        help="also rank the front's designs by robust statistics under the problem's "
+        "scatter: (robust_front.csv, robust_front.png; see docs/robust.md)",
+    )
+    options.robust_statistic(p, "the statistic of each objective", "mean")
     options.linear_reference(p, "the knee of the front")
     options.resume(p)
     options.report(p)
@@ -62,6 +69,8 @@ def run(args) -> int:
 
     problem = load_problem(args)
     check_linear_reference(args)
+    if args.robust:
+        _check_robust(problem, args)
     # Its own folder: tmpopt solve writes run.json and the jump beside its design.csv.
     out = output_folder(problem, args.out, "pareto")
     journal = open_journal(out, args.resume)
@@ -106,6 +115,8 @@ def run(args) -> int:
     print(
         f"wrote {out}/front.csv, sweep.csv, summary.csv, nsga2_evaluations.csv, front.png, run.json"
     )
+    if args.robust:
+        _write_robust_front(out, problem, result, args)
     if args.linear_reference:
         entry = result.front[result.knee if result.knee is not None else 0]
         design = entry.point.design
@@ -117,6 +128,36 @@ def run(args) -> int:
     if args.report:
         _report(out)
     return 0
+
+
+def _check_robust(problem, args) -> None:
+    """Refuse --robust before the front is traced, not after."""
+    from tmpopt.design.scatter import require_scatter
+    from tmpopt.errors import ProblemError
+
+    require_scatter(problem)
+    if not 0.0 < args.level < 1.0:
+        raise ProblemError(f"--level must be in (0, 1), got {args.level}")
+
+
+def _write_robust_front(out, problem, result, args) -> None:
+    """robust_front.csv and robust_front.png: the front's designs under scatter."""
+    from tmpopt.design.pareto_robust import robust_front
+    from tmpopt.report import plot
+    from tmpopt.runtime import files
+
+    table = robust_front(problem, result, args.statistic, args.level, workers=args.workers or 1,
+                         scheduler=args.scheduler, progress=progress_bar)  # fmt: skip
+    files.write_csv(out / "robust_front.csv", table)
+    fig, ax = plot.new_figure()
+    plot.plot_robust_front(ax, table, title=problem.name)
+    files.write_figure(out / "robust_front.png", fig)
+    kept = table[table.robust_nondominated]
+    print(
+        f"  robust ({args.statistic}{'' if args.statistic == 'mean' else f' at {args.level:g}'},"
+        f" {problem.scatter.samples} jumps each): {len(kept)} of {len(table)} front designs "
+        f"non-dominated; wrote {out}/robust_front.csv, robust_front.png"
+    )
 
 
 def _print_front(problem, result, summary, seed) -> None:

@@ -50,21 +50,9 @@ def register(sub) -> None:
         "--robust",
         action="store_true",
         help="robust design under the problem's scatter: (writes results/<name>/robust/; "
-        "experimental: the robust NLP converges with a few scenarios, not yet with 16, "
         "see docs/robust.md)",
     )
-    p.add_argument(
-        "--statistic",
-        choices=("mean", "quantile", "cvar"),
-        default="quantile",
-        help="--robust: the statistic maximised (default quantile, via its CVaR)",
-    )
-    p.add_argument(
-        "--level",
-        type=float,
-        default=0.1,
-        help="--robust: the lower tail share of quantile and cvar (default 0.1)",
-    )
+    options.robust_statistic(p, "the statistic maximised (quantile via its CVaR)", "quantile")
     options.scheduler(p, "the Monte Carlo jumps of --robust")
     options.resume(p)
     options.report(p)

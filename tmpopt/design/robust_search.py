@@ -29,7 +29,13 @@ import pandas as pd
 
 from tmpopt.design.optimum import solve_design
 from tmpopt.design.robust import RobustPoint, solve_robust
-from tmpopt.design.scatter import MonteCarlo, monte_carlo, require_scatter, statistics
+from tmpopt.design.scatter import (
+    MonteCarlo,
+    monte_carlo,
+    require_scatter,
+    sample_statistic,
+    statistics,
+)
 from tmpopt.errors import ProblemError, SolveError
 from tmpopt.numerics.simulate import simulate_design
 
@@ -146,19 +152,6 @@ def robust_design(problem, statistic="quantile", level=0.1, objective=None, work
     times["monte_carlo"] = time.perf_counter() - clock
     return RobustResult(statistic, level, tuple(points), robust, nominal.selected, mcs, stats,
                         selection, times)  # fmt: skip
-
-
-def sample_statistic(values: np.ndarray, statistic: str, level: float) -> float:
-    """A statistic of Monte Carlo values: their mean, their lower ``level`` quantile, or
-    their CVaR at ``level`` (the mean of the lowest ``level`` share); NaN without values."""
-    values = np.sort(values[np.isfinite(values)])
-    if not values.size:
-        return float("nan")
-    if statistic == "mean":
-        return float(np.mean(values))
-    if statistic == "quantile":
-        return float(np.quantile(values, level))
-    return float(np.mean(values[: max(1, int(np.ceil(level * values.size)))]))
 
 
 def _selection(problem, candidates, statistic, level, column, run) -> pd.DataFrame:

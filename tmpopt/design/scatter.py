@@ -207,3 +207,16 @@ def paired_quantile_difference(
     tails = [np.nanquantile(v[picks], q, axis=1) for v in values]
     spread = tails[0] - tails[1]
     return diff, float(np.std(spread, ddof=1))
+
+
+def sample_statistic(values: np.ndarray, statistic: str, level: float) -> float:
+    """A statistic of Monte Carlo values: their mean, their lower ``level`` quantile, or
+    their CVaR at ``level`` (the mean of the lowest ``level`` share); NaN without values."""
+    values = np.sort(values[np.isfinite(values)])
+    if not values.size:
+        return float("nan")
+    if statistic == "mean":
+        return float(np.mean(values))
+    if statistic == "quantile":
+        return float(np.quantile(values, level))
+    return float(np.mean(values[: max(1, int(np.ceil(level * values.size)))]))

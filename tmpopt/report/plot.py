@@ -394,3 +394,26 @@ def plot_robust(ax, result, objective: str, title: str = ""):
     ax.set_title(title)
     ax.legend(fontsize=8)
     return ax
+
+
+def plot_robust_front(ax, table, title: str = ""):
+    """The front's designs at their nominal values and at their robust statistics
+    (``tmpopt pareto --robust``), each design's two points joined, the robust front
+    marked."""
+    nominal = (table.clearance_m * 1e3, table.airtime_s)
+    robust = (table.clearance_statistic_m * 1e3, table.airtime_statistic_s)
+    for x0, y0, x1, y1 in zip(*nominal, *robust, strict=True):
+        ax.plot([x0, x1], [y0, y1], color="0.8", lw=0.8)
+    ax.plot(*nominal, "o", color="tab:blue", ms=4, label="front, nominal jump")
+    statistic = table.statistic.iloc[0] if len(table) else "mean"
+    ax.plot(*robust, "o", color="tab:red", ms=4, mfc="none", label=f"the same designs, {statistic}")
+    kept = table[table.robust_nondominated]
+    ax.plot(kept.clearance_statistic_m * 1e3, kept.airtime_statistic_s, "o", color="tab:red",
+            ms=4, label="robust front (non-dominated)")  # fmt: skip
+    ax.set_xlabel("clearance of the lower mass [mm]")
+    ax.set_ylabel("air-time [s]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    if title:
+        ax.set_title(title, fontsize=9)
+    return ax
