@@ -52,7 +52,12 @@ def register(sub) -> None:
         help="robust design under the problem's scatter: (writes results/<name>/robust/; "
         "see docs/robust.md)",
     )
-    options.robust_statistic(p, "the statistic maximised (quantile via its CVaR)", "quantile")
+    options.robust_statistic(
+        p,
+        "the statistic the robust design is chosen by (the NLP maximises the CVaR for "
+        "cvar, the mean otherwise)",
+        "quantile",
+    )
     options.scheduler(p, "the Monte Carlo jumps of --robust")
     options.resume(p)
     options.report(p)

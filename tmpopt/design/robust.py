@@ -14,9 +14,14 @@ statistic of the scenarios' air-times (or clearances):
   share), in the smooth form of Rockafellar and Uryasev:
   ``max t - sum(u_s) / (level S)`` with ``u_s >= t - J_s`` and ``u_s >= 0``.
 
-A lower quantile itself is not smooth in the design (its scenario changes); the CVaR at
-the same level bounds it from below and is what is optimised for ``quantile``; the Monte
-Carlo check reports the quantile itself.
+A lower quantile itself is not smooth in the design (its scenario changes). For
+``quantile`` the NLP maximises the mean, and the quantile chooses among its optima and the
+nominal one on a Monte Carlo (:mod:`tmpopt.design.robust_search`). The CVaR at the same
+level, a smooth lower bound of the quantile, was the NLP's objective for ``quantile``
+before; at 16 scenarios it does not converge: IPOPT drives the barrier parameter to its
+floor within 20-50 iterations and then crawls with a Hessian regularisation of 0.03-0.3,
+at a dual infeasibility of 1.4e-4 (measured, N = 10 from the nominal optimum: 150
+iterations, 111 s, the tail mean rising by 2e-6 s an iteration). ``cvar`` still solves it.
 
 Each scenario starts from its own simulated jump at the start design; a scenario whose
 jump at the start does not complete within the extension limit starts from the nominal
@@ -233,6 +238,8 @@ def solve_robust(problem, N: int, start: Design, statistic="mean", level=0.1, sc
     start : Design
         Start design (every scenario's guess is its own simulated jump there).
     statistic : {"mean", "quantile", "cvar"}
+        The NLP maximises the scenarios' mean for ``mean`` and ``quantile`` (see the
+        module), their CVaR for ``cvar``.
     level : float
         The lower tail share of ``quantile`` and ``cvar`` (0, 1).
     scenarios : list of Problem, optional
@@ -255,7 +262,7 @@ def solve_robust(problem, N: int, start: Design, statistic="mean", level=0.1, sc
         raise ProblemError(f"scatter.discard must be in [0, {S - 1}] for {S} scenarios")
     grid = Grid.from_problem(problem)
     base = problem_jump_nlp(problem, grid)
-    robust = build_robust_nlp(base, S, "mean" if statistic == "mean" else "cvar", level)
+    robust = build_robust_nlp(base, S, "cvar" if statistic == "cvar" else "mean", level)
     start_point = _start(robust, base, problem, N, start, scenarios, objective, level)
     run = _solve_discarding(robust, grid, start_point, discard)
     # IPOPT relaxes bounds by 1e-8 relative while it iterates: project the design back, as
@@ -265,12 +272,12 @@ def solve_robust(problem, N: int, start: Design, statistic="mean", level=0.1, sc
     shared = np.clip(run.x[: robust.n_design], lbx[d], ubx[d])
     values = np.asarray(robust.values(run.x, run.p)).ravel()
     kept = run.weights > 0
-    value = float(np.mean(values[kept])) if statistic == "mean" else run.objective
+    value = run.objective if robust.statistic == "cvar" else float(np.mean(values[kept]))
     message = f"{S} scenarios; {start_point.fallbacks} started from the nominal jump"
     if run.discarded:
         message += f"; discarded at the extension limit: {', '.join(map(str, run.discarded))}"
     return RobustPoint(
-        N=N, design=design_from(shared[:-1], shared[-1:]), statistic=statistic, level=level,
+        N=N, design=design_from(shared[:-1], shared[-1:]), statistic=robust.statistic, level=level,
         value=value, scenario_values=values, status=run.status, iterations=run.iterations,
         solve_time_s=run.solve_time_s, build_time_s=robust.build_time_s,
         nominal_starts=start_point.fallbacks, message=message, discarded=run.discarded,

@@ -38,6 +38,7 @@ from tmpopt.design.scatter import (
 )
 from tmpopt.errors import ProblemError, SolveError
 from tmpopt.numerics.simulate import simulate_design
+from tmpopt.runtime.progress import silent
 
 #: Robust starts per N: its best nominal local optima.
 STARTS_PER_N = 2
@@ -127,11 +128,17 @@ def robust_design(problem, statistic="quantile", level=0.1, objective=None, work
     times["nominal"] = time.perf_counter() - clock
     clock = time.perf_counter()
     points = []
-    for N, design in _starts(nominal):
+    starts = _starts(nominal)
+    bar = (progress or silent)(f"robust NLP solves ({problem.scatter.scenarios} scenarios)",
+                               len(starts))  # fmt: skip
+    for N, design in starts:
         try:
             points.append(solve_robust(problem, N, design, statistic, level, objective=objective))
+            bar.set_postfix_str(f"N={N}: {points[-1].status}, {points[-1].solve_time_s:.0f} s")
         except ProblemError:
-            continue  # a start that does not jump within the limit is no start
+            pass  # a start that does not jump within the limit is no start
+        bar.update()
+    bar.close()
     if not any(p.converged for p in points):
         raise SolveError(f"{problem.name}: no robust solve converged")
     times["robust"] = time.perf_counter() - clock
