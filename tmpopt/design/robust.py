@@ -30,12 +30,14 @@ jump instead (and the solve reports how many did).
 **Discarding** (``scatter.discard``, sampling-and-discarding after Campi and Garatti, 2011):
 every scenario must keep the extension limit (``solver.max_fold_state``), as the nominal
 jump does, and one stiff draw at the limit can hold every other jumper back. The robust
-NLP may discard up to ``discard`` scenarios: after each solve, of the scenarios held at
-the extension limit, the one whose limit has the largest price (the sum of its
-multipliers on the fold-angle bound) gets weight zero in the statistic and the model's
-own limit (:data:`DISCARDED_FOLD_STATE`) instead of the extension limit, and the NLP is
-solved again from the last solution. The scenarios' weights are NLP parameters, so
-discarding rebuilds nothing.
+NLP may discard up to ``discard`` scenarios. A discarded scenario gets weight zero in the
+statistic and the model's own limit (:data:`DISCARDED_FOLD_STATE`) instead of the
+extension limit. First discarded are the scenarios whose jump at the start design already
+leaves the extension limit, furthest first; then, after each solve, of the scenarios held
+at the limit the one whose limit has the largest price (the sum of its multipliers on the
+fold-angle bound), and the NLP is solved again from the last solution. Discarding at the
+start saves a solve (MEASURE). The scenarios' weights are NLP parameters, so discarding
+rebuilds nothing.
 """
 
 from __future__ import annotations
@@ -295,20 +297,22 @@ class _Start:
     ubg: np.ndarray
     columns: np.ndarray  # one column of jump parameters per scenario
     fallbacks: int  # scenarios started from the nominal jump
+    peaks: np.ndarray  # each scenario's peak fold state at the start design (NaN: failed)
 
 
 def _start(robust: RobustNLP, base, problem, N, start, scenarios, objective, level) -> _Start:
     """Every scenario along its own simulated jump at the start design (see the module)."""
     S = len(scenarios)
-    nominal_guess = _guess(base, problem, N, start)
+    nominal_guess, _ = _guess(base, problem, N, start)
     if nominal_guess is None:
         raise ProblemError(f"the start design does not jump within the extension limit (N={N})")
-    columns, guesses, fallbacks = [], [], 0
+    columns, guesses, fallbacks, peaks = [], [], 0, []
     for scenario in scenarios:
         columns.append(nlp_parameters(base, scenario, N, objective))
-        guess = _guess(base, scenario, N, start, strict=False)
+        guess, peak = _guess(base, scenario, N, start, strict=False)
         fallbacks += guess is None
         guesses.append(nominal_guess if guess is None else guess)
+        peaks.append(peak)
     lbx, ubx = design_bounds(problem, base)
     lbg, ubg = constraint_bounds(problem, base)
     d, o = robust.design_index, robust.other_index
@@ -329,7 +333,7 @@ def _start(robust: RobustNLP, base, problem, N, start, scenarios, objective, lev
         glb.append(np.zeros(S))
         gub.append(np.full(S, np.inf))
     return _Start(*(np.concatenate(v) for v in (x0, lb, ub, glb, gub)),
-                  np.column_stack(columns), fallbacks)  # fmt: skip
+                  np.column_stack(columns), fallbacks, np.array(peaks))  # fmt: skip
 
 
 @dataclass
@@ -347,11 +351,17 @@ class _Run:
 
 
 def _solve_discarding(robust: RobustNLP, grid, start: _Start, discard: int) -> _Run:
-    """Solve; while fewer than ``discard`` are discarded and a kept scenario is held at the
-    extension limit, discard the highest priced one and solve again from the last point."""
+    """Discard the scenarios beyond the extension limit at the start (furthest first, at
+    most ``discard``) and solve; while fewer than ``discard`` are discarded and a kept
+    scenario is held at the limit, discard the highest priced one and solve again from the
+    last point."""
     x, ubx = start.x0, start.ubx.copy()
     weights, discarded = np.ones(robust.scenarios), []
     elapsed, iterations = 0.0, 0
+    beyond = np.nan_to_num(start.peaks, nan=-1.0) > grid.max_fold_state + AT_LIMIT
+    for chosen in [int(k) for k in np.argsort(-np.nan_to_num(start.peaks, nan=-1.0))]:
+        if beyond[chosen] and len(discarded) < discard:
+            weights = _discard(robust, chosen, weights, ubx, discarded)
     while True:
         p = robust.parameters(start.columns, weights)
         began = time.perf_counter()
@@ -365,13 +375,20 @@ def _solve_discarding(robust: RobustNLP, grid, start: _Start, discard: int) -> _
         converged = ipopt.converged(stats["return_status"])
         if len(discarded) == discard or chosen is None or not converged:
             break
-        discarded.append(chosen)
-        weights = weights.copy()
-        weights[chosen] = 0.0
-        own = robust.own_variables(np.arange(ubx.size))[:, chosen]
-        ubx[own[robust.theta_rows]] = math.asin(DISCARDED_FOLD_STATE)
+        weights = _discard(robust, chosen, weights, ubx, discarded)
     return _Run(x, p, weights, tuple(discarded), float(-solution["f"]), stats["return_status"],
                 iterations, elapsed)  # fmt: skip
+
+
+def _discard(robust: RobustNLP, chosen: int, weights, ubx, discarded: list) -> np.ndarray:
+    """Discard a scenario: its weight zero, its fold angles bounded by the model's own
+    limit (``ubx`` in place); returns the new weights and appends it to ``discarded``."""
+    discarded.append(chosen)
+    weights = weights.copy()
+    weights[chosen] = 0.0
+    own = robust.own_variables(np.arange(ubx.size))[:, chosen]
+    ubx[own[robust.theta_rows]] = math.asin(DISCARDED_FOLD_STATE)
+    return weights
 
 
 def _to_discard(robust: RobustNLP, grid, x, lam_x, weights) -> int | None:
@@ -389,14 +406,16 @@ def _to_discard(robust: RobustNLP, grid, x, lam_x, weights) -> int | None:
 
 
 def _guess(nlp, problem, N, design, strict=True):
-    """The NLP's decision vector along the simulated jump of a design; None when it does
-    not land, or (``strict``) does not stay within the extension limit.
+    """The NLP's decision vector along the simulated jump of a design (None when it does
+    not land, or, ``strict``, does not stay within the extension limit), and the jump's
+    peak fold state (NaN when it does not land).
 
     A scenario's own jump beyond the limit is still its best start (its guess is clipped
     into the NLP's bounds); the nominal jump instead, a different jumper's, started the
     robust NLP at a primal infeasibility of 41 (measured, 16 scenarios, one beyond).
     """
     result = simulate_model(JumpModel.from_design(problem, N, design), GUESS_SETTINGS)
+    peak = result.max_fold_state if result.success else math.nan
     if not result.success or (strict and not within_extension_limit(problem, result)):
-        return None
-    return guess_from_simulation(nlp, result, N, design)
+        return None, peak
+    return guess_from_simulation(nlp, result, N, design), peak
