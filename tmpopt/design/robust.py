@@ -36,8 +36,10 @@ extension limit. First discarded are the scenarios whose jump at the start desig
 leaves the extension limit, furthest first; then, after each solve, of the scenarios held
 at the limit the one whose limit has the largest price (the sum of its multipliers on the
 fold-angle bound), and the NLP is solved again from the last solution. Discarding at the
-start saves a solve (MEASURE). The scenarios' weights are NLP parameters, so discarding
-rebuilds nothing.
+start saves a solve: at N = 10 from the nominal optimum, 16 scenarios, the robust NLP took
+99 iterations (49.0 s) with scenario 15 discarded at the start, and 227 (110.6 s) with it
+discarded after a first solve (measured in two runs of the all-N command). The scenarios'
+weights are NLP parameters, so discarding rebuilds nothing.
 """
 
 from __future__ import annotations
