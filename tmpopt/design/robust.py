@@ -267,7 +267,7 @@ def solve_robust(problem, N: int, start: Design, statistic="mean", level=0.1, sc
     grid = Grid.from_problem(problem)
     base = problem_jump_nlp(problem, grid)
     robust = build_robust_nlp(base, S, "cvar" if statistic == "cvar" else "mean", level)
-    start_point = _start(robust, base, problem, N, start, scenarios, objective, level)
+    start_point = _start(robust, base, problem, N, start, scenarios, objective, level, discard)
     run = _solve_discarding(robust, grid, start_point, discard)
     # IPOPT relaxes bounds by 1e-8 relative while it iterates: project the design back, as
     # the nominal solve does (tmpopt.design.solve), so that it never sits outside its bounds.
@@ -299,11 +299,17 @@ class _Start:
     ubg: np.ndarray
     columns: np.ndarray  # one column of jump parameters per scenario
     fallbacks: int  # scenarios started from the nominal jump
-    peaks: np.ndarray  # each scenario's peak fold state at the start design (NaN: failed)
+    beyond: list[int]  # scenarios to discard at the start: beyond the limit, furthest first
 
 
-def _start(robust: RobustNLP, base, problem, N, start, scenarios, objective, level) -> _Start:
-    """Every scenario along its own simulated jump at the start design (see the module)."""
+def _start(robust: RobustNLP, base, problem, N, start, scenarios, objective, level,
+           discard) -> _Start:  # fmt: skip
+    """Every scenario along its own simulated jump at the start design (see the module);
+    up to ``discard`` scenarios beyond the extension limit there are marked for discarding.
+
+    Their guesses stay clipped at the extension limit: guessed up to their own peak
+    instead, the 16-scenario NLP at N = 10 from the nominal optimum took 181 iterations
+    instead of 99 (measured)."""
     S = len(scenarios)
     nominal_guess, _ = _guess(base, problem, N, start)
     if nominal_guess is None:
@@ -314,7 +320,9 @@ def _start(robust: RobustNLP, base, problem, N, start, scenarios, objective, lev
         guess, peak = _guess(base, scenario, N, start, strict=False)
         fallbacks += guess is None
         guesses.append(nominal_guess if guess is None else guess)
-        peaks.append(peak)
+        peaks.append(-1.0 if math.isnan(peak) else peak)
+    order = [int(k) for k in np.argsort(-np.array(peaks), kind="stable")]
+    beyond = [k for k in order if peaks[k] > base.grid.max_fold_state + AT_LIMIT][:discard]
     lbx, ubx = design_bounds(problem, base)
     lbg, ubg = constraint_bounds(problem, base)
     d, o = robust.design_index, robust.other_index
@@ -335,7 +343,7 @@ def _start(robust: RobustNLP, base, problem, N, start, scenarios, objective, lev
         glb.append(np.zeros(S))
         gub.append(np.full(S, np.inf))
     return _Start(*(np.concatenate(v) for v in (x0, lb, ub, glb, gub)),
-                  np.column_stack(columns), fallbacks, np.array(peaks))  # fmt: skip
+                  np.column_stack(columns), fallbacks, beyond)  # fmt: skip
 
 
 @dataclass
@@ -360,10 +368,8 @@ def _solve_discarding(robust: RobustNLP, grid, start: _Start, discard: int) -> _
     x, ubx = start.x0, start.ubx.copy()
     weights, discarded = np.ones(robust.scenarios), []
     elapsed, iterations = 0.0, 0
-    beyond = np.nan_to_num(start.peaks, nan=-1.0) > grid.max_fold_state + AT_LIMIT
-    for chosen in [int(k) for k in np.argsort(-np.nan_to_num(start.peaks, nan=-1.0))]:
-        if beyond[chosen] and len(discarded) < discard:
-            weights = _discard(robust, chosen, weights, ubx, discarded)
+    for chosen in start.beyond:
+        weights = _discard(robust, chosen, weights, ubx, discarded)
     while True:
         p = robust.parameters(start.columns, weights)
         began = time.perf_counter()
