@@ -103,11 +103,16 @@ def test_a_seeded_monte_carlo_is_the_same_on_any_number_of_workers(scatter_probl
         ({"tmp.c": {"sd": 0.001}}, "cannot scatter tmp.c"),
         ({"crease.kM_hat": {"sd": -0.1}}, "scatter.parameters.crease.kM_hat"),
         ({"crease.kS_hat": {"sd": 0.1, "relative_sd": 0.1}}, "exactly one of sd and relative_sd"),
+        ({"discard": 16}, "discard (16) must be fewer than the scenarios (16)"),
+        ({"discard": -1}, "scatter.discard"),
     ],
 )
 def test_bad_scatter_entries_are_input_errors_that_name_the_key(tmp_path, capsys, entry, named):
     raw = yaml.safe_load(open("problems/thesis_optimum_scatter.yaml"))
-    raw["scatter"]["parameters"] = entry
+    if "discard" in entry:
+        raw["scatter"].update(entry)
+    else:
+        raw["scatter"]["parameters"] = entry
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(raw))
     assert main(["check", str(path)]) == 2
