@@ -136,7 +136,8 @@ def monte_carlo(problem, N: int, design: Design, samples=None, seed=None, worker
     draws = draw(problem, samples, seed)
     tasks = [(problem, N, design, draws[i : i + CHUNK], i) for i in range(0, samples, CHUNK)]
     chunks = run_tasks(_chunk_task, tasks, workers=workers, scheduler=scheduler,
-                       progress=progress)  # fmt: skip
+                       progress=progress, description=f"Monte Carlo, N={N}, {samples} jumpers "
+                       f"in chunks of {CHUNK}")  # fmt: skip
     frame = pd.DataFrame([row for chunk in chunks for row in chunk])
     return MonteCarlo(N, design, frame, problem.solver.max_fold_state)
 
