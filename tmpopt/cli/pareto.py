@@ -149,8 +149,8 @@ def _write_robust_front(out, problem, result, args) -> None:
     table = robust_front(problem, result, args.statistic, args.level, workers=args.workers or 1,
                          scheduler=args.scheduler, progress=progress_bar)  # fmt: skip
     files.write_csv(out / "robust_front.csv", table)
-    fig, ax = plot.new_figure()
-    plot.plot_robust_front(ax, table, title=problem.name)
+    fig, axes = plot.new_figure(ncols=2, width=11.0)
+    plot.plot_robust_front(axes, table, title=problem.name)
     files.write_figure(out / "robust_front.png", fig)
     kept = table[table.robust_nondominated]
     print(

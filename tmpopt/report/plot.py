@@ -396,24 +396,26 @@ def plot_robust(ax, result, objective: str, title: str = ""):
     return ax
 
 
-def plot_robust_front(ax, table, title: str = ""):
-    """The front's designs at their nominal values and at their robust statistics
-    (``tmpopt pareto --robust``), each design's two points joined, the robust front
-    marked."""
-    nominal = (table.clearance_m * 1e3, table.airtime_s)
-    robust = (table.clearance_statistic_m * 1e3, table.airtime_statistic_s)
-    for x0, y0, x1, y1 in zip(*nominal, *robust, strict=True):
-        ax.plot([x0, x1], [y0, y1], color="0.8", lw=0.8)
-    ax.plot(*nominal, "o", color="tab:blue", ms=4, label="front, nominal jump")
+def plot_robust_front(axes, table, title: str = ""):
+    """The front's designs (``tmpopt pareto --robust``): left at their nominal values,
+    right at their robust statistics, the robust front (non-dominated in the statistics)
+    filled in both."""
     statistic = table.statistic.iloc[0] if len(table) else "mean"
-    ax.plot(*robust, "o", color="tab:red", ms=4, mfc="none", label=f"the same designs, {statistic}")
-    kept = table[table.robust_nondominated]
-    ax.plot(kept.clearance_statistic_m * 1e3, kept.airtime_statistic_s, "o", color="tab:red",
-            ms=4, label="robust front (non-dominated)")  # fmt: skip
-    ax.set_xlabel("clearance of the lower mass [mm]")
-    ax.set_ylabel("air-time [s]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    kept = table.robust_nondominated.to_numpy(bool)
+    panels = (
+        (table.clearance_m, table.airtime_s, "nominal jump"),
+        (table.clearance_statistic_m, table.airtime_statistic_s, f"{statistic} under scatter"),
+    )
+    for ax, (clearance, airtime, what) in zip(axes, panels, strict=True):
+        x, y = clearance.to_numpy() * 1e3, airtime.to_numpy()
+        ax.plot(x, y, "-", color="0.8", lw=0.8)
+        ax.plot(x[~kept], y[~kept], "o", color="tab:blue", mfc="none", ms=4,
+                label="front design")  # fmt: skip
+        ax.plot(x[kept], y[kept], "o", color="tab:red", ms=5, label="robust front")
+        ax.set_xlabel(f"clearance of the lower mass, {what} [mm]")
+        ax.set_ylabel(f"air-time, {what} [s]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
     if title:
-        ax.set_title(title, fontsize=9)
-    return ax
+        axes[0].set_title(title, fontsize=9)
+    return axes
