@@ -38,6 +38,7 @@ def run_robust(args, problem, objective: str) -> int:
     discarded = getattr(result.robust, "discarded", ())
     if discarded:
         print(f"  discarded scenarios (held at the extension limit): {discarded}")
+    print(f"  the robust design is the {result.robust_label} (robust_selection.csv)")
     if result.nominal_is_robust:
         print("  the nominal optimum is robust already: no robust NLP optimum beat its "
               f"{args.statistic} on the selection Monte Carlo (robust_selection.csv)")  # fmt: skip
@@ -56,7 +57,7 @@ def run_robust(args, problem, objective: str) -> int:
     files.write_json(out / "run.json", files.run_record(
         args.argv, problem, statistic=args.statistic, level=args.level,
         stage_times_s=result.stage_times_s, q10_difference=diff, q10_difference_se=se,
-        nominal_is_robust=result.nominal_is_robust,
+        nominal_is_robust=result.nominal_is_robust, robust_design=result.robust_label,
     ))  # fmt: skip
     print(f"wrote {out}/robust.csv, montecarlo.csv, robust_solves.csv, robust_selection.csv, "
           "robust.png, run.json")  # fmt: skip

@@ -4,16 +4,19 @@
    local optima; the best two of each N (a tenth of the ranges apart) start the robust NLP
    (:func:`tmpopt.design.robust.solve_robust`), whose scenarios are the problem's
    ``scatter:`` draws.
-2. The robust design is chosen by a *selection* Monte Carlo: every converged robust
-   optimum and the nominal optimum are simulated for ``scatter.samples`` draws of their
-   own seed (``scatter.seed`` + :data:`SELECTION_SEED_OFFSET`), the same jumpers for
-   every candidate, and the one of best statistic there (the mean, the quantile or the
-   CVaR at the level, over the jumps that land) is the robust design. The NLP's statistic
+2. The other objective's nominal optimum (the other end of the nominal front) starts the
+   robust NLP too.
+3. The robust design is chosen by a *selection* Monte Carlo: every converged robust
+   optimum and the nominal optima of both objectives are simulated for
+   ``scatter.samples`` draws of their own seed (``scatter.seed`` +
+   :data:`SELECTION_SEED_OFFSET`), the same jumpers for every candidate, and the one of
+   best statistic there (the mean, the quantile or the CVaR at the level, over the jumps
+   that land) is the robust design. The NLP's statistic
    is over a few scenarios and says less: at 16 scenarios the best robust NLP optimum
    had a better scenario mean and a 3.4 ms worse 10 % quantile than the nominal optimum
    (measured, scatter seed 2). When the nominal optimum wins, it is the robust design,
-   and the result says so.
-3. Both designs, robust and nominal, are simulated for ``scatter.samples`` fresh draws
+   and the result says so; when the other objective's does, the result is that design.
+4. Both designs, robust and nominal, are simulated for ``scatter.samples`` fresh draws
    (seed ``scatter.seed`` + 1: neither the scenarios nor the selection's) at the
    verification tolerance (:func:`tmpopt.design.scatter.monte_carlo`), and their
    statistics compared.
@@ -58,11 +61,12 @@ class RobustResult:
     statistic: str
     level: float
     points: tuple[RobustPoint, ...]
-    robust: RobustPoint | object  # the selected candidate: a RobustPoint or the nominal's
+    robust: RobustPoint | object  # the selected candidate: a RobustPoint or a nominal one
     nominal: object  # DesignPoint
     monte_carlo: dict[str, MonteCarlo]
     stats: dict[str, dict]
     selection: pd.DataFrame  # every candidate's statistic on the selection Monte Carlo
+    robust_label: str = ""  # the selected candidate's label in ``selection``
     stage_times_s: dict = field(default_factory=dict)
 
     @property
@@ -125,10 +129,19 @@ def robust_design(problem, statistic="quantile", level=0.1, objective=None, work
     nominal = nominal or solve_design(problem, objective, workers=workers, progress=progress)
     if nominal.selected is None:
         raise SolveError(f"{problem.name}: no nominal optimum verified")
+    # The other objective's optimum, the other end of the nominal front: a start and a
+    # candidate of a different kind. Measured on problems/thesis_optimum_scatter.yaml, the
+    # clearance end of the front has a 10 % quantile of air-time 24.6 ms above the air-time
+    # optimum's (tmpopt pareto --robust): fewer of its jumpers land a bellow period early,
+    # which the mean NLP, each jumper on its landing branch, cannot see.
+    other_objective = "clearance" if objective == "airtime" else "airtime"
+    other = solve_design(problem, other_objective, workers=workers, progress=progress).selected
     times["nominal"] = time.perf_counter() - clock
     clock = time.perf_counter()
     points = []
     starts = _starts(nominal)
+    if other is not None and all(_apart(other.design, d) for N, d in starts if N == other.N):
+        starts.append((other.N, other.design))
     bar = (progress or silent)(f"robust NLP solves ({problem.scatter.scenarios} scenarios)",
                                len(starts))  # fmt: skip
     for N, design in starts:
@@ -145,9 +158,11 @@ def robust_design(problem, statistic="quantile", level=0.1, objective=None, work
     clock = time.perf_counter()
     column = "airtime_s" if objective == "airtime" else "clearance_m"
     run = {"workers": workers or 1, "scheduler": scheduler, "progress": progress}
-    candidates = [p if p.converged else None for p in points] + [nominal.selected]
+    candidates = [(f"robust NLP {k}", p if p.converged else None) for k, p in enumerate(points)]
+    candidates.append((NOMINAL, nominal.selected))
+    candidates.append((f"nominal {other_objective} optimum", other))
     selection = _selection(problem, candidates, statistic, level, column, run)
-    robust = candidates[int(selection.value.idxmax())]
+    label, robust = candidates[int(selection.value.idxmax())]
     times["selection"] = time.perf_counter() - clock
     clock = time.perf_counter()
     mcs, stats = {}, {}
@@ -158,16 +173,16 @@ def robust_design(problem, statistic="quantile", level=0.1, objective=None, work
                                  column)  # fmt: skip
     times["monte_carlo"] = time.perf_counter() - clock
     return RobustResult(statistic, level, tuple(points), robust, nominal.selected, mcs, stats,
-                        selection, times)  # fmt: skip
+                        selection, label, times)  # fmt: skip
 
 
 def _selection(problem, candidates, statistic, level, column, run) -> pd.DataFrame:
     """Each candidate's statistic over the selection Monte Carlo's jumps that land (NaN
-    for a robust solve that did not converge: no candidate), one row per candidate."""
+    for a robust solve that did not converge, or an optimum not found: no candidate), one
+    row per ``(label, point)`` candidate."""
     seed = problem.scatter.seed + SELECTION_SEED_OFFSET
     rows = []
-    for k, point in enumerate(candidates):
-        label = NOMINAL if k == len(candidates) - 1 else f"robust NLP {k}"
+    for label, point in candidates:
         if point is None:
             rows.append({"candidate": label, "N": None, "value": float("nan")})
             continue
