@@ -5,7 +5,7 @@
    (:func:`tmpopt.design.robust.solve_robust`), whose scenarios are the problem's
    ``scatter:`` draws.
 2. The other objective's nominal optimum (the other end of the nominal front) starts the
-   robust NLP too.
+   robust NLP too, unless it is within a tenth of the ranges of a start of its N.
 3. The robust design is chosen by a *selection* Monte Carlo: every converged robust
    optimum and the nominal optima of both objectives are simulated for
    ``scatter.samples`` draws of their own seed (``scatter.seed`` +
