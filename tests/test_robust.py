@@ -14,10 +14,12 @@ import yaml
 
 import tmpopt
 from tmpopt.cli import main
+from tmpopt.design.nlp_inputs import nlp_parameters
 from tmpopt.design.robust import solve_robust
 from tmpopt.design.scatter import TRUNCATE_SD, draw, monte_carlo, nominal_value, sample_statistic
 from tmpopt.design.solve import solve_point
 from tmpopt.model.design import Design
+from tmpopt.numerics.ipopt import converged as ipopt_converged
 from tmpopt.numerics.simulate import simulate_design
 
 OPTIMUM = Design(0.02, 0.0370, 0.040, 0.02, 31.6)
@@ -72,6 +74,63 @@ def test_the_selection_statistics_are_the_mean_the_quantile_and_the_lower_tail_m
     assert sample_statistic(values, "quantile", 0.2) == pytest.approx(2.8)
     assert sample_statistic(values, "cvar", 0.2) == pytest.approx(1.5)
     assert math.isnan(sample_statistic(np.array([np.nan]), "mean", 0.2))
+
+
+def test_the_scenario_nlp_of_linear_spring_jumps_has_their_closed_form_mean():
+    """Three linear-spring jumpers of different end masses side by side, the design held:
+    the robust NLP's scenario values are their closed-form air-times, its mean their mean
+    (to 1e-6 s), and a scenario of weight zero leaves the mean of the others."""
+    from tmpopt.design.nlp_inputs import guess_from_simulation
+    from tmpopt.design.points import NO_EPSILON
+    from tmpopt.design.robust import build_robust_nlp
+    from tmpopt.model import geometry as geo
+    from tmpopt.numerics.jump_nlp import Grid, build_jump_nlp
+
+    from .conftest import PROBLEMS
+    from .independent.closed_form import ClosedFormJump, LinearSpring
+
+    spring = tmpopt.load_problem(PROBLEMS / "nonlinear_jumper.yaml").with_updates(
+        {"crease.theta_M0_deg": 45.0, "compression": {"displacement_m": 0.06}}
+    )
+    N, design = 8, Design(c=0.0211, d=0.0342, l=0.0399, m=0.0232, alpha_deg=30.0)
+    full = N * design.d
+    base = build_jump_nlp(
+        Grid(degree=3, intervals_prejump=10, intervals_rise=30, intervals_descent=30),
+        force_law=LinearSpring,
+    )
+    scenarios, exact = [], []
+    for attached in ([0.0177, 0.0176], [0.0150, 0.0200], [0.0200, 0.0160]):
+        scenario = spring.with_updates({"jumper.attached_mass_kg": attached})
+        m1, m2 = (float(v) for v in geo.end_masses(design.geometry(N), attached, 0.000127,
+                                                    1383.9952, 1.0))  # fmt: skip
+        scenarios.append(scenario)
+        exact.append(ClosedFormJump(LinearSpring.stiffness, m1, m2, 9.81,
+                                    full * math.sin(math.radians(45)), 0.06))  # fmt: skip
+    S = len(scenarios)
+    robust = build_robust_nlp(base, S, "mean", 0.1)
+    guesses = [guess_from_simulation(base, e, N, design) for e in exact]
+    columns = np.column_stack([nlp_parameters(base, sc, N, "airtime", NO_EPSILON, 0.0)
+                               for sc in scenarios])  # fmt: skip
+    d, o = robust.design_index, robust.other_index
+    x0 = np.concatenate([guesses[0][d], np.tile(guesses[0][d], S),
+                         np.concatenate([g[o] for g in guesses])])  # fmt: skip
+    lbx, ubx = base.variables.bounds()
+    lb = np.concatenate([guesses[0][d], np.tile(guesses[0][d], S), np.tile(lbx[o], S)])
+    ub = np.concatenate([guesses[0][d], np.tile(guesses[0][d], S), np.tile(ubx[o], S)])
+    lbg, ubg = base.constraints.bounds()
+    rows = robust.scenario_rows
+    glb = np.concatenate([np.zeros(robust.n_design * S), lbg, np.tile(lbg[rows], S - 1)])
+    gub = np.concatenate([np.zeros(robust.n_design * S), ubg, np.tile(ubg[rows], S - 1)])
+    airtimes = np.array([e.airtime for e in exact])
+    assert np.ptp(airtimes) > 1e-3  # the scenarios differ
+    for weights in (np.ones(S), np.array([1.0, 0.0, 1.0])):
+        p = robust.parameters(columns, weights)
+        solution = robust.solver(x0=x0, p=p, lbx=lb, ubx=ub, lbg=glb, ubg=gub)
+        assert ipopt_converged(robust.solver.stats()["return_status"])
+        values = np.asarray(robust.values(solution["x"], p)).ravel()
+        assert values == pytest.approx(airtimes, abs=1e-6)
+        mean = float(np.sum(weights * airtimes) / np.sum(weights))
+        assert -float(solution["f"]) == pytest.approx(mean, abs=1e-6)
 
 
 def test_draws_are_seeded_truncated_and_scatter_only_the_declared_keys(scatter_problem):

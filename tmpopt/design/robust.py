@@ -182,11 +182,13 @@ def _build(base, scenarios: int, statistic: str, level: float) -> RobustNLP:
     # MUMPS's approximate-minimum-fill ordering: measured at N = 10 from the nominal
     # optimum, 16 scenarios, 39 iterations to Solve_Succeeded (27.6 s); with the default
     # ordering each iteration took twice as long and 200 did not converge (nor did AMD).
-    # The single jump's probing oracle was not measured here; keep the quality function
-    # with which the 16 scenarios converge.
+    # The barrier oracle, measured over the six starts of tmpopt solve --robust on
+    # problems/thesis_optimum_scatter.yaml (16 scenarios, one discarded): probing (the
+    # single jump's) took 263 iterations, 167 s, the quality function 367, 213 s, to the
+    # same optima (to 4e-6 s); loqo took 197 iterations at N = 10 against probing's 72.
     options["ipopt"] = {**options["ipopt"], "acceptable_tol": 1e-6, "acceptable_iter": 5,
                         "acceptable_dual_inf_tol": 1e-3, "mumps_pivot_order": 2,
-                        "mu_oracle": "quality-function"}  # fmt: skip
+                        "mu_oracle": "probing"}  # fmt: skip
     solver = ca.nlpsol("tmp_robust_design", "ipopt", nlp, options)
     values = ca.Function("scenario_values", [nlp["x"], nlp["p"]], [v_all])
     return RobustNLP(solver, scenarios, int(design.size), int(other.size), design, other,
