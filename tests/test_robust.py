@@ -9,6 +9,7 @@ import sys
 import time
 
 import numpy as np
+import pandas as pd
 import pytest
 import yaml
 
@@ -16,7 +17,15 @@ import tmpopt
 from tmpopt.cli import main
 from tmpopt.design.nlp_inputs import nlp_parameters
 from tmpopt.design.robust import solve_robust
-from tmpopt.design.scatter import TRUNCATE_SD, draw, monte_carlo, nominal_value, sample_statistic
+from tmpopt.design.scatter import (
+    TRUNCATE_SD,
+    MonteCarlo,
+    draw,
+    monte_carlo,
+    nominal_value,
+    paired_quantile_difference,
+    sample_statistic,
+)
 from tmpopt.design.solve import solve_point
 from tmpopt.model.design import Design
 from tmpopt.numerics.ipopt import converged as ipopt_converged
@@ -131,6 +140,21 @@ def test_the_scenario_nlp_of_linear_spring_jumps_has_their_closed_form_mean():
         assert values == pytest.approx(airtimes, abs=1e-6)
         mean = float(np.sum(weights * airtimes) / np.sum(weights))
         assert -float(solution["f"]) == pytest.approx(mean, abs=1e-6)
+
+
+def test_the_paired_quantile_difference_of_a_shifted_copy_is_the_shift_without_error():
+    """The same jumpers, every air-time 10 ms longer (and one failed jump in both): the
+    quantile moves by the shift in every bootstrap resample, so its standard error is 0."""
+    rng = np.random.default_rng(3)
+    airtimes = rng.normal(0.6, 0.03, 200)
+    status = np.where(np.arange(200) == 7, "failed", "landed")
+    base = pd.DataFrame({"sample": np.arange(200), "status": status, "airtime_s": airtimes})
+    later = base.assign(airtime_s=airtimes + 0.010)
+    a, b = MonteCarlo(10, OPTIMUM, later), MonteCarlo(10, OPTIMUM, base)
+    diff, se = paired_quantile_difference(a, b, 0.10)
+    assert diff == pytest.approx(0.010, abs=1e-12) and se == pytest.approx(0.0, abs=1e-12)
+    with pytest.raises(ValueError, match="same samples"):
+        paired_quantile_difference(a, MonteCarlo(10, OPTIMUM, base.iloc[::-1]), 0.10)
 
 
 def test_draws_are_seeded_truncated_and_scatter_only_the_declared_keys(scatter_problem):
