@@ -3,6 +3,8 @@ epsilons, reproducibility, and the Dask back-end."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -169,7 +171,7 @@ def test_unreachable_scheduler_is_a_clear_input_error(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_linear_reference_beside_the_knee(tmp_path):
+def test_linear_reference_beside_the_knee_and_the_robust_front(tmp_path):
     fit_out = tmp_path / "fit"
     assert (
         main(
@@ -186,13 +188,23 @@ def test_linear_reference_beside_the_knee(tmp_path):
         )
         == 0
     )
-    _run_cli(tmp_path / "front", "--linear-reference", str(fit_out / "linear_fit.csv"))
+    # The same run ranks its front under scatter (--robust): one row per front design.
+    scatter = "scatter={samples: 4, parameters: {crease.kM_hat: {relative_sd: 0.1}}}"
+    _run_cli(tmp_path / "front", "--linear-reference", str(fit_out / "linear_fit.csv"),
+             "--robust", "--set", scatter)  # fmt: skip
     table = pd.read_csv(tmp_path / "front" / "linear_reference.csv")
     front = pd.read_csv(tmp_path / "front" / "front.csv")
     knee = front[front.knee].iloc[0]
     assert list(table.jumper) == ["knee of the front", "fitted linear TMP"]
     assert table.airtime_s[0] == pytest.approx(knee.airtime_s, abs=1e-12)
     assert table.N[1] == 8
+    ranked = pd.read_csv(tmp_path / "front" / "robust_front.csv")
+    on_front = front[front.source == "epsilon"]
+    assert len(ranked) == len(on_front) and (ranked.samples == 4).all()
+    assert ranked.airtime_s.tolist() == pytest.approx(on_front.airtime_s.tolist(), abs=1e-12)
+    assert ranked.robust_nondominated.any()
+    record = json.loads((tmp_path / "front" / "run.json").read_text())
+    assert record["status"] == "ok" and record["stage_times_s"]["robust_front"] > 0
 
 
 @pytest.mark.slow

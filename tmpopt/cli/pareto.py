@@ -60,6 +60,8 @@ def _reference(text: str) -> tuple[float, float]:
 
 def run(args) -> int:
     """Trace the front and write front.csv, sweep.csv, summary.csv, the figure, run.json."""
+    import time
+
     from tmpopt.design.buildability import with_buildability
     from tmpopt.design.pareto import trace_front
     from tmpopt.errors import SolveError
@@ -116,7 +118,11 @@ def run(args) -> int:
         f"wrote {out}/front.csv, sweep.csv, summary.csv, nsga2_evaluations.csv, front.png, run.json"
     )
     if args.robust:
+        began = time.perf_counter()
         _write_robust_front(out, problem, result, args)
+        record["stage_times_s"] = {**record["stage_times_s"],
+                                   "robust_front": time.perf_counter() - began}  # fmt: skip
+        files.write_json(out / "run.json", {**record, "status": "ok"})
     if args.linear_reference:
         entry = result.front[result.knee if result.knee is not None else 0]
         design = entry.point.design
