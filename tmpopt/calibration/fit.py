@@ -164,6 +164,12 @@ def assess(G, values, layout_lower, layout_upper, rss, n, known_noise=False):
     return tuple(identification), ci95, correlation
 
 
+def without_intervals(n: int):
+    """What :func:`assess` returns for ``n`` parameters whose intervals were not asked
+    for (a fold of cross-validation): each ``"estimated"``, NaN intervals and correlations."""
+    return ("estimated",) * n, np.full(n, np.nan), np.full((n, n), np.nan)
+
+
 def bounded_least_squares(residual, jacobian, layout, x0, tol: float, max_nfev: int):
     """SciPy's trust-region least squares over a layout's free parameters, started at
     ``x0`` clipped into their bounds (``ftol = xtol = tol``, ``gtol = 1e-10``)."""

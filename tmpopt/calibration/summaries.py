@@ -29,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from tmpopt.calibration.effects import SCALES, SUMMARIES, check_applicable, problem_updates
-from tmpopt.calibration.fit import ModelFit, assess, bounded_least_squares
+from tmpopt.calibration.fit import ModelFit, assess, bounded_least_squares, without_intervals
 from tmpopt.calibration.layout import model_layout
 from tmpopt.errors import SolveError
 from tmpopt.numerics.simulate import JumpModel, SimulationSettings, simulate_model
@@ -278,8 +278,7 @@ def _result(
     free = np.flatnonzero(layout.free)
     n = int(fitted.sum())
     if free.size and not covariance:
-        identification = ("estimated",) * free.size
-        ci95, correlation = np.full(free.size, np.nan), np.full((free.size,) * 2, np.nan)
+        identification, ci95, correlation = without_intervals(free.size)
     elif free.size:
         G = _jacobian(standardised, values, free, layout)[fitted]
         identification, ci95, correlation = assess(

@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from tmpopt.calibration.effects import TRAJECTORIES, check_applicable
-from tmpopt.calibration.fit import ModelFit, assess
+from tmpopt.calibration.fit import ModelFit, assess, without_intervals
 from tmpopt.calibration.layout import NUISANCE, ParameterLayout, Slot
 from tmpopt.calibration.trajectory_solve import (
     frames_for,
@@ -176,8 +176,7 @@ def _result(solved, layout, effects, trials, rows, n_rows, noise, covariance) ->
             nlp, w, p, J, bounds, fitted, columns, fit_layout, values, rss, n
         )
     else:
-        identification = ("estimated",) * len(values)
-        ci95, correlation = np.full(len(values), np.nan), np.full((len(values),) * 2, np.nan)
+        identification, ci95, correlation = without_intervals(len(values))
     notes = _limit_notes(trials, nlp, w) + tuple(edge_notes)
     return ModelFit(
         effects=tuple(e.name for e in effects),
