@@ -15,7 +15,7 @@ from tmpopt.design import epsilon as eps_method
 from tmpopt.design.optimum import solve_design
 from tmpopt.design.pareto import trace_front
 from tmpopt.design.pareto_result import FRONT_COLUMNS
-from tmpopt.design.pareto_robust import nondominated, robust_front
+from tmpopt.design.pareto_robust import robust_front
 
 from .conftest import PROBLEMS
 
@@ -101,9 +101,10 @@ def test_without_scatter_the_robust_front_is_the_nominal_one(problem, front):
         assert len(table) == len(front.front) and (table.samples == 3).all()
         assert table.airtime_statistic_s.to_numpy() == pytest.approx(table.airtime_s, abs=1e-12)
         assert table.clearance_statistic_m.to_numpy() == pytest.approx(table.clearance_m, abs=1e-12)
+        nominal = table[["airtime_s", "clearance_m"]].to_numpy()
         assert (
             table.robust_nondominated.tolist()
-            == nondominated(table.airtime_s, table.clearance_m).tolist()
+            == eps_method.non_dominated(nominal, keep_duplicates=True).tolist()
         )
 
 
@@ -111,7 +112,11 @@ def test_robust_dominance_keeps_ties_and_drops_nans():
     a = np.array([0.6, 0.5, 0.5, 0.4, np.nan, 0.7])
     b = np.array([0.1, 0.2, 0.2, 0.2, 0.9, 0.05])
     # 3 is beaten by 1 (same clearance, more air-time); 1 and 2 tie, neither beats the other.
-    assert nondominated(a, b).tolist() == [True, True, True, False, False, True]
+    kept = eps_method.non_dominated(np.column_stack([a, b]), keep_duplicates=True)
+    assert kept.tolist() == [True, True, True, False, False, True]
+    # A front keeps only the first of the tie.
+    front = eps_method.non_dominated(np.column_stack([a, b]))
+    assert front.tolist() == [True, True, False, False, False, True]
 
 
 def test_robust_front_without_scatter_is_refused_before_the_sweep(tmp_path, capsys):

@@ -174,10 +174,12 @@ def run_chain(solve: Callable[[float, Any], Outcome], chain: Chain) -> list[Outc
     return outcomes
 
 
-def non_dominated(values: np.ndarray) -> np.ndarray:
+def non_dominated(values: np.ndarray, keep_duplicates: bool = False) -> np.ndarray:
     """Mask of the rows of ``values`` (n x 2, both maximised) that no other row dominates.
 
-    Exact duplicates keep their first occurrence only; NaN rows are never on the front.
+    Exact duplicates keep their first occurrence only, or all of them with
+    ``keep_duplicates`` (designs ranked, not a front merged); NaN rows are never on the
+    front.
     """
     values = np.asarray(values, dtype=float).reshape(-1, 2)
     keep = np.zeros(len(values), dtype=bool)
@@ -188,7 +190,7 @@ def non_dominated(values: np.ndarray) -> np.ndarray:
         others = others[~np.isnan(others).any(axis=1)]
         dominated = np.any(np.all(others >= v, axis=1) & np.any(others > v, axis=1))
         duplicate_before = np.any(np.all(values[:i] == v, axis=1))
-        keep[i] = not dominated and not duplicate_before
+        keep[i] = not dominated and (keep_duplicates or not duplicate_before)
     return keep
 
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from tmpopt.design.epsilon import non_dominated
 from tmpopt.design.scatter import monte_carlo, require_scatter, sample_statistic
 
 #: The columns of robust_front.csv, in order (statistics in the objectives' units).
@@ -70,19 +71,7 @@ def robust_front(problem, result, statistic: str = "mean", level: float = 0.1, w
             "samples": len(mc.frame), "failed_share": float(np.mean(mc.frame.status != "landed")),
         })  # fmt: skip
     frame = pd.DataFrame(rows, columns=ROBUST_FRONT_COLUMNS[:-1])
-    frame["robust_nondominated"] = nondominated(
-        frame.airtime_statistic_s.to_numpy(), frame.clearance_statistic_m.to_numpy()
-    )
+    statistics = frame[["airtime_statistic_s", "clearance_statistic_m"]].to_numpy()
+    # Two designs with the same statistics are both on the robust front.
+    frame["robust_nondominated"] = non_dominated(statistics, keep_duplicates=True)
     return frame
-
-
-def nondominated(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Whether each point (a_i, b_i), both maximised, is beaten by no other point (at
-    least as good in both and better in one); a point with a NaN never is."""
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    finite = np.isfinite(a) & np.isfinite(b)
-    out = np.zeros(a.size, bool)
-    for i in np.flatnonzero(finite):
-        others = finite & (a >= a[i]) & (b >= b[i]) & ((a > a[i]) | (b > b[i]))
-        out[i] = not others.any()
-    return out
