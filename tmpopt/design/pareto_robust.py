@@ -17,7 +17,6 @@ sweep of it, tens of seconds per point, is not built).
 
 from __future__ import annotations
 
-import numpy as np
 import pandas as pd
 
 from tmpopt.design.epsilon import non_dominated
@@ -59,16 +58,14 @@ def robust_front(problem, result, statistic: str = "mean", level: float = 0.1, w
         point = entry.point
         mc = monte_carlo(problem, entry.N, point.design, workers=workers, scheduler=scheduler,
                          progress=progress)  # fmt: skip
-        landed = mc.frame[mc.frame.status == "landed"]
         rows.append({
             "front_index": k, "N": entry.N, **point.design.as_dict(),
             "airtime_s": point.airtime_s, "clearance_m": point.clearance_m,
             "statistic": statistic, "level": level,
-            "airtime_statistic_s": sample_statistic(landed.airtime_s.to_numpy(), statistic,
-                                                    level),
-            "clearance_statistic_m": sample_statistic(landed.clearance_m.to_numpy(), statistic,
+            "airtime_statistic_s": sample_statistic(mc.landed("airtime_s"), statistic, level),
+            "clearance_statistic_m": sample_statistic(mc.landed("clearance_m"), statistic,
                                                       level),
-            "samples": len(mc.frame), "failed_share": float(np.mean(mc.frame.status != "landed")),
+            "samples": len(mc.frame), "failed_share": mc.failed_share,
         })  # fmt: skip
     frame = pd.DataFrame(rows, columns=ROBUST_FRONT_COLUMNS[:-1])
     statistics = frame[["airtime_statistic_s", "clearance_statistic_m"]].to_numpy()

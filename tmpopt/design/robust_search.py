@@ -186,11 +186,10 @@ def _selection(problem, candidates, statistic, level, column, run) -> pd.DataFra
         if point is None:
             rows.append({"candidate": label, "N": None, "value": float("nan")})
             continue
-        frame = monte_carlo(problem, point.N, point.design, seed=seed, **run).frame
-        landed = frame.loc[frame.status == "landed", column].to_numpy()
+        mc = monte_carlo(problem, point.N, point.design, seed=seed, **run)
         rows.append({"candidate": label, "N": point.N, **point.design.as_dict(),
-                     "value": sample_statistic(landed, statistic, level),
-                     "failed_share": float(np.mean(frame.status != "landed"))})  # fmt: skip
+                     "value": sample_statistic(mc.landed(column), statistic, level),
+                     "failed_share": mc.failed_share})  # fmt: skip
     return pd.DataFrame(rows)
 
 

@@ -126,6 +126,20 @@ class MonteCarlo:
     frame: pd.DataFrame
     limit: float = 1.0
 
+    @property
+    def landed_mask(self) -> np.ndarray:
+        """Which jumps landed (the others failed), sample by sample."""
+        return (self.frame.status == "landed").to_numpy()
+
+    def landed(self, column: str) -> np.ndarray:
+        """A column's values over the jumps that landed."""
+        return self.frame[column].to_numpy()[self.landed_mask]
+
+    @property
+    def failed_share(self) -> float:
+        """The share of jumps that did not land [-]."""
+        return float(np.mean(~self.landed_mask))
+
 
 def monte_carlo(problem, N: int, design: Design, samples=None, seed=None, workers=1,
                 scheduler=None, progress=None) -> MonteCarlo:  # fmt: skip
@@ -159,7 +173,7 @@ def statistics(mc: MonteCarlo, nominal, column: str = "airtime_s") -> dict:
     landed beyond the extension limit (outside the domain the design NLP keeps), with the
     Monte Carlo standard errors of the mean and of the 10 % quantile."""
     frame = mc.frame
-    landed = frame[frame.status == "landed"][column].to_numpy()
+    landed = mc.landed(column)
     n = len(frame)
     period = oscillation_period(nominal)
     early = frame.airtime_s.to_numpy() < nominal.airtime_s - period
@@ -171,9 +185,9 @@ def statistics(mc: MonteCarlo, nominal, column: str = "airtime_s") -> dict:
         "q05": float(np.quantile(landed, 0.05)) if landed.size else math.nan,
         "q10": float(np.quantile(landed, 0.10)) if landed.size else math.nan,
         "q50": float(np.quantile(landed, 0.50)) if landed.size else math.nan,
-        "failed_share": float(np.mean(frame.status != "landed")),
-        "early_share": float(np.mean(early & (frame.status == "landed").to_numpy())),
-        "beyond_limit_share": float(np.mean(beyond & (frame.status == "landed").to_numpy())),
+        "failed_share": mc.failed_share,
+        "early_share": float(np.mean(early & mc.landed_mask)),
+        "beyond_limit_share": float(np.mean(beyond & mc.landed_mask)),
         "period_s": period,
         "nominal": float(getattr(nominal, column)),
     }
@@ -186,9 +200,13 @@ def _quantile_se(values: np.ndarray, q: float, boots: int = 400) -> float:
     """The standard error of a sample quantile, by a seeded bootstrap."""
     if values.size < 10:
         return math.nan
-    rng = np.random.default_rng(12345)
-    picks = rng.integers(0, values.size, size=(boots, values.size))
+    picks = _bootstrap_picks(values.size, boots)
     return float(np.std(np.quantile(values[picks], q, axis=1), ddof=1))
+
+
+def _bootstrap_picks(n: int, boots: int) -> np.ndarray:
+    """``boots`` resamples of ``n`` indices with replacement, always the same (seeded)."""
+    return np.random.default_rng(12345).integers(0, n, size=(boots, n))
 
 
 def paired_quantile_difference(
@@ -199,12 +217,12 @@ def paired_quantile_difference(
     for both (their Monte Carlo draws are the same, sample by sample)."""
     if not a.frame["sample"].equals(b.frame["sample"]):
         raise ValueError("a paired difference needs the same samples in both")
-    values = [f[column].where(f.status == "landed").to_numpy() for f in (a.frame, b.frame)]
+    # NaN where a jump failed: the same rows in both, whichever failed.
+    values = [np.where(mc.landed_mask, mc.frame[column].to_numpy(), np.nan) for mc in (a, b)]
     diff = float(np.nanquantile(values[0], q) - np.nanquantile(values[1], q))
     if values[0].size < 10:
         return diff, math.nan
-    rng = np.random.default_rng(12345)
-    picks = rng.integers(0, values[0].size, size=(boots, values[0].size))
+    picks = _bootstrap_picks(values[0].size, boots)
     tails = [np.nanquantile(v[picks], q, axis=1) for v in values]
     spread = tails[0] - tails[1]
     return diff, float(np.std(spread, ddof=1))

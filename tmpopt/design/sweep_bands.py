@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from tmpopt.design.scatter import monte_carlo, require_scatter
+from tmpopt.design.scatter import MonteCarlo, monte_carlo, require_scatter
 from tmpopt.design.sweep import SweepPoint
 from tmpopt.model.problem import Problem
 
@@ -55,19 +55,18 @@ def sweep_bands(
             continue
         mc = monte_carlo(problem, point.N, point.design, workers=workers, scheduler=scheduler,
                          progress=progress)  # fmt: skip
-        rows.append({**row, **_bands(mc.frame)})
+        rows.append({**row, **_bands(mc)})
     return pd.DataFrame(rows, columns=["parameter", "value", *band_columns()])
 
 
-def _bands(frame: pd.DataFrame) -> dict:
-    landed = frame[frame.status == "landed"]
+def _bands(mc: MonteCarlo) -> dict:
     out = {}
     for name, unit in RESPONSES.items():
-        values = landed[f"{name}_{unit}"].to_numpy()
+        values = mc.landed(f"{name}_{unit}")
         out[f"{name}_mean_{unit}"] = float(values.mean()) if values.size else math.nan
         for q in QUANTILES:
             key = f"{name}_q{round(100 * q):02d}_{unit}"
             out[key] = float(np.quantile(values, q)) if values.size else math.nan
-    out["scatter_samples"] = len(frame)
-    out["scatter_failed_share"] = float(np.mean(frame.status != "landed"))
+    out["scatter_samples"] = len(mc.frame)
+    out["scatter_failed_share"] = mc.failed_share
     return out
