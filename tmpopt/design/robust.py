@@ -381,9 +381,10 @@ def _solve_discarding(robust: RobustNLP, grid, start: _Start, discard: int) -> _
         stats = robust.solver.stats()
         iterations += int(stats.get("iter_count", 0))
         x = np.asarray(solution["x"]).ravel()
+        if len(discarded) == discard or not ipopt.converged(stats["return_status"]):
+            break
         chosen = _to_discard(robust, grid, x, np.asarray(solution["lam_x"]).ravel(), weights)
-        converged = ipopt.converged(stats["return_status"])
-        if len(discarded) == discard or chosen is None or not converged:
+        if chosen is None:
             break
         weights = _discard(robust, chosen, weights, ubx, discarded)
     return _Run(x, p, weights, tuple(discarded), float(-solution["f"]), stats["return_status"],
