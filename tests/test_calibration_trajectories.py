@@ -137,3 +137,33 @@ def test_a_held_out_trial_is_predicted_from_its_own_rest(nonlinear, tmp_path):
     # A prediction from the measured rest alone, with the marker offsets guessed equal: a
     # few millimetres, not the metres of a model that does not know the trial.
     assert abs(predicted[~(predicted != predicted)]).max() < 0.015
+
+
+def test_the_compiled_fit_step_and_its_hessian_are_the_written_out_runge_kutta(nonlinear):
+    """The fit's steps are one compiled Runge-Kutta step called ``substeps`` times; the
+    same steps written out in one SX function (the path without a C compiler) give the
+    same state and the same second derivatives, which the fit's exact Hessian is made of."""
+    import casadi as ca
+
+    from tmpopt.calibration.effects import LIBRARY
+    from tmpopt.calibration.jump_dynamics import JumpDynamics, _rk4
+
+    dynamics = JumpDynamics(nonlinear, [LIBRARY["viscous_damping"]])
+    n_q = len(dynamics.layout)
+    for phase in ("prejump", "flight"):
+        step = dynamics.step_tau(phase, 8)
+        z, q, length = ca.SX.sym("z", 3), ca.SX.sym("q", n_q), ca.SX.sym("L")
+        written = _rk4(dynamics.rhs_tau[phase], z, q, length / 8, 8)
+        zm, qm, lm = ca.MX.sym("z", 3), ca.MX.sym("q", n_q), ca.MX.sym("L")
+        weights = np.array([0.3, -1.7, 2.1])  # a multiplier of the three defects
+        stepped = step(zm, qm, lm)
+        hessian_mx = ca.hessian(ca.dot(weights, stepped), ca.vertcat(zm, qm, lm))[0]
+        compiled = ca.Function("c", [zm, qm, lm], [stepped, hessian_mx])
+        hessian_sx = ca.hessian(ca.dot(weights, written), ca.vertcat(z, q, length))[0]
+        reference = ca.Function("r", [z, q, length], [written, hessian_sx])
+        point = (np.array([0.6, -2.0, 0.0]), dynamics.layout.start, 3.0e-3)
+        (state, hessian), (state_ref, hessian_ref) = compiled(*point), reference(*point)
+        assert np.abs(np.asarray(state - state_ref)).max() <= 1e-14 * np.abs(state_ref).max()
+        scale = np.abs(np.asarray(hessian_ref)).max()
+        assert scale > 0
+        assert np.abs(np.asarray(hessian - hessian_ref)).max() <= 1e-11 * scale

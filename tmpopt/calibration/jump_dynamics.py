@@ -31,6 +31,7 @@ from tmpopt.calibration.effects import SCALES
 from tmpopt.calibration.layout import effect_slices, model_layout
 from tmpopt.model import forcelaw
 from tmpopt.model import geometry as geo
+from tmpopt.numerics.compiled_cache import compiler, native
 
 #: Speed [m/s] over which the sign of the extension rate is smoothed (tanh) for the
 #: direction-dependent effects, so that the dynamics stay differentiable.
@@ -125,21 +126,45 @@ class JumpDynamics:
     @functools.lru_cache(maxsize=16)  # noqa: B019 - one per (phase, substeps): small, per model
     def step(self, phase: str, substeps: int) -> ca.Function:
         """``(x, q, dt) -> x(t + dt)`` by ``substeps`` classical Runge-Kutta steps."""
-        f = self.rhs[phase]
-        x, q, dt = ca.SX.sym("x", 2), ca.SX.sym("q", len(self.layout)), ca.SX.sym("dt")
-        h = dt / substeps
-        state = _rk4(f, x, q, h, substeps)
-        return ca.Function(f"step_{phase}_{substeps}", [x, q, dt], [state])
+        # Compiled: the simulations of a fit call it per frame, from Python.
+        return _runge_kutta(f"step_{phase}", self.rhs[phase], 2, len(self.layout), substeps)
 
     @functools.lru_cache(maxsize=16)  # noqa: B019 - one per (phase, substeps): small, per model
     def step_tau(self, phase: str, substeps: int) -> ca.Function:
         """``(z, q, L) -> z(tau + L)``: ``substeps`` Runge-Kutta steps in transformed time
         of the state ``z = (theta_M, v, t)``."""
-        f = self.rhs_tau[phase]
-        z, q, length = ca.SX.sym("z", 3), ca.SX.sym("q", len(self.layout)), ca.SX.sym("L")
-        h = length / substeps
-        state = _rk4(f, z, q, h, substeps)
-        return ca.Function(f"step_tau_{phase}_{substeps}", [z, q, length], [state])
+        # Compiled with its derivatives: the fit's exact Hessian is mostly this step's
+        # second derivatives, mapped over the frames (measured on a 120-frame video at 4
+        # substeps: 8.0 ms a Hessian in CasADi's virtual machine, 4.4 ms compiled; the
+        # whole fit 2.9 s, 2.4 s; a video's effect selection 31 s, 21 s).
+        return _runge_kutta(
+            f"step_tau_{phase}", self.rhs_tau[phase], 3, len(self.layout), substeps, True
+        )
+
+
+def _runge_kutta(
+    name: str, rhs: ca.Function, size: int, n_q: int, substeps: int, derivatives: bool = False
+) -> ca.Function:
+    """``(x, q, length) -> x`` after ``substeps`` classical Runge-Kutta steps of
+    ``x' = rhs(x, q)``, named ``{name}_{substeps}``.
+
+    With a C compiler, one step is compiled (:func:`tmpopt.numerics.compiled_cache.native`,
+    with its ``derivatives`` when asked) and called ``substeps`` times: the same compiled
+    code serves every number of substeps and compiles in a fraction of a second (the
+    substeps written out and compiled with derivatives: 1.7 MB of code and minutes at 32
+    substeps). Without one, the substeps are written out in one SX function, which the
+    virtual machine evaluates faster than a chain of calls.
+    """
+    x, q, h = ca.SX.sym("x", size), ca.SX.sym("q", n_q), ca.SX.sym("h")
+    if compiler() is None:
+        state = _rk4(rhs, x, q, h / substeps, substeps)
+        return ca.Function(f"{name}_{substeps}", [x, q, h], [state])
+    one = native(ca.Function(f"{name}_rk4", [x, q, h], [_rk4(rhs, x, q, h, 1)]), derivatives)
+    x, q, length = ca.MX.sym("x", size), ca.MX.sym("q", n_q), ca.MX.sym("L")
+    state = x
+    for _ in range(substeps):
+        state = one(state, q, length / substeps)
+    return ca.Function(f"{name}_{substeps}", [x, q, length], [state])
 
 
 def _rk4(f, state, q, h, substeps: int):

@@ -45,13 +45,29 @@ def compiler() -> str | None:
     return shutil.which(os.environ.get("CC", "cc"))
 
 
-def native(function: ca.Function) -> ca.Function:
+def _with_derivatives(function: ca.Function) -> list[ca.Function]:
+    """``function`` and the derivatives an exact Hessian of an MX graph calling it asks for.
+
+    CasADi looks them up in the compiled function's library by name (``fwd1_F``,
+    ``adj1_F``, ``fwd1_adj1_F``) and calls the one-direction ones once per direction;
+    without them a compiled function cannot be differentiated. More directions per call
+    were tried: with 1-64 the code of a fit's Runge-Kutta step did not compile in 5 min.
+    """
+    adjoint = function.reverse(1)
+    return [function, function.forward(1), adjoint, adjoint.forward(1)]
+
+
+def native(function: ca.Function, derivatives: bool = False) -> ca.Function:
     """``function`` compiled to C (from the cache when it is there), or itself.
 
     Parameters
     ----------
     function : casadi.Function
         An SX function.
+    derivatives : bool
+        Compile its first and second derivatives too (forward, adjoint and
+        forward-over-adjoint, one direction each), so that an NLP calling it has
+        compiled gradients, Jacobians and exact Hessians.
 
     Returns
     -------
@@ -66,7 +82,8 @@ def native(function: ca.Function) -> ca.Function:
     with tempfile.TemporaryDirectory() as work:
         source = Path(work) / f"{name}.c"
         generator = ca.CodeGenerator(source.name, {"with_header": False})
-        generator.add(function)
+        for part in _with_derivatives(function) if derivatives else [function]:
+            generator.add(part)
         generator.generate(str(Path(work)) + os.sep)
         code = source.read_bytes()
         digest = hashlib.sha256(code + ca.__version__.encode() + " ".join(CFLAGS).encode())
