@@ -17,6 +17,7 @@ value, unit). Nothing here is a test.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -58,7 +59,9 @@ def trajectory_file(path: Path) -> None:
     table.iloc[:VIDEO_FRAMES].to_csv(path, index=False)
 
 
-def run(section: str, problem: Path, data: Path, out: Path) -> None:
+def timed(problem: Path, data: Path, out: Path, cache: Path) -> tuple[float, dict]:
+    """One ``tmpopt calibrate`` in a fresh process with its compiled functions in ``cache``:
+    its wall time [s] and its report."""
     began = time.perf_counter()
     done = subprocess.run(
         [sys.executable, "-m", "tmpopt", "calibrate", str(problem), str(data)]
@@ -66,13 +69,25 @@ def run(section: str, problem: Path, data: Path, out: Path) -> None:
         capture_output=True,
         text=True,
         cwd=ROOT,
+        env={**os.environ, "TMPOPT_CACHE_DIR": str(cache)},
     )
     elapsed = time.perf_counter() - began
     if done.returncode:
         raise SystemExit(done.stderr)
-    report = json.loads((out / "calibration.json").read_text())
+    return elapsed, json.loads((out / "calibration.json").read_text())
+
+
+def run(section: str, problem: Path, data: Path, out: Path) -> None:
+    """The command twice: with an empty cache of compiled functions (a new machine's first
+    run, which compiles them), then with the cache it filled."""
+    cache = out.parent / f"{section}-cache"
+    cold, first = timed(problem, data, out, cache)
+    warm, report = timed(problem, data, out, cache)
+    if first["selected_effects"] != report["selected_effects"]:
+        raise SystemExit(f"{section}: the cold and warm runs selected different effects")
     record(section, "rows", len(pd.read_csv(data)), "-")
-    record(section, "whole command", round(elapsed, 1), "s")
+    record(section, "whole command, empty cache", round(cold, 1), "s")
+    record(section, "whole command", round(warm, 1), "s")
     record(section, "models fitted", 1 + len(report["candidates"]), "-")
     record(section, "selected", " ".join(report["selected_effects"]) or "none", "-")
     record(section, "error before", f"{report['error_before']:.4g}", report["unit"])

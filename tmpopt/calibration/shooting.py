@@ -324,47 +324,84 @@ def transfer(old: ShootingNLP, new: ShootingNLP, w: np.ndarray, model_state) -> 
 def fill_lengths(nlp: ShootingNLP, w: np.ndarray) -> np.ndarray:
     """``w`` with every step's tau-length set so that it covers its interval's time from
     its start node (a secant on each step: the starting point of a solve is then
-    consistent in time, and its node defects are those of the nodes alone)."""
+    consistent in time, and its node defects are those of the nodes alone).
+
+    Every interval of a phase is solved at once, in one mapped call per secant step
+    (:func:`_covering_lengths`); the piece of the lift-off interval after the lift-off
+    starts where the piece before it ends, so it is solved after them.
+    """
     out = w.copy()
     q = w[: nlp.n_q]
     steps = {ph: nlp.dynamics.step_tau(ph, nlp.substeps) for ph in ("prejump", "flight")}
-
-    def cover(phase, start, span):
-        if span <= 0:
-            return 0.0
-        c = max(np.cos(start[0]), 1e-3)
-        lo, hi = 0.0, span / c
-        f_lo, f_hi = -span, float(steps[phase](np.r_[start, 0.0], q, hi)[2]) - span
-        for _ in range(30):  # the time covered grows with the length: bracket, then secant
-            if f_hi >= 0:
-                break
-            lo, f_lo, hi = hi, f_hi, 2 * hi
-            f_hi = float(steps[phase](np.r_[start, 0.0], q, hi)[2]) - span
-        length = hi
-        for _ in range(30):
-            length = hi - f_hi * (hi - lo) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo + hi)
-            f = float(steps[phase](np.r_[start, 0.0], q, length)[2]) - span
-            if abs(f) <= 1e-14 * max(span, 1e-12):
-                break
-            lo, f_lo, hi, f_hi = (length, f, hi, f_hi) if f < 0 else (lo, f_lo, length, f)
-        return length
-
+    requests, lift_offs = [], []  # (phase, start node, time span); per trial its indices
     for block, trial in zip(nlp.blocks, nlp.trials, strict=True):
         t, r, a = trial.times, trial.rest, trial.liftoff
         nodes = w[block["nodes"]].reshape(-1, 2)
-        lengths = np.zeros(t.size - r + 1)
-        lengths[0] = cover(
-            "prejump", np.array([w[block["h0"]], 0.0]), t[r + 1] - w[block["release"]]
+        first = len(requests)
+        requests.append(
+            ("prejump", np.array([w[block["h0"]], 0.0]), t[r + 1] - w[block["release"]])
         )
         for k in range(r + 1, t.size - 1):
-            phase = "prejump" if k < a else "flight"
-            lengths[k - r] = cover(phase, nodes[k - r - 1], t[k + 1] - t[k])
-        T_lo = w[block["liftoff"]]
-        lengths[-2] = cover("prejump", nodes[a - r - 1], T_lo - t[a])
-        z = np.asarray(steps["prejump"](np.r_[nodes[a - r - 1], 0.0], q, lengths[-2])).ravel()
-        lengths[-1] = cover("flight", z[:2], t[a + 1] - T_lo)
-        out[block["lengths"]] = lengths / nlp.frame
+            requests.append(("prejump" if k < a else "flight", nodes[k - r - 1], t[k + 1] - t[k]))
+        requests.append(("prejump", nodes[a - r - 1], w[block["liftoff"]] - t[a]))
+        lift_offs.append((first, len(requests) - 1))
+    lengths = _covering_lengths(steps, q, requests)
+    after = []  # the flight piece of each lift-off interval, from the lift-off state
+    for (_, before), block, trial in zip(lift_offs, nlp.blocks, nlp.trials, strict=True):
+        start = np.r_[requests[before][1], 0.0]
+        z = np.asarray(steps["prejump"](start, q, lengths[before])).ravel()
+        after.append(("flight", z[:2], trial.times[trial.liftoff + 1] - w[block["liftoff"]]))
+    lengths_after = _covering_lengths(steps, q, after)
+    for (first, before), block, last in zip(lift_offs, nlp.blocks, lengths_after, strict=True):
+        out[block["lengths"]] = np.r_[lengths[first : before + 1], last] / nlp.frame
     return out
+
+
+def _covering_lengths(steps: dict, q: np.ndarray, requests: list) -> np.ndarray:
+    """The tau-length of each ``(phase, start, span)`` whose step from ``start`` covers
+    ``span`` of time (0 for an empty span): a bracket by doubling from ``span /
+    cos(theta_M)``, then regula falsi to 1e-14 of the span, on every request of a phase
+    at once (a request that has converged keeps its length while the others go on)."""
+    lengths = np.zeros(len(requests))
+    for phase, step in steps.items():
+        index = [i for i, (ph, _, span) in enumerate(requests) if ph == phase and span > 0]
+        if not index:
+            continue
+        starts = np.array([np.r_[requests[i][1], 0.0] for i in index]).T
+        span = np.array([requests[i][2] for i in index])
+        mapped = step.map(len(index))
+
+        def miss(length, starts=starts, span=span, mapped=mapped):
+            return np.asarray(mapped(starts, q, length[None, :]))[2] - span
+
+        lo, f_lo = np.zeros_like(span), -span
+        hi = span / np.maximum(np.cos(starts[0]), 1e-3)
+        f_hi = miss(hi)
+        for _ in range(30):  # the time covered grows with the length: bracket, then secant
+            short = f_hi < 0
+            if not short.any():
+                break
+            lo, f_lo, hi = (
+                np.where(short, hi, lo),
+                np.where(short, f_hi, f_lo),
+                np.where(short, 2 * hi, hi),
+            )
+            f_hi = np.where(short, miss(hi), f_hi)
+        length, active = hi.copy(), np.ones(span.size, bool)
+        for _ in range(30):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                secant = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+            length = np.where(active, np.where(f_hi != f_lo, secant, 0.5 * (lo + hi)), length)
+            f = miss(length)
+            active &= ~(np.abs(f) <= 1e-14 * np.maximum(span, 1e-12))
+            if not active.any():
+                break
+            below = active & (f < 0)
+            above = active & ~(f < 0)
+            lo, f_lo = np.where(below, length, lo), np.where(below, f, f_lo)
+            hi, f_hi = np.where(above, length, hi), np.where(above, f, f_hi)
+        lengths[index] = length
+    return lengths
 
 
 def noise_floor(values: np.ndarray) -> float:
