@@ -27,6 +27,11 @@ import casadi as ca
 #: C compiler flags: optimised, position independent, no fused multiply-add contraction
 #: (so that the compiled code's rounding is the virtual machine's).
 CFLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off")
+#: The same at -O1 for a function compiled with its derivatives: its code is five times
+#: larger, and -O1 compiles it in 0.37 s instead of 0.55 s at the same speed (measured on
+#: a fit's Runge-Kutta step: 2.5 and 2.7 us a forward-over-adjoint call). The simulator's
+#: steppers stay at -O2 (4-6 % faster there).
+CFLAGS_DERIVATIVES = ("-O1", *CFLAGS[1:])
 
 
 def cache_dir() -> Path:
@@ -86,14 +91,15 @@ def native(function: ca.Function, derivatives: bool = False) -> ca.Function:
             generator.add(part)
         generator.generate(str(Path(work)) + os.sep)
         code = source.read_bytes()
-        digest = hashlib.sha256(code + ca.__version__.encode() + " ".join(CFLAGS).encode())
+        flags = CFLAGS_DERIVATIVES if derivatives else CFLAGS
+        digest = hashlib.sha256(code + ca.__version__.encode() + " ".join(flags).encode())
         target = cache_dir() / f"{name}-{digest.hexdigest()[:20]}.so"
         if not target.exists():
             try:
                 target.parent.mkdir(parents=True, exist_ok=True)
                 partial = target.with_name(f".{target.name}.{os.getpid()}.tmp")
                 subprocess.run(
-                    [cc, *CFLAGS, str(source), "-o", str(partial), "-lm"],
+                    [cc, *flags, str(source), "-o", str(partial), "-lm"],
                     check=True,
                     capture_output=True,
                     timeout=300,
