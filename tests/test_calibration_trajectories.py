@@ -162,8 +162,9 @@ def test_the_compiled_fit_step_and_its_hessian_are_the_written_out_runge_kutta(n
         hessian_sx = ca.hessian(ca.dot(weights, written), ca.vertcat(z, q, length))[0]
         reference = ca.Function("r", [z, q, length], [written, hessian_sx])
         point = (np.array([0.6, -2.0, 0.0]), dynamics.layout.start, 3.0e-3)
-        (state, hessian), (state_ref, hessian_ref) = compiled(*point), reference(*point)
-        assert np.abs(np.asarray(state - state_ref)).max() <= 1e-14 * np.abs(state_ref).max()
-        scale = np.abs(np.asarray(hessian_ref)).max()
+        state, hessian = (np.asarray(v) for v in compiled(*point))
+        state_ref, hessian_ref = (np.asarray(v) for v in reference(*point))
+        assert np.abs(state - state_ref).max() <= 1e-14 * np.abs(state_ref).max()
+        scale = np.abs(hessian_ref).max()
         assert scale > 0
-        assert np.abs(np.asarray(hessian - hessian_ref)).max() <= 1e-11 * scale
+        assert np.abs(hessian - hessian_ref).max() <= 1e-11 * scale
