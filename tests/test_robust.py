@@ -56,6 +56,40 @@ def test_with_zero_scatter_the_robust_optimum_is_the_nominal_one():
         assert getattr(robust.design, key) == pytest.approx(getattr(nominal.design, key), abs=1e-6)
 
 
+@pytest.mark.parametrize("statistic", ["mean", "cvar"])
+def test_the_assembled_hessian_is_casadis_own(scatter_problem, statistic):
+    """The robust NLP's Hessian of the Lagrangian, assembled from each scenario's
+    single-jump Hessian, equals CasADi's Hessian of the whole mapped graph, at a real start
+    (three scattered scenarios, unequal weights) and random multipliers."""
+    import casadi as ca
+
+    from tmpopt.design import robust
+    from tmpopt.numerics.jump_nlp import Grid, problem_jump_nlp
+
+    base = problem_jump_nlp(scatter_problem, Grid.from_problem(scatter_problem))
+    scenarios = robust.scenarios_of(scatter_problem, 3)
+    assembled = robust._build(base, 3, statistic, 0.1)
+    by_casadi = robust._build(base, 3, statistic, 0.1, assembled=False)
+    # The clearance objective: the air-time is a decision variable, its Hessian zero.
+    start = robust._start(assembled, base, scatter_problem, 10, OPTIMUM, scenarios,
+                          "clearance", 0.1, 0)  # fmt: skip
+    weights = np.array([1.0, 0.5, 2.0])
+    p = assembled.parameters(start.columns, weights)
+    hessian = assembled.solver.get_function("nlp_hess_l")
+    multipliers = np.random.default_rng(3).normal(size=hessian.size1_in(3))
+    # The objective's part alone: the constraints' second derivatives are 1e9 times its
+    # own, so with every multiplier set it would not show. For cvar the objective's
+    # scenario terms are in its last rows, the tail rows.
+    objective_only = np.zeros_like(multipliers)
+    if statistic == "cvar":
+        objective_only[-3:] = multipliers[-3:]
+    for lam_g in (multipliers, objective_only):
+        ours = hessian(start.x0, p, 0.7, lam_g)
+        theirs = by_casadi.solver.get_function("nlp_hess_l")(start.x0, p, 0.7, lam_g)
+        scale = float(ca.norm_inf(theirs))  # sparse: the dense Hessian is 300 MB
+        assert scale > 0 and float(ca.norm_inf(ours - theirs)) <= 1e-12 * scale
+
+
 def test_a_scenario_held_at_the_extension_limit_is_discarded_and_frees_the_others():
     """A resting angle 4 deg above the nominal takes the nominal optimum beyond the
     extension limit. Kept, it holds the design back; discarded, the only scenario left is

@@ -60,6 +60,11 @@ from tmpopt.design.nlp_inputs import (
     nlp_parameters,
 )
 from tmpopt.design.probes import within_extension_limit
+from tmpopt.design.robust_derivatives import (
+    ScenarioLayout,
+    lagrangian_hessian,
+    selection_matrix,
+)
 from tmpopt.design.scatter import draw, scattered
 from tmpopt.errors import ProblemError
 from tmpopt.model.design import Design
@@ -119,7 +124,8 @@ def build_robust_nlp(base, scenarios: int, statistic: str, level: float) -> Robu
     return _BUILT[key][1]
 
 
-def _build(base, scenarios: int, statistic: str, level: float) -> RobustNLP:
+def _build(base, scenarios: int, statistic: str, level: float, assembled: bool = True
+           ) -> RobustNLP:  # fmt: skip
     began = time.perf_counter()
     x, p = base.problem["x"], base.problem["p"]
     n, n_p = x.numel(), p.numel()
@@ -146,8 +152,8 @@ def _build(base, scenarios: int, statistic: str, level: float) -> RobustNLP:
     # and 36.9 s at 4, 8 and 16 scenarios (5.3, 5.1 and 7.0 s with the copies).
     # Sparse selections put a design and a scenario's own variables back into one jump's
     # decision vector (dense ones would couple every variable to every other).
-    select_d = _selection(n, design)
-    select_z = _selection(n, other)
+    select_d = selection_matrix(n, design)
+    select_z = selection_matrix(n, other)
     X = ca.mtimes(select_d, copies) + ca.mtimes(select_z, z)
     f_all, g_all, v_all = mapped(X, P)
     links = ca.vec(copies - ca.repmat(xd, 1, scenarios))
@@ -189,17 +195,18 @@ def _build(base, scenarios: int, statistic: str, level: float) -> RobustNLP:
     options["ipopt"] = {**options["ipopt"], "acceptable_tol": 1e-6, "acceptable_iter": 5,
                         "acceptable_dual_inf_tol": 1e-3, "mumps_pivot_order": 2,
                         "mu_oracle": "probing"}  # fmt: skip
+    # The Hessian of the Lagrangian assembled from the scenarios' own (measured at 16
+    # scenarios, N = 10 from the nominal optimum: the NLP built in 1.7 s instead of 6.1 s,
+    # the solve 21 iterations and 9.9 s instead of 24 and 14.4 s, 1.1 s of it in the
+    # Hessian instead of 3.6 s); ``assembled=False`` leaves it to CasADi.
+    if assembled:
+        layout = ScenarioLayout(base, scenarios, statistic, design, other, scenario_rows, nlp)
+        options["hess_lag"] = lagrangian_hessian(layout)
     solver = ca.nlpsol("tmp_robust_design", "ipopt", nlp, options)
     values = ca.Function("scenario_values", [nlp["x"], nlp["p"]], [v_all])
     return RobustNLP(solver, scenarios, int(design.size), int(other.size), design, other,
                      np.array(scenario_rows), np.searchsorted(other, theta), statistic, values,
                      time.perf_counter() - began)  # fmt: skip
-
-
-def _selection(n: int, rows: np.ndarray) -> ca.DM:
-    """The sparse n x len(rows) matrix that puts entry j at row ``rows[j]``."""
-    pattern = ca.Sparsity.triplet(n, len(rows), [int(r) for r in rows], list(range(len(rows))))
-    return ca.DM(pattern, 1.0)
 
 
 @dataclass(frozen=True)
