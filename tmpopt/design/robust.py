@@ -180,6 +180,23 @@ def _build(base, scenarios: int, statistic: str, level: float, assembled: bool =
         objective = -(t - ca.dot(weights, u) / (level * ca.sum1(weights)))
     nlp = {"x": ca.vertcat(*variables), "p": ca.vertcat(ca.vec(P), weights), "f": objective,
            "g": ca.vertcat(*constraints)}  # fmt: skip
+    options = _ipopt_options(base)
+    # The Hessian of the Lagrangian assembled from the scenarios' own (measured at 16
+    # scenarios, N = 10 from the nominal optimum: the NLP built in 1.7 s instead of 6.1 s,
+    # the solve 21 iterations and 9.9 s instead of 24 and 14.4 s, 1.1 s of it in the
+    # Hessian instead of 3.6 s); ``assembled=False`` leaves it to CasADi.
+    if assembled:
+        layout = ScenarioLayout(base, scenarios, statistic, design, other, scenario_rows, nlp)
+        options["hess_lag"] = lagrangian_hessian(layout)
+    solver = ca.nlpsol("tmp_robust_design", "ipopt", nlp, options)
+    values = ca.Function("scenario_values", [nlp["x"], nlp["p"]], [v_all])
+    return RobustNLP(solver, scenarios, int(design.size), int(other.size), design, other,
+                     np.array(scenario_rows), np.searchsorted(other, theta), statistic, values,
+                     time.perf_counter() - began)  # fmt: skip
+
+
+def _ipopt_options(base) -> dict:
+    """The single jump NLP's ``nlpsol`` options with the robust NLP's IPOPT settings."""
     options = dict(base.solver_options)
     # Measured at 16 scenarios: the scenarios' trajectories converge to 1e-10 feasibility
     # within 240 iterations, and the dual infeasibility then alternates between 7e-6 and
@@ -195,18 +212,7 @@ def _build(base, scenarios: int, statistic: str, level: float, assembled: bool =
     options["ipopt"] = {**options["ipopt"], "acceptable_tol": 1e-6, "acceptable_iter": 5,
                         "acceptable_dual_inf_tol": 1e-3, "mumps_pivot_order": 2,
                         "mu_oracle": "probing"}  # fmt: skip
-    # The Hessian of the Lagrangian assembled from the scenarios' own (measured at 16
-    # scenarios, N = 10 from the nominal optimum: the NLP built in 1.7 s instead of 6.1 s,
-    # the solve 21 iterations and 9.9 s instead of 24 and 14.4 s, 1.1 s of it in the
-    # Hessian instead of 3.6 s); ``assembled=False`` leaves it to CasADi.
-    if assembled:
-        layout = ScenarioLayout(base, scenarios, statistic, design, other, scenario_rows, nlp)
-        options["hess_lag"] = lagrangian_hessian(layout)
-    solver = ca.nlpsol("tmp_robust_design", "ipopt", nlp, options)
-    values = ca.Function("scenario_values", [nlp["x"], nlp["p"]], [v_all])
-    return RobustNLP(solver, scenarios, int(design.size), int(other.size), design, other,
-                     np.array(scenario_rows), np.searchsorted(other, theta), statistic, values,
-                     time.perf_counter() - began)  # fmt: skip
+    return options
 
 
 @dataclass(frozen=True)
