@@ -31,6 +31,10 @@ NOT_IDENTIFIED = "not_identified"
 IDENTIFIABLE_CONDITION = 1e12
 #: A parameter within this fraction of its range of a bound is on it.
 BOUND_TOLERANCE = 1e-7
+#: Dependent variables up to which a sensitivity that LU cannot give is solved by a dense
+#: SVD least squares (exact; 0.01 s at 300, a few seconds at this size), and beyond which
+#: by LSQR.
+DENSE_SENSITIVITY_MAX = 3000
 
 
 def total_jacobian(residual_jacobian, constraint_jacobian, parameters, dependent) -> np.ndarray:
@@ -71,13 +75,21 @@ def total_jacobian(residual_jacobian, constraint_jacobian, parameters, dependent
             sensitivity = None
     if sensitivity is None:
         # Active inequalities besides the equalities, or a rank-deficient set: the
-        # least-squares (minimum-norm) sensitivity.
-        sensitivity = np.column_stack(
-            [
-                -scipy.sparse.linalg.lsqr(A_dep, A_par[:, j], atol=1e-14, btol=1e-14)[0]
-                for j in range(A_par.shape[1])
-            ]
-        )
+        # least-squares (minimum-norm) sensitivity. By an SVD where it fits in memory:
+        # LSQR stopped short of it on a video fit (302 x 303, condition 1.9e5) at a
+        # residual of 6 % of the right-hand side, with total-Jacobian entries off by up to
+        # 7 times their size.
+        if A_dep.shape[1] <= DENSE_SENSITIVITY_MAX:
+            sensitivity = -np.linalg.lstsq(A_dep.toarray(), A_par, rcond=None)[0]
+        else:
+            sensitivity = np.column_stack(
+                [
+                    -scipy.sparse.linalg.lsqr(
+                        A_dep, A_par[:, j], atol=1e-14, btol=1e-14, iter_lim=20 * A_dep.shape[1]
+                    )[0]
+                    for j in range(A_par.shape[1])
+                ]
+            )
     return G + J[:, dependent] @ sensitivity
 
 
