@@ -170,22 +170,28 @@ def test_the_compiled_fit_step_and_its_hessian_are_the_written_out_runge_kutta(n
         assert np.abs(hessian - hessian_ref).max() <= 1e-11 * scale
 
 
-def test_an_ill_conditioned_sensitivity_is_the_minimum_norm_one():
-    """More dependent variables than active constraints (a free event time), condition
-    2e5, as in a video fit: the total Jacobian is J_par - J_dep pinv(A_dep) A_par, the
-    implicit-function derivative with the minimum-norm sensitivity, written out."""
+@pytest.mark.parametrize(
+    ("m", "n", "rank"),
+    [(120, 121, 120), (123, 120, 120), (120, 121, 118)],
+    ids=["wide", "tall", "rank-deficient"],
+)
+def test_an_ill_conditioned_sensitivity_is_the_least_squares_minimum_norm_one(m, n, rank):
+    """Active rows and dependent variables that do not match (a free event time, active
+    inequalities besides the equalities, a rank-deficient set), condition 2e5 as in a
+    video fit: the total Jacobian is J_par - J_dep pinv(A_dep) A_par, the implicit-function
+    derivative with the least-squares, minimum-norm sensitivity, written out."""
     from tmpopt.numerics.estimation import total_jacobian
 
     rng = np.random.default_rng(5)
-    m, n, k = 120, 121, 3  # active constraints, dependent variables, parameters
+    k = 3  # parameters
     U, _ = np.linalg.qr(rng.normal(size=(m, m)))
     V, _ = np.linalg.qr(rng.normal(size=(n, n)))
-    A_dep = U @ np.diag(np.logspace(0.0, -5.3, m)) @ V[:, :m].T
-    A_par, J_dep, J_par = (
-        rng.normal(size=(m, k)),
-        rng.normal(size=(40, n)),
-        rng.normal(size=(40, k)),
-    )
+    singular = np.zeros(min(m, n))
+    singular[:rank] = np.logspace(0.0, -5.3, rank)
+    A_dep = U[:, : singular.size] @ np.diag(singular) @ V[:, : singular.size].T
+    # Consistent right-hand sides (the constraints hold at a solution).
+    A_par = A_dep @ rng.normal(size=(n, k))
+    J_dep, J_par = rng.normal(size=(40, n)), rng.normal(size=(40, k))
     G = total_jacobian(np.hstack([J_par, J_dep]), np.hstack([A_par, A_dep]), range(k),
                        range(k, k + n))  # fmt: skip
     expected = J_par - J_dep @ np.linalg.pinv(A_dep) @ A_par

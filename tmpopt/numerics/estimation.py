@@ -31,9 +31,11 @@ NOT_IDENTIFIED = "not_identified"
 IDENTIFIABLE_CONDITION = 1e12
 #: A parameter within this fraction of its range of a bound is on it.
 BOUND_TOLERANCE = 1e-7
-#: Dependent variables up to which a sensitivity that LU cannot give is solved by a dense
-#: SVD least squares (exact; 0.01 s at 300, a few seconds at this size), and beyond which
-#: by LSQR.
+#: The augmented system of a sensitivity counts as singular (its matrix rank-deficient)
+#: when its smallest LU pivot is below this share of its largest.
+RANK_PIVOT_RATIO = 1e-12
+#: Dependent variables up to which a rank-deficient sensitivity is solved by a dense SVD
+#: least squares (exact; 0.01 s at 300, a few seconds at this size), beyond which by LSQR.
 DENSE_SENSITIVITY_MAX = 3000
 
 
@@ -74,23 +76,51 @@ def total_jacobian(residual_jacobian, constraint_jacobian, parameters, dependent
         except RuntimeError:  # singular: fall back to least squares
             sensitivity = None
     if sensitivity is None:
-        # Active inequalities besides the equalities, or a rank-deficient set: the
-        # least-squares (minimum-norm) sensitivity. By an SVD where it fits in memory:
-        # LSQR stopped short of it on a video fit (302 x 303, condition 1.9e5) at a
-        # residual of 6 % of the right-hand side, with total-Jacobian entries off by up to
-        # 7 times their size.
-        if A_dep.shape[1] <= DENSE_SENSITIVITY_MAX:
-            sensitivity = -np.linalg.lstsq(A_dep.toarray(), A_par, rcond=None)[0]
-        else:
-            sensitivity = np.column_stack(
-                [
-                    -scipy.sparse.linalg.lsqr(
-                        A_dep, A_par[:, j], atol=1e-14, btol=1e-14, iter_lim=20 * A_dep.shape[1]
-                    )[0]
-                    for j in range(A_par.shape[1])
-                ]
-            )
+        sensitivity = -_least_squares(A_dep, A_par)
     return G + J[:, dependent] @ sensitivity
+
+
+def _least_squares(A, B: np.ndarray) -> np.ndarray:
+    """The least-squares, minimum-norm solution ``X`` of ``A X = B`` for a sparse ``A``
+    with more columns than rows or more rows than columns (active inequalities besides
+    the equalities, or a free dependent variable).
+
+    A full-rank ``A`` is solved exactly through its augmented system by sparse LU:
+    ``[[I, A'], [A, 0]] [X; Y] = [0; B]`` (minimum norm) when it is wide,
+    ``[[I, A], [A', 0]] [R; X] = [B; 0]`` (least squares) when it is tall; a
+    rank-deficient one, whose augmented system is singular, by a dense SVD up to
+    :data:`DENSE_SENSITIVITY_MAX` columns and by LSQR beyond. LSQR alone stopped short on
+    a video fit (302 x 303, condition 1.9e5) at a residual of 6 % of the right-hand side,
+    with total-Jacobian entries off by up to 7 times their size. The LU runs in one
+    thread: a dense SVD in forked workers that share two cores with BLAS's threads cost
+    a 150-frame calibration a second.
+    """
+    m, n = A.shape
+    wide = n > m
+    size = n if wide else m
+    identity = scipy.sparse.identity(size, format="csc")
+    other = A if wide else A.T
+    augmented = scipy.sparse.bmat([[identity, other.T], [other, None]], format="csc")
+    right = np.zeros((size + other.shape[0], B.shape[1]))
+    right[size if wide else 0 : (size + m if wide else m)] = B
+    try:
+        lu = scipy.sparse.linalg.splu(augmented)
+        pivots = np.abs(lu.U.diagonal())
+        # A rank-deficient A leaves pivots at rounding level (measured: 3e-17 of the
+        # largest with two zero singular values, 3e-5 at full rank and condition 2e5).
+        if pivots.min() > RANK_PIVOT_RATIO * pivots.max():
+            solution = lu.solve(right)
+            return solution[:n] if wide else solution[size:]
+    except RuntimeError:  # exactly singular
+        pass
+    if n <= DENSE_SENSITIVITY_MAX:
+        return np.linalg.lstsq(A.toarray(), B, rcond=None)[0]
+    return np.column_stack(
+        [
+            scipy.sparse.linalg.lsqr(A, B[:, j], atol=1e-14, btol=1e-14, iter_lim=20 * n)[0]
+            for j in range(B.shape[1])
+        ]
+    )
 
 
 def identify(G: np.ndarray, values, lower, upper) -> list[str]:
