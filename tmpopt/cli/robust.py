@@ -43,9 +43,8 @@ def run_robust(args, problem, objective: str) -> int:
         print("  the nominal optimum is robust already: no robust NLP optimum beat its "
               f"{args.statistic} on the selection Monte Carlo (robust_selection.csv)")  # fmt: skip
     # The two designs' samples are the same jumpers (the same draws): a paired bootstrap.
-    column = "airtime_s" if objective == "airtime" else "clearance_m"
     mc = result.monte_carlo
-    diff, se = paired_quantile_difference(mc["robust"], mc["nominal"], 0.10, column)
+    diff, se = paired_quantile_difference(mc["robust"], mc["nominal"], 0.10, result.column)
     print(f"  10 % quantile, robust - nominal: {diff * scale:+.5f} +- {se * scale:.5f} {unit}")
     files.write_csv(out / "robust.csv", with_buildability(result.robust_frame(), problem))
     files.write_csv(out / "montecarlo.csv", result.montecarlo_frame())

@@ -72,9 +72,10 @@ class ScenarioLayout:
             return selection_matrix(self.n_gr, self.first + np.arange(self.n_g)).T
         k = len(self.scenario_rows)
         robust_rows = self.rest + (s - 1) * k + np.arange(k)
-        pattern = ca.Sparsity.triplet(self.n_g, self.n_gr, [int(r) for r in self.scenario_rows],
-                                      [int(r) for r in robust_rows])  # fmt: skip
-        return ca.DM(pattern, 1.0)
+        return ca.mtimes(
+            selection_matrix(self.n_g, self.scenario_rows),
+            selection_matrix(self.n_gr, robust_rows).T,
+        )
 
 
 def lagrangian_hessian(layout: ScenarioLayout) -> ca.Function:

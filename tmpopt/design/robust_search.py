@@ -68,6 +68,7 @@ class RobustResult:
     selection: pd.DataFrame  # every candidate's statistic on the selection Monte Carlo
     robust_label: str = ""  # the selected candidate's label in ``selection``
     stage_times_s: dict = field(default_factory=dict)
+    column: str = "airtime_s"  # the objective's Monte Carlo column (airtime_s, clearance_m)
 
     @property
     def nominal_is_robust(self) -> bool:
@@ -173,7 +174,7 @@ def robust_design(problem, statistic="quantile", level=0.1, objective=None, work
                                  column)  # fmt: skip
     times["monte_carlo"] = time.perf_counter() - clock
     return RobustResult(statistic, level, tuple(points), robust, nominal.selected, mcs, stats,
-                        selection, label, times)  # fmt: skip
+                        selection, label, times, column)  # fmt: skip
 
 
 def _selection(problem, candidates, statistic, level, column, run) -> pd.DataFrame:
