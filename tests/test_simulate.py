@@ -215,8 +215,9 @@ def test_compiled_batches_take_the_same_steps_as_the_python_loop():
     loop does, to the last bit of every point."""
     import casadi as ca
 
+    from tmpopt.numerics.compiled_cache import native
     from tmpopt.numerics.integrate import EventSpec, Step, dop853_stepper, integrate
-    from tmpopt.numerics.step_batch import Batch, batch_stepper
+    from tmpopt.numerics.step_batch import Batch, batch_stepper, event_locator
 
     x, p = ca.SX.sym("x", 2), ca.SX.sym("p", 4)
     rhs = ca.Function("oscillator", [x, p], [ca.vertcat(x[1], -x[0])])
@@ -237,6 +238,13 @@ def test_compiled_batches_take_the_same_steps_as_the_python_loop():
 
     python = run(None)
     batched = run(Batch(batch_stepper(stepper, turns, kinks), values, 1e-11, 1e-13, 2, 5))
+    # The events located by the compiled Illinois iterations instead of Python's.
+    locator = native(event_locator(stepper))
+    located = run(Batch(batch_stepper(stepper, turns, kinks), values, 1e-11, 1e-13, 2, 5, locator))
+    assert len(located.events["turn"]) == 6
+    for (t_c, x_c), (t_p, x_p) in zip(located.events["turn"], batched.events["turn"], strict=True):
+        assert t_c == t_p and np.array_equal(x_c, x_p)
+    assert located.times == batched.times
     assert python.times == batched.times
     assert np.array_equal(np.array(python.states), np.array(batched.states))
     # cos t turns at k pi: 6 turns in (0, 20], each located in both.

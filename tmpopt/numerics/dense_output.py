@@ -45,20 +45,43 @@ class Dense:
         k = np.clip(np.searchsorted(self._times, times, side="right") - 1, 0, len(self._times) - 1)
         starts = self._states[k]
         h = times - self._times[k]
-        out = np.empty((self._states.shape[1], times.size))
-        stepper = self._stepper()
-        mapped = _mapped(stepper)
-        quiet = (np.zeros(stepper.size1_in(5)), np.zeros(stepper.size1_in(6)))
+        out = np.empty((times.size, self._states.shape[1]))
+        steps = _chunked(self._stepper())
         for i in range(0, times.size, DENSE_CHUNK):
             j = min(i + DENSE_CHUNK, times.size)
-            x = np.zeros((self._states.shape[1], DENSE_CHUNK))
-            hh = np.zeros(DENSE_CHUNK)
-            x[:, : j - i], hh[: j - i] = starts[i:j].T, h[i:j]
-            result = mapped(x, hh, self._p, *self._tol, *quiet)[0]
-            out[:, i:j] = np.asarray(result)[:, : j - i]
-        return out
+            out[i:j] = steps(starts[i:j], h[i:j], self._p, self._tol)
+        return out.T
+
+
+class _ChunkSteps:
+    """A stepper mapped over :data:`DENSE_CHUNK` steps, called through its buffer API: a
+    plain call spent 0.6 ms of 1.5 converting its 5 x 256 result to numpy (measured), and
+    only the new states are asked for."""
+
+    def __init__(self, stepper: ca.Function):
+        nx = stepper.size1_in(0)
+        self._x, self._h = np.zeros((DENSE_CHUNK, nx)), np.zeros(DENSE_CHUNK)
+        self._p = np.zeros(stepper.size1_in(2))
+        self._rtol, self._atol = np.zeros(1), np.zeros(1)
+        # Column-major (nx, DENSE_CHUNK) matrices are row-major (DENSE_CHUNK, nx) arrays.
+        self._x_new = np.zeros((DENSE_CHUNK, nx))
+        quiet = (np.zeros(stepper.size1_in(5)), np.zeros(stepper.size1_in(6)))
+        # Only x and h are mapped; the parameters, tolerances and event inputs are shared.
+        mapped = stepper.map("dense_steps", "serial", DENSE_CHUNK, [2, 3, 4, 5, 6], [])
+        self._buffer, self._eval = mapped.buffer()
+        for i, arg in enumerate((self._x, self._h, self._p, self._rtol, self._atol, *quiet)):
+            self._buffer.set_arg(i, memoryview(arg))
+        self._buffer.set_res(0, memoryview(self._x_new))
+
+    def __call__(self, starts, h, p, tol) -> np.ndarray:
+        """The states one step ``h[i]`` from ``starts[i]`` (at most DENSE_CHUNK rows)."""
+        n = len(h)
+        self._x[:n], self._h[:n], self._h[n:] = starts, h, 0.0
+        self._p[:], (self._rtol[0], self._atol[0]) = p, tol
+        self._eval()
+        return self._x_new[:n]
 
 
 @functools.lru_cache(maxsize=8)
-def _mapped(stepper: ca.Function) -> ca.Function:
-    return stepper.map(DENSE_CHUNK)
+def _chunked(stepper: ca.Function) -> _ChunkSteps:
+    return _ChunkSteps(stepper)

@@ -19,10 +19,10 @@ import casadi as ca
 
 from tmpopt.model import compiled, forcelaw
 from tmpopt.model import geometry as geo
-from tmpopt.numerics.compiled_cache import native
+from tmpopt.numerics.compiled_cache import native_all
 from tmpopt.numerics.integrate import EventSpec, dop853_stepper
 from tmpopt.numerics.jumpmodel import EXTRA_PARAMETERS, MAX_KINKS
-from tmpopt.numerics.step_batch import batch_stepper
+from tmpopt.numerics.step_batch import batch_stepper, event_locator
 
 #: Fold state treated as full extension (theta_M = 90 deg) by the simulator's event.
 FULL_EXTENSION_S = 1.0 - 1e-9
@@ -68,6 +68,9 @@ class Phase:
     batch : casadi.Function
         The same step, up to :data:`~tmpopt.numerics.step_batch.BATCH_ATTEMPTS` times in
         one call (:func:`~tmpopt.numerics.step_batch.batch_stepper`).
+    locator : casadi.Function
+        The location of an event crossed in a step
+        (:func:`~tmpopt.numerics.step_batch.event_locator`).
     """
 
     rhs: ca.Function
@@ -75,6 +78,7 @@ class Phase:
     events: tuple
     kinks: tuple
     batch: ca.Function
+    locator: ca.Function
 
 
 def stepper_of(stiffening: bool, index: int):
@@ -136,19 +140,20 @@ def phases(stiffening: bool = True) -> tuple[Phase, Phase]:
     flight_kinks = tuple(range(first_kink, first_kink + MAX_KINKS))
     pre_step = dop853_stepper(pre_rhs, pre_g, "step_prejump", PREJUMP_EVENTS, pre_kinks)
     flight_step = dop853_stepper(flight_rhs, flight_g, "step_flight", FLIGHT_EVENTS, flight_kinks)
+    pre_functions = (
+        pre_step,
+        batch_stepper(pre_step, PREJUMP_EVENTS, pre_kinks),
+        event_locator(pre_step),
+    )
+    flight_functions = (
+        flight_step,
+        batch_stepper(flight_step, FLIGHT_EVENTS, flight_kinks),
+        event_locator(flight_step),
+    )
+    compiled_functions = native_all([*pre_functions, *flight_functions])
     return (
+        Phase(pre_rhs, compiled_functions[0], PREJUMP_EVENTS, pre_kinks, *compiled_functions[1:3]),
         Phase(
-            pre_rhs,
-            native(pre_step),
-            PREJUMP_EVENTS,
-            pre_kinks,
-            native(batch_stepper(pre_step, PREJUMP_EVENTS, pre_kinks)),
-        ),
-        Phase(
-            flight_rhs,
-            native(flight_step),
-            FLIGHT_EVENTS,
-            flight_kinks,
-            native(batch_stepper(flight_step, FLIGHT_EVENTS, flight_kinks)),
-        ),
+            flight_rhs, compiled_functions[3], FLIGHT_EVENTS, flight_kinks, *compiled_functions[4:]
+        ),  # fmt: skip
     )

@@ -140,6 +140,13 @@ class Step:
         for i, res in enumerate((self.x_new, self._error, self.g, self._alert)):
             self._buffer.set_res(i, memoryview(res))
 
+    def reset(self, p, rtol: float, atol: float) -> None:
+        """Use the same buffers for other parameters and tolerances (creating them cost
+        85 us a simulated phase, measured)."""
+        self._p[:] = p
+        self.rtol, self.atol = float(rtol), float(atol)
+        self._rtol[0], self._atol[0] = rtol, atol
+
     def __call__(self, x, h: float) -> float:
         """Take a step; the new state and events are in ``x_new`` and ``g`` (reused
         buffers: copy what you keep). Returns the error norm."""
@@ -370,7 +377,8 @@ def integrate(
         else:
             h_used = h
         # Events inside the (possibly cut) step, in time order.
-        if record_events(step, path, events, t, x, h_used, g, g_new):
+        locate = None if batch is None else batch.locate
+        if record_events(step, path, events, t, x, h_used, g, g_new, locate):
             return path
         # A cut ends on the kink it was cut for, on the far side by construction; every
         # other kink keeps the side the step's end is on.
@@ -386,13 +394,21 @@ def integrate(
     raise RuntimeError(f"more than {MAX_STEPS} steps")
 
 
-def record_events(step: Step, path: Path, events, t: float, x, h: float, g, g_new) -> bool:
+def record_events(
+    step: Step, path: Path, events, t: float, x, h: float, g, g_new, locate=None
+) -> bool:
     """Locate the events crossed in the step of length ``h`` from ``(t, x)`` and record
-    them in time order; True (with the path ended there) at a terminal one."""
+    them in time order; True (with the path ended there) at a terminal one.
+
+    ``locate(x, h, index, g0, g1)``, when given, is :func:`_locate` compiled
+    (:meth:`tmpopt.numerics.step_batch.Batch.locate`): ``(tau, state)``, or None for an
+    event its iterations did not locate, which :func:`_locate` then does."""
     hits = []
     for e in events:
-        if _crossed(g[e.index], g_new[e.index], e.direction):
-            tau, x_event = _locate(step, x, h, e.index, g[e.index], g_new[e.index])
+        g0, g1 = g[e.index], g_new[e.index]
+        if _crossed(g0, g1, e.direction):
+            found = None if locate is None else locate(x, h, e.index, g0, g1)
+            tau, x_event = found if found is not None else _locate(step, x, h, e.index, g0, g1)
             hits.append((tau, e, x_event))
     hits.sort(key=lambda item: item[0])
     for tau, e, x_event in hits:

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 
 import numpy as np
 
@@ -79,6 +80,9 @@ class _Evaluator:
         for i, out in enumerate(self._out):
             self._buffer.set_res(i, memoryview(out))
 
+    def reset(self, p) -> None:
+        self._p[:] = p
+
     def __call__(self, x) -> list[np.ndarray]:
         self._x[:] = x
         self._eval()
@@ -88,23 +92,40 @@ class _Evaluator:
         return self(x)[0].copy()
 
 
-def _events_at(phase: Phase, x, p) -> np.ndarray:
-    step = Step(phase.stepper, p, 1e-8, 1e-10)
-    step(x, 0.0)  # a step of length zero returns the event functions at x
-    return step.g.copy()
+class _Workspace(threading.local):
+    """Each thread's buffers of a phase's compiled functions, made once and reset for
+    each simulation: making them anew cost about 0.35 ms of a 3-4 ms screening jump
+    (measured). Per thread, because a Dask worker may simulate on several."""
+
+    def __init__(self):
+        self.by_phase: dict[int, tuple] = {}
+
+    def of(self, phase: Phase, p, rtol: float, atol: float):
+        """``(step, batch or None, rhs)`` of ``phase``, reset to ``p``, ``rtol``, ``atol``."""
+        batched = BATCHED and compiler() is not None
+        key = id(phase)
+        if key not in self.by_phase or self.by_phase[key][0] is not phase:
+            step = Step(phase.stepper, p, rtol, atol)
+            batch = Batch(phase.batch, p, rtol, atol, step.nx, step.g.size, phase.locator)
+            self.by_phase[key] = (phase, step, batch, _Evaluator(phase.rhs, p))
+        _, step, batch, rhs = self.by_phase[key]
+        step.reset(p, rtol, atol)
+        batch.reset(p, rtol, atol)
+        rhs.reset(p)
+        return step, batch if batched else None, rhs
+
+
+_WORKSPACE = _Workspace()
 
 
 def _run(phase: Phase, model_p, x0, t0, t_end, settings, restart_at_kinks):
-    step = Step(phase.stepper, model_p, settings.rtol, settings.atol)
-    batch = None
-    if BATCHED and compiler() is not None:
-        batch = Batch(phase.batch, model_p, settings.rtol, settings.atol, step.nx, step.g.size)
-    rhs = _Evaluator(phase.rhs, model_p)
+    step, batch, rhs = _WORKSPACE.of(phase, model_p, settings.rtol, settings.atol)
+    step(x0, 0.0)  # a step of length zero returns the event functions at x0
+    g0 = step.g.copy()
     kinks = list(phase.kinks) if restart_at_kinks else []
     return integrate(
-        step, x0, t0, t_end, _events_at(phase, x0, model_p), list(phase.events), kinks,
-        rhs.derivative, batch=batch,
-    )  # fmt: skip
+        step, x0, t0, t_end, g0, list(phase.events), kinks, rhs.derivative, batch=batch
+    )
 
 
 class _Sampler:

@@ -4,8 +4,9 @@
 DOP853 step (a few microseconds) wrapped in as many microseconds of Python. Between
 terminal events, nothing needs Python, so :func:`batch_stepper` compiles the loop's pass
 itself, step control and the cut of a step at a kink included, and runs up to
-:data:`BATCH_ATTEMPTS` of them in one call; Python locates the non-terminal events the
-batch flags, and takes over at a terminal event.
+:data:`BATCH_ATTEMPTS` of them in one call; the non-terminal events the batch flags are
+located by the same Illinois iterations compiled (:func:`event_locator`), and Python takes
+over at a terminal event.
 The arithmetic is the Python loop's, operation for operation, so the accepted points are
 the same to the last bit (``tests/test_simulate.py`` checks it across the design bounds).
 """
@@ -27,8 +28,10 @@ from tmpopt.numerics.integrate import (
     record_events,
 )
 
-#: Step attempts per call of a compiled batch.
-BATCH_ATTEMPTS = 32
+#: Step attempts per call of a compiled batch. A screening jump takes about 370 steps;
+#: with 32 attempts a call it made 11.5 calls, each with its Python around it (128:
+#: about 10 % less time a screening jump, measured; the code is the same size).
+BATCH_ATTEMPTS = 128
 #: Illinois passes a kink cut may take inside the batch (``integrate._locate`` allows
 #: 200; a cut that needs more is left to Python, which repeats it).
 ILLINOIS_PASSES = 40
@@ -248,6 +251,40 @@ def batch_stepper(stepper: ca.Function, events, kinks, attempts: int = BATCH_ATT
     return ca.Function(f"batch_{stepper.name()}", [carry, constants], [carries, records])
 
 
+def event_locator(stepper: ca.Function) -> ca.Function:
+    """``integrate._locate`` compiled: the Illinois iterations on one entry of the event
+    vector, as in :func:`batch_stepper`'s kink cuts.
+
+    Returns
+    -------
+    casadi.Function
+        ``(carry, constants, info) -> (state, x_at)`` with ``info = [event index, g0, g1,
+        h]``: ``state = [lo, hi, f_lo, f_hi, side, done]`` after at most
+        :data:`ILLINOIS_PASSES` passes (``done`` 0: not located, Python's 200 iterations
+        must do it), and the state at ``hi``, the first point on the far side of zero.
+    """
+    ng = stepper.size1_out(2)
+    illinois = _illinois_iteration(stepper, range(ng))
+    iterate = ca.Function.conditional("locate_or_skip", [illinois], _identity(illinois))
+    L = _Layout(stepper)
+    carry, constants = ca.MX.sym("carry", L.carry.numel()), ca.MX.sym("k", L.constants.numel())
+    state, which, h = ca.MX.sym("state", 6), ca.MX.sym("which"), ca.MX.sym("h")
+    one_pass = ca.Function(
+        "locate_pass", [state, carry, constants, which, h],
+        [iterate(state[5], state, carry, constants, which, h)],
+    )  # fmt: skip
+    info = ca.MX.sym("info", 4)
+    start = ca.vertcat(0, info[3], info[1], info[2], 0, 0)
+    passes = one_pass.mapaccum("locate_passes", ILLINOIS_PASSES)
+    located = passes(start, carry, constants, info[0], info[3])[:, -1]
+    tau = ca.SX.sym("tau")
+    at = ca.Function("state_at", [L.carry, L.constants, tau], [L.step(stepper, L.x, tau)[0]])
+    return ca.Function(
+        f"locate_{stepper.name()}", [carry, constants, info],
+        [located, at(carry, constants, located[1])],
+    )  # fmt: skip
+
+
 def _identity(f: ca.Function) -> ca.Function:
     """A function with ``f``'s inputs that returns its first input (a skipped pass)."""
     inputs = [ca.MX.sym(f"i{i}", f.sparsity_in(i)) for i in range(f.n_in())]
@@ -265,7 +302,8 @@ class Batch:
 
     RUNNING, AT_END, TO_PYTHON, UNDERFLOW = RUNNING, AT_END, TO_PYTHON, UNDERFLOW
 
-    def __init__(self, batch: ca.Function, p, rtol: float, atol: float, nx: int, ng: int):
+    def __init__(self, batch: ca.Function, p, rtol: float, atol: float, nx: int, ng: int,
+                 locator: ca.Function | None = None):  # fmt: skip
         self.nx, self.ng = nx, ng
         self.attempts = batch.size2_out(0)
         self._carry = np.zeros(batch.size1_in(0))
@@ -277,6 +315,19 @@ class Batch:
         self._buffer.set_arg(1, memoryview(self._constants))
         self._buffer.set_res(0, memoryview(self._carries))
         self._buffer.set_res(1, memoryview(self._records))
+        self._locator = None
+        if locator is not None:  # :func:`event_locator`'s buffers
+            self._at_carry = np.zeros(batch.size1_in(0))
+            self._info, self._located, self._x_at = np.zeros(4), np.zeros(6), np.zeros(nx)
+            self._locator, self._locate = locator.buffer()
+            for i, arg in enumerate((self._at_carry, self._constants, self._info)):
+                self._locator.set_arg(i, memoryview(arg))
+            self._locator.set_res(0, memoryview(self._located))
+            self._locator.set_res(1, memoryview(self._x_at))
+
+    def reset(self, p, rtol: float, atol: float) -> None:
+        """Use the same buffers for other parameters and tolerances."""
+        self._constants[:-1] = *p, rtol, atol
 
     def __call__(self, x, t: float, h: float, rejected: bool, g, sides, t_end: float):
         """Run the attempts; returns ``(carry, records)`` as arrays (copies): the carry
@@ -292,6 +343,20 @@ class Batch:
         carries = self._carries.reshape(self.attempts, -1)
         records = self._records.reshape(self.attempts, -1)
         return carries[-1].copy(), records.copy()
+
+    def locate(self, x, h: float, index: int, g0: float, g1: float):
+        """``integrate._locate`` compiled, for the event vector's entry ``index`` crossing
+        from ``g0`` to ``g1`` in the step of length ``h`` from ``x`` (the constants of the
+        last call): ``(tau, state at tau)``, or None if its passes did not locate it (or
+        the batch has no locator)."""
+        if self._locator is None:
+            return None
+        self._at_carry[: self.nx] = x
+        self._info[:] = index, g0, g1, h
+        self._locate()
+        if self._located[5] == 0.0:
+            return None
+        return float(self._located[1]), self._x_at.copy()
 
     def unpack(self, carry):
         """``(x, t, h, rejected, stop, g, h_next, sides)`` of a carry."""
@@ -314,7 +379,9 @@ class Batch:
         start_g = np.vstack([g, kept[:-1, 4 + nx :]])
         for i in np.flatnonzero(kept[:, 1]):
             h, g_new = kept[i, 3], kept[i, 4 + nx :]
-            record_events(step, path, events, start_t[i], start_x[i], h, start_g[i], g_new)
+            record_events(
+                step, path, events, start_t[i], start_x[i], h, start_g[i], g_new, self.locate
+            )
         path.times.extend(kept[:, 2].tolist())
         path.states.extend(kept[:, 4 : 4 + nx])
         return len(kept)
