@@ -108,6 +108,47 @@ def test_a_scenario_held_at_the_extension_limit_is_discarded_and_frees_the_other
     assert limit < simulate_design(wider, 10, robust.design).max_fold_state < 1.0
 
 
+def test_after_a_solve_the_kept_scenario_priced_highest_at_the_limit_is_discarded():
+    """The post-solve half of ``scatter.discard`` on a hand-made point of a 3-scenario
+    robust NLP: only kept scenarios whose peak fold state is within AT_LIMIT of the limit
+    are candidates; of those, the one whose fold angles' upper-bound multipliers sum
+    highest goes (lower-bound multipliers, negative, do not count). Discarding it zeroes
+    its weight and moves its fold-angle bounds, and only those, to the model's own."""
+    from tmpopt.design.robust import (
+        AT_LIMIT,
+        DISCARDED_FOLD_STATE,
+        _discard,
+        _to_discard,
+        build_robust_nlp,
+    )
+    from tmpopt.numerics.jump_nlp import Grid, problem_jump_nlp
+
+    problem = tmpopt.load_problem("problems/thesis_optimum.yaml")
+    grid = Grid.from_problem(problem)
+    robust = build_robust_nlp(problem_jump_nlp(problem, grid), 3, "mean", 0.1)
+    n = robust.solver.size1_in(0)
+    angles = robust.own_variables(np.arange(n))[robust.theta_rows]  # positions, per scenario
+    at_limit = math.asin(grid.max_fold_state)
+    x, lam = np.zeros(n), np.zeros(n)
+    x[angles] = 0.5 * at_limit
+    x[angles[5, 0]], lam[angles[5, 0]] = at_limit, 1.0  # held, priced 1
+    x[angles[7, 1]], lam[angles[7, 1]] = at_limit, 3.0  # held, priced 3 - 2.5 if lower counted
+    lam[angles[8, 1]] = -2.5
+    lam[angles[:, 2]] = 10.0  # priced highest, but not held
+    assert _to_discard(robust, grid, x, lam, np.ones(3)) == 1
+    assert _to_discard(robust, grid, x, lam, np.array([1.0, 0.0, 1.0])) == 0  # 1 is gone
+    x[angles[5, 0]] = math.asin(grid.max_fold_state - 2 * AT_LIMIT)
+    assert _to_discard(robust, grid, x, lam, np.array([1.0, 0.0, 1.0])) is None
+
+    ubx, discarded = np.full(n, 9.0), []
+    weights = _discard(robust, 1, np.ones(3), ubx, discarded)
+    assert discarded == [1] and weights.tolist() == [1.0, 0.0, 1.0]
+    assert np.all(ubx[angles[:, 1]] == math.asin(DISCARDED_FOLD_STATE))
+    others = np.ones(n, bool)
+    others[angles[:, 1]] = False
+    assert np.all(ubx[others] == 9.0)
+
+
 def test_the_selection_statistics_are_the_mean_the_quantile_and_the_lower_tail_mean():
     """On 1..10 s (and a failed jump's NaN, which is left out): the mean 5.5 s, the 20 %
     quantile 2.8 s (numpy's linear interpolation: 1 + 0.2 * 9), the CVaR at 20 % the mean
