@@ -7,6 +7,23 @@ Run from the repository root:
 Prints tables and writes results/benchmarks/solve.csv (one row per measurement:
 section, name, value, unit). Timings are wall-clock on this machine; nothing here
 is a test.
+
+Notes on IPOPT's time per iteration (the ``scaling`` rows; measured at N = 10 from the
+thesis start, December 2026):
+
+* On the default grid (200 flight intervals, an SX NLP) an iteration took about 12 ms:
+  4.4 ms in the NLP's functions (3.4 ms of it the exact Hessian), 7.3 ms in IPOPT and
+  MUMPS.
+* Beyond :data:`tmpopt.numerics.nlp_model.SX_MAX_FLIGHT_INTERVALS` the NLP is MX with the
+  force law mapped, because the SX NLP's build grows faster than the grid (35 s at 8x).
+  Its Hessian and Jacobian cost more: 63 ms an iteration at 2x, against 10 ms as SX.
+* IPOPT and MUMPS grow faster than the grid whichever the NLP: 7.3 ms at 1x, 182-211 ms
+  at 8x (25-29 times for 8 times the variables). MUMPS's orderings were no better at 8x:
+  AMD 275 ms, approximate minimum fill 293 ms, METIS 336 ms, QAMD 193 ms, against 182 ms
+  with its automatic choice (the default, kept). The design variables and the phase
+  durations enter every interval's equations, which gives the KKT matrix dense rows; the
+  robust NLP's per-scenario design copies (``tmpopt/design/robust.py``) are the measured
+  remedy of the same structure there, and the next thing to try here.
 """
 
 from __future__ import annotations
@@ -104,7 +121,7 @@ def main() -> None:
             intervals_descent=grid.intervals_descent * factor,
         )
         began = time.perf_counter()
-        problem_jump_nlp(problem, g)
+        nlp = problem_jump_nlp(problem, g)
         build = time.perf_counter() - began
         times = [solve_point(problem, 10, "airtime", thesis_start, grid=g) for _ in range(3)]
         solve = statistics.median(p.solve_time_s for p in times)
@@ -114,6 +131,20 @@ def main() -> None:
         record("scaling", f"x{factor} solve time", solve, "s")
         record("scaling", f"x{factor} iterations", times[0].iterations, "-")
         record("scaling", f"x{factor} time per iteration / x1", per_iteration / base_time, "-")
+        # Where an iteration goes: CasADi's own timing of the NLP's functions in the last
+        # solve, and the rest of the IPOPT call (IPOPT itself, mostly MUMPS).
+        stats, last = nlp.solver.stats(), times[-1]
+        iterations = max(stats["iter_count"], 1)
+        functions = sum(v for k, v in stats.items() if k.startswith("t_wall_nlp"))
+        hessian = stats.get("t_wall_nlp_hess_l", 0.0) + stats.get("t_wall_nlp_jac_g", 0.0)
+        record("scaling", f"x{factor} NLP functions per iteration", functions / iterations, "s")
+        record("scaling", f"x{factor} of it Hessian and Jacobian", hessian / iterations, "s")
+        record(
+            "scaling",
+            f"x{factor} IPOPT and MUMPS per iteration",
+            (last.solve_time_s - functions) / iterations,
+            "s",
+        )
         record(
             "scaling",
             f"x{factor} air-time error vs simulator",
