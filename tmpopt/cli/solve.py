@@ -138,7 +138,12 @@ def run(args) -> int:
 
 def _print_search(problem, objective, result, quick) -> None:
     """The search's stages, the best design of each N and every solve that failed."""
-    stages = ", ".join(f"{k} {v:.2f} s" for k, v in result.stage_times_s.items())
+    times = result.stage_times_s
+    # The NLP is built while the screening's workers run (tmpopt.design.optimum).
+    alongside = " (during the screen)" if any(k.startswith("screen") for k in times) else ""
+    stages = ", ".join(
+        f"{k} {v:.2f} s{alongside if k == 'build' else ''}" for k, v in times.items()
+    )
     print(
         f"{problem.name}: maximise {objective} by collocation + IPOPT "
         f"({'quick, one branch per start; ' if quick else ''}{len(result.points)} "

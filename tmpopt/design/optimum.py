@@ -146,11 +146,17 @@ def solve_design(
     times: dict[str, float] = {}
     workers = default_workers() if workers is None else workers
     run = _Stages(workers, progress, scheduler, journal, objective, times)
-    clock = time.perf_counter()
-    problem_jump_nlp(problem, Grid.from_problem(problem))  # build before forking
-    times["build"] = time.perf_counter() - clock
+
+    def build():
+        # The NLP is built before the solves fork (they inherit it), while the screening's
+        # workers run: one core had stood idle for the build's 1.5-2.5 s.
+        clock = time.perf_counter()
+        problem_jump_nlp(problem, Grid.from_problem(problem))
+        times["build"] = time.perf_counter() - clock
+
     per_N, reserves, samples = _starts(problem, objective, N_list, starts, screen, seed,
-                                       evolution, quick, starts_per_N, screenings, run)  # fmt: skip
+                                       evolution, quick, starts_per_N, screenings, run,
+                                       build)  # fmt: skip
     tasks = _solve_tasks(problem, objective, N_list, per_N, reserves, extra_starts or {})
     points = run.stage("solve", _solve_task, tasks, f"{objective} solves")
     if not quick:
@@ -205,16 +211,21 @@ def _certify(problem, objective, points, samples, times):
 
 def _starts(
     problem, objective, N_list, starts, screen, seed, evolution, quick, starts_per_N,
-    screenings, run,
+    screenings, run, build,
 ):  # fmt: skip
-    """The start designs of each N, their reserves, and the screening's simulated designs."""
+    """The start designs of each N, their reserves, and the screening's simulated designs;
+    ``build()`` is called on the way, while the screening's workers run if there is one."""
     screen_tasks = [(problem, N, objective, starts, screen, seed) for N in N_list]
     if starts_per_N is not None:
+        build()
         return [list(starts_per_N.get(N, ())) for N in N_list], {}, []
     if screenings is None and screen > 0 and not quick:
         screenings = run.stage(
-            "screen", _screen_task, [(*task, evolution) for task in screen_tasks]
-        )
+            "screen", _screen_task, [(*task, evolution) for task in screen_tasks],
+            meanwhile=build,
+        )  # fmt: skip
+    elif screenings is not None or screen <= 0:
+        build()
     if screenings is not None:
         by_N = {s.N: s for s in screenings}
         return (
@@ -223,7 +234,7 @@ def _starts(
             [x for N in N_list for x in by_N[N].samples],
         )
     if screen > 0:
-        ranked = run.stage("screen-ballistic", _ballistic_task, screen_tasks)
+        ranked = run.stage("screen-ballistic", _ballistic_task, screen_tasks, meanwhile=build)
         reserves = {N: spare for N, (_, spare) in zip(N_list, ranked, strict=True)}
         return [starts_of_N for starts_of_N, _ in ranked], reserves, []
     return [start_designs(problem, starts, seed)] * len(N_list), {}, []
@@ -256,7 +267,7 @@ class _Stages:
         self.workers, self.progress, self.scheduler = workers, progress, scheduler
         self.journal, self.objective, self.times = journal, objective, times
 
-    def stage(self, name, function, tasks, description=None) -> list:
+    def stage(self, name, function, tasks, description=None, meanwhile=None) -> list:
         clock = time.perf_counter()
         results = run_tasks(
             function,
@@ -267,6 +278,7 @@ class _Stages:
             journal=self.journal,
             stage=f"{name}-{self.objective}",
             description=description,
+            meanwhile=meanwhile,
         )
         self.times[name] = self.times.get(name, 0.0) + time.perf_counter() - clock
         return results

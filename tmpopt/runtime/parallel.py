@@ -33,6 +33,7 @@ def run_tasks(
     journal=None,
     stage: str = "tasks",
     description: str | None = None,
+    meanwhile: Callable[[], object] | None = None,
 ) -> list:
     """``[function(t) for t in tasks]``, possibly in parallel, in task order.
 
@@ -56,6 +57,10 @@ def run_tasks(
         Name of this task list in the journal's keys.
     description : str, optional
         The progress bar's label (default: ``stage``).
+    meanwhile : callable, optional
+        Work for this process while the workers run the tasks: called once the tasks are
+        handed to them (so forked workers do not inherit what it builds), or first when
+        the tasks run here.
 
     Returns
     -------
@@ -78,14 +83,17 @@ def run_tasks(
         if journal is not None:
             journal.put(keys[i], result)
 
+    meanwhile = meanwhile or (lambda: None)
     if not todo:
+        meanwhile()
         return results
     if scheduler is not None:
-        completions = _completions_on_dask(function, tasks, todo, scheduler)
+        completions = _completions_on_dask(function, tasks, todo, scheduler, meanwhile)
     elif workers <= 1 or len(todo) <= 1:
+        meanwhile()
         completions = ((i, function(tasks[i])) for i in todo)
     else:
-        completions = _completions_in_processes(function, tasks, todo, workers)
+        completions = _completions_in_processes(function, tasks, todo, workers, meanwhile)
     bar = (progress or silent)(description or stage, len(todo))
     try:
         for i, result in completions:
@@ -96,12 +104,14 @@ def run_tasks(
     return results
 
 
-def _completions_in_processes(function, tasks, todo, workers):
-    """``(index, result)`` pairs as forked workers finish them."""
+def _completions_in_processes(function, tasks, todo, workers, meanwhile):
+    """``(index, result)`` pairs as forked workers finish them (``meanwhile`` run here
+    once they have the tasks)."""
     context = multiprocessing.get_context("fork")
     pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=context)
     try:
         futures = {pool.submit(function, tasks[i]): i for i in todo}
+        meanwhile()
         for future in as_completed(futures):
             yield futures[future], future.result()
     except BaseException:
@@ -114,13 +124,14 @@ def _completions_in_processes(function, tasks, todo, workers):
     pool.shutdown(wait=True)
 
 
-def _completions_on_dask(function, tasks, todo, address):
+def _completions_on_dask(function, tasks, todo, address, meanwhile):
     from distributed import as_completed as dask_completed
 
     with connect(address) as client:
         # pure=False: equal tasks are still separate work; each result keeps its position.
         futures = client.map(function, [tasks[i] for i in todo], pure=False)
         position = {future.key: i for future, i in zip(futures, todo, strict=True)}
+        meanwhile()
         for future in dask_completed(futures):
             yield position[future.key], future.result()
 
