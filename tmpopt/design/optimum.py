@@ -24,6 +24,7 @@ pre-jump phase, no hops; the certificate's local check still runs.
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import replace
@@ -146,14 +147,7 @@ def solve_design(
     times: dict[str, float] = {}
     workers = default_workers() if workers is None else workers
     run = _Stages(workers, progress, scheduler, journal, objective, times)
-
-    def build():
-        # The NLP is built before the solves fork (they inherit it), while the screening's
-        # workers run: one core had stood idle for the build's 1.5-2.5 s.
-        clock = time.perf_counter()
-        problem_jump_nlp(problem, Grid.from_problem(problem))
-        times["build"] = time.perf_counter() - clock
-
+    build = functools.partial(_build, problem, times)
     per_N, reserves, samples = _starts(problem, objective, N_list, starts, screen, seed,
                                        evolution, quick, starts_per_N, screenings, run,
                                        build)  # fmt: skip
@@ -168,6 +162,15 @@ def solve_design(
     wall = time.perf_counter() - began
     return DesignResult(objective, tuple(points), selected, wall, certificate=certificate,
                         stage_times_s=times, samples=tuple(samples))  # fmt: skip
+
+
+def _build(problem, times: dict) -> None:
+    """Build the problem's NLP (timed in ``times``): before the solves fork, which inherit
+    it, and while the screening's workers run, so that the second core does not stand idle
+    for the build's 1.5-2.5 s."""
+    clock = time.perf_counter()
+    problem_jump_nlp(problem, Grid.from_problem(problem))
+    times["build"] = time.perf_counter() - clock
 
 
 def _check_options(objective: str, starts: int) -> None:
