@@ -46,6 +46,7 @@ from tmpopt.model.design import Design
 from tmpopt.model.design import N_values as N_values_of
 from tmpopt.model.problem import Problem
 from tmpopt.numerics.jump_nlp import Grid, problem_jump_nlp
+from tmpopt.numerics.simulate import prepare as prepare_simulator
 from tmpopt.runtime.parallel import default_workers, run_tasks
 
 #: Reserve starts per N of the quick search (replacing starts that do not jump).
@@ -223,6 +224,9 @@ def _starts(
         build()
         return [list(starts_per_N.get(N, ())) for N in N_list], {}, []
     if screenings is None and screen > 0 and not quick:
+        clock = time.perf_counter()
+        prepare_simulator(problem)  # compiled once here, not in each forked worker
+        run.times["compile"] = time.perf_counter() - clock
         screenings = run.stage(
             "screen", _screen_task, [(*task, evolution) for task in screen_tasks],
             meanwhile=build,

@@ -53,6 +53,7 @@ __all__ = [
     "SimulationSettings",
     "ballistic_scores",
     "mechanical_energy",
+    "prepare",
     "simulate",
     "simulate_design",
     "simulate_model",
@@ -338,6 +339,14 @@ def simulate(problem: Problem, settings: SimulationSettings | None = None) -> Ju
     if not result.success:
         raise SolveError(f"{problem.name}: simulation {result.status}: {result.message}")
     return result
+
+
+def prepare(problem: Problem) -> None:
+    """Compile (or load from the cache) the simulator's functions for ``problem``'s crease
+    model in this process. Call it before forking workers that simulate: each would
+    otherwise compile the same six functions at once (with an empty cache, the search's
+    two screening workers did, on two cores)."""
+    phases(bool(problem.crease.stiffening))
 
 
 def simulate_design(problem: Problem, N: int, design) -> JumpResult:
