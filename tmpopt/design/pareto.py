@@ -37,6 +37,7 @@ from tmpopt.design.starts import Screening, screen_by_simulation
 from tmpopt.errors import ProblemError, SolveError
 from tmpopt.model.problem import Problem
 from tmpopt.numerics.jump_nlp import Grid, problem_jump_nlp
+from tmpopt.numerics.simulate import prepare as prepare_simulator
 from tmpopt.numerics.simulate import simulate_design
 from tmpopt.runtime.parallel import connect, default_workers, run_tasks
 
@@ -166,6 +167,7 @@ def trace_front(
     low, high = problem.design.N
     N_list = list(range(low, high + 1)) if N_values is None else sorted(set(N_values))
     run = Run(workers, scheduler, journal, progress)
+    prepare_simulator(problem)  # compiled once here, not in each forked worker
     with run.timed("seeding"):
         nsga2 = _seeding(problem, N_list, population, generations, seed, run)
     with run.timed("ends"):

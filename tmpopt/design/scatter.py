@@ -25,6 +25,7 @@ from tmpopt.design.probes import EXTENSION_TOLERANCE
 from tmpopt.errors import ProblemError
 from tmpopt.model.design import Design
 from tmpopt.numerics.simulate import JumpModel, simulate_model
+from tmpopt.numerics.simulate import prepare as prepare_simulator
 from tmpopt.runtime.parallel import run_tasks
 
 #: A draw is truncated at this many standard deviations.
@@ -149,6 +150,7 @@ def monte_carlo(problem, N: int, design: Design, samples=None, seed=None, worker
     seed = problem.scatter.seed + MONTE_CARLO_SEED_OFFSET if seed is None else seed
     draws = draw(problem, samples, seed)
     tasks = [(problem, N, design, draws[i : i + CHUNK], i) for i in range(0, samples, CHUNK)]
+    prepare_simulator(problem)  # compiled once here, not in each forked worker
     chunks = run_tasks(_chunk_task, tasks, workers=workers, scheduler=scheduler,
                        progress=progress, description=f"Monte Carlo, N={N}, {samples} jumpers "
                        f"in chunks of {CHUNK}")  # fmt: skip

@@ -23,6 +23,7 @@ from tmpopt.model import forcelaw
 from tmpopt.model.design import Design
 from tmpopt.model.problem import Problem
 from tmpopt.numerics.simulate import JumpModel, SimulationSettings, simulate_model
+from tmpopt.numerics.simulate import prepare as prepare_simulator
 from tmpopt.runtime.parallel import run_tasks
 
 PARAMETERS = ("N", "c", "d", "l", "m", "alpha_deg")
@@ -185,6 +186,8 @@ def run_sweep(
         if parameter not in PARAMETERS:
             raise ProblemError(f"--param must be one of {', '.join(PARAMETERS)}, got {parameter!r}")
         tasks += [(problem, parameter, v, fixed, response == "jump") for v in chosen]
+    if response == "jump":
+        prepare_simulator(problem)  # compiled once here, not in each forked worker
     return run_tasks(_evaluate_task, tasks, workers, progress, description="designs")
 
 
