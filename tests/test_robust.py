@@ -315,3 +315,37 @@ def test_the_monte_carlo_on_a_real_dask_cluster_is_byte_identical(scatter_proble
         for proc in reversed(procs):
             proc.terminate()
             proc.wait(timeout=60)
+
+
+def test_solve_robust_end_to_end_selects_the_best_candidate_and_reports_its_monte_carlo(
+    tmp_path,
+):
+    """``tmpopt solve --robust`` on a small version of the shipped scatter problem (N = 10
+    only, 2 scenarios, 40 jumpers): it exits 0 and writes its five files; the robust design
+    is the candidate with the best selection statistic; the mean and the 10 % quantile in
+    robust.csv are those of the landed air-times in montecarlo.csv, recomputed here."""
+    spec = yaml.safe_load(open("problems/thesis_optimum_scatter.yaml"))
+    spec["name"] = "small_scatter"
+    spec["design"]["N"] = [10, 10]
+    spec["scatter"].update(scenarios=2, samples=40, discard=0)
+    path = tmp_path / "small_scatter.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    out = tmp_path / "robust"
+    assert main(["solve", str(path), "--robust", "--out", str(out), "--workers", "2"]) == 0
+    for name in ("robust.csv", "montecarlo.csv", "robust.png", "robust_selection.csv",
+                 "robust_solves.csv"):  # fmt: skip
+        assert (out / name).stat().st_size > 0, name
+    table = pd.read_csv(out / "robust.csv")
+    selection = pd.read_csv(out / "robust_selection.csv")
+    best = selection.loc[selection.value.idxmax()]
+    robust = table[table.design == "robust"].iloc[0]
+    for key in ("c", "d", "l", "m", "alpha_deg"):
+        assert robust[key] == pytest.approx(best[key], rel=1e-12)
+    jumps = pd.read_csv(out / "montecarlo.csv")
+    for design in ("robust", "nominal"):
+        rows = jumps[jumps.design == design] if (jumps.design == design).any() else jumps
+        landed = rows.airtime_s[rows.status == "landed"].to_numpy()
+        value = table[table.design == design].set_index("statistic").value
+        assert value["samples"] == len(rows) == 40
+        assert value["mean"] == pytest.approx(np.mean(landed), rel=1e-12)
+        assert value["q10"] == pytest.approx(np.quantile(landed, 0.10), rel=1e-12)
