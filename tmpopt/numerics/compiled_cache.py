@@ -85,8 +85,8 @@ def native(function: ca.Function, derivatives: bool = False) -> ca.Function:
 
 def native_all(functions, derivatives: bool = False) -> list[ca.Function]:
     """:func:`native` of several functions, the ones not in the cache compiled at the same
-    time (one compiler process each: the simulator's six functions compiled in 2.6 s
-    instead of 4.1 s on two cores, measured)."""
+    time (one compiler process each: the simulator's six functions were ready in 3.0 s
+    instead of 4.1 s one after another, on two cores, measured)."""
     cc = compiler()
     if cc is None:
         return list(functions)

@@ -3,7 +3,7 @@ point before each time, so they are as accurate as the integration's own steps."
 
 from __future__ import annotations
 
-import functools
+import threading
 
 import casadi as ca
 import numpy as np
@@ -82,6 +82,19 @@ class _ChunkSteps:
         return self._x_new[:n]
 
 
-@functools.lru_cache(maxsize=8)
+class _PerThread(threading.local):
+    """Each thread's buffers (a Dask worker may evaluate dense outputs on several)."""
+
+    def __init__(self):
+        self.by_stepper: dict[int, tuple] = {}
+
+
+_PER_THREAD = _PerThread()
+
+
 def _chunked(stepper: ca.Function) -> _ChunkSteps:
-    return _ChunkSteps(stepper)
+    """The calling thread's :class:`_ChunkSteps` of ``stepper`` (made on first use)."""
+    kept = _PER_THREAD.by_stepper.get(id(stepper))
+    if kept is None or kept[0] is not stepper:
+        kept = _PER_THREAD.by_stepper[id(stepper)] = (stepper, _ChunkSteps(stepper))
+    return kept[1]
