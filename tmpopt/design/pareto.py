@@ -167,7 +167,6 @@ def trace_front(
     low, high = problem.design.N
     N_list = list(range(low, high + 1)) if N_values is None else sorted(set(N_values))
     run = Run(workers, scheduler, journal, progress)
-    prepare_simulator(problem)  # compiled once here, not in each forked worker
     with run.timed("seeding"):
         nsga2 = _seeding(problem, N_list, population, generations, seed, run)
     with run.timed("ends"):
@@ -228,6 +227,7 @@ def _epsilon_grid(anchors, points: int) -> np.ndarray:
 
 
 def _seeding(problem, N_list, population, generations, seed, run) -> NSGA2Result:
+    prepare_simulator(problem)  # compiled once here, not in each of the front's workers
     seeding = (
         problem.with_updates({"design.N": [min(N_list), max(N_list)]}),
         population,
