@@ -105,28 +105,29 @@ def native_all(functions, derivatives: bool = False) -> list[ca.Function]:
             target = cache_dir() / f"{name}-{digest.hexdigest()[:20]}.so"
             targets.append(target)
             if not target.exists():
-                running.append((_start_compiling(cc, flags, source, target), target))
-        for process, target in running:
-            _finish_compiling(process, target)
+                running.append((*_start_compiling(cc, flags, source, target), target))
+        for process, partial, target in running:
+            _finish_compiling(process, partial, target)
     return [_load(f, target) for f, target in zip(functions, targets, strict=True)]
 
 
 def _start_compiling(cc: str, flags, source: Path, target: Path):
-    """A compiler process writing ``target``'s temporary file, or None if it cannot start."""
+    """``(process, partial)``: a compiler process writing ``target``'s temporary file
+    ``partial`` (None as the process if it cannot start)."""
+    partial = target.with_name(f".{target.name}.{os.getpid()}.tmp")
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
-        partial = target.with_name(f".{target.name}.{os.getpid()}.tmp")
         command = [cc, *flags, str(source), "-o", str(partial), "-lm"]
-        return subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     except OSError:
-        return None
+        return None, partial
+    return process, partial
 
 
-def _finish_compiling(process, target: Path) -> None:
-    """Wait for ``process`` (at most 300 s) and move its library into place."""
+def _finish_compiling(process, partial: Path, target: Path) -> None:
+    """Wait for ``process`` (at most 300 s) and move its library ``partial`` into place."""
     if process is None:
         return
-    partial = target.with_name(f".{target.name}.{os.getpid()}.tmp")
     try:
         if process.wait(timeout=300) == 0:
             os.replace(partial, target)  # another process may race us: same file

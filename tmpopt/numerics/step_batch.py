@@ -211,21 +211,11 @@ def batch_stepper(stepper: ca.Function, events, kinks, attempts: int = BATCH_ATT
     """
     attempt = _attempt(stepper, events, kinks)
     finish = _finish_cut(stepper, events, kinks)
-    illinois = _illinois_iteration(stepper, kinks)
     # Switches, not if_else, so that skipped work is not evaluated: the Illinois passes
-    # after convergence, the cut when there is none, the attempts after a stop.
-    iterate = ca.Function.conditional("illinois_or_skip", [illinois], _identity(illinois))
+    # after convergence (see _located), the cut when there is none, the attempts after a stop.
     carry, constants = ca.MX.sym("carry", attempt.size1_in(0)), ca.MX.sym("k", attempt.size1_in(1))
-    state, which, h = ca.MX.sym("state", 6), ca.MX.sym("which"), ca.MX.sym("h")
-    one_pass = ca.Function(
-        "illinois_pass", [state, carry, constants, which, h],
-        [iterate(state[5], state, carry, constants, which, h)],
-    )  # fmt: skip
-    passes = one_pass.mapaccum("illinois_passes", ILLINOIS_PASSES)
     info = ca.MX.sym("info", 4)
-    g0, g1 = info[1], info[2]
-    start = ca.vertcat(0, info[3], g0, g1, 0, 0)
-    located = passes(start, carry, constants, info[0], info[3])[:, -1]
+    located = _located(stepper, kinks, "illinois", carry, constants, info)
     cut_carry, cut_record = finish(carry, constants, info[0], info[3], located[1], located[5])
     cut_fn = ca.Function("cut", [carry, constants, info], [cut_carry, cut_record])
     plain_carry = ca.MX.sym("plain_carry", attempt.size1_out(0))
@@ -263,26 +253,34 @@ def event_locator(stepper: ca.Function) -> ca.Function:
         :data:`ILLINOIS_PASSES` passes (``done`` 0: not located, Python's 200 iterations
         must do it), and the state at ``hi``, the first point on the far side of zero.
     """
-    ng = stepper.size1_out(2)
-    illinois = _illinois_iteration(stepper, range(ng))
-    iterate = ca.Function.conditional("locate_or_skip", [illinois], _identity(illinois))
     L = _Layout(stepper)
     carry, constants = ca.MX.sym("carry", L.carry.numel()), ca.MX.sym("k", L.constants.numel())
-    state, which, h = ca.MX.sym("state", 6), ca.MX.sym("which"), ca.MX.sym("h")
-    one_pass = ca.Function(
-        "locate_pass", [state, carry, constants, which, h],
-        [iterate(state[5], state, carry, constants, which, h)],
-    )  # fmt: skip
     info = ca.MX.sym("info", 4)
-    start = ca.vertcat(0, info[3], info[1], info[2], 0, 0)
-    passes = one_pass.mapaccum("locate_passes", ILLINOIS_PASSES)
-    located = passes(start, carry, constants, info[0], info[3])[:, -1]
+    located = _located(stepper, range(stepper.size1_out(2)), "locate", carry, constants, info)
     tau = ca.SX.sym("tau")
     at = ca.Function("state_at", [L.carry, L.constants, tau], [L.step(stepper, L.x, tau)[0]])
     return ca.Function(
         f"locate_{stepper.name()}", [carry, constants, info],
         [located, at(carry, constants, located[1])],
     )  # fmt: skip
+
+
+def _located(stepper: ca.Function, entries, name: str, carry, constants, info) -> ca.MX:
+    """``integrate._locate``'s loop as :data:`ILLINOIS_PASSES` compiled passes on entry
+    number ``info[0]`` of ``entries`` (of the event vector), crossing from ``info[1]`` to
+    ``info[2]`` in the step of length ``info[3]`` from the carry's state: the final
+    ``[lo, hi, f_lo, f_hi, side, done]`` (MX). A pass after convergence is a switch to the
+    identity, so it is not evaluated."""
+    illinois = _illinois_iteration(stepper, entries)
+    iterate = ca.Function.conditional(f"{name}_or_skip", [illinois], _identity(illinois))
+    state, which, h = ca.MX.sym("state", 6), ca.MX.sym("which"), ca.MX.sym("h")
+    one_pass = ca.Function(
+        f"{name}_pass", [state, carry, constants, which, h],
+        [iterate(state[5], state, carry, constants, which, h)],
+    )  # fmt: skip
+    passes = one_pass.mapaccum(f"{name}_passes", ILLINOIS_PASSES)
+    start = ca.vertcat(0, info[3], info[1], info[2], 0, 0)
+    return passes(start, carry, constants, info[0], info[3])[:, -1]
 
 
 def _identity(f: ca.Function) -> ca.Function:
