@@ -139,11 +139,10 @@ def run(args) -> int:
 def _print_search(problem, objective, result, quick) -> None:
     """The search's stages, the best design of each N and every solve that failed."""
     times = result.stage_times_s
-    # The NLP is built while the screening's workers run (tmpopt.design.optimum).
-    alongside = " (during the screen)" if any(k.startswith("screen") for k in times) else ""
-    stages = ", ".join(
-        f"{k} {v:.2f} s{alongside if k == 'build' else ''}" for k, v in times.items()
-    )
+    # The NLP is built inside the screen stage (tmpopt.design.optimum): while its workers
+    # run, or before its tasks when they run in this process. Its time is in the screen's.
+    within = " (within the screen)" if any(k.startswith("screen") for k in times) else ""
+    stages = ", ".join(f"{k} {v:.2f} s{within if k == 'build' else ''}" for k, v in times.items())
     print(
         f"{problem.name}: maximise {objective} by collocation + IPOPT "
         f"({'quick, one branch per start; ' if quick else ''}{len(result.points)} "
