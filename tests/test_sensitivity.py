@@ -100,3 +100,26 @@ def test_parameters_that_enter_only_as_a_product_have_equal_elasticities(optimum
     assert e["kM_hat"] == pytest.approx(e["main_fold_factor"], rel=1e-6)
     assert e["sheet_thickness"] == pytest.approx(e["sheet_density"], rel=1e-6)
     assert e["sheet_thickness"] == pytest.approx(e["mass_share"], rel=1e-6)
+
+
+def test_the_warm_solver_sharing_the_cold_ones_derivatives_solves_to_the_same_bits(optimum):
+    """The warm solver reuses the cold solver's Hessian and Jacobian functions; a warm
+    solver that derives its own (nlpsol's default) must take the same iterates."""
+    import casadi as ca
+
+    from tmpopt.numerics import ipopt
+
+    problem, point, _ = optimum
+    solution, p, nlp = resolve_with_multipliers(problem, point)
+    options = dict(nlp.solver_options)
+    options["ipopt"] = {**options["ipopt"], **ipopt.WARM_START}
+    own = ca.nlpsol("own_derivatives", "ipopt", nlp.problem, options)
+    lbx, ubx = design_bounds(problem, nlp)
+    lbg, ubg = nlp.constraints.bounds()
+    ubx[nlp.variables.index("lengths_mm").start + 2] += 1e-3  # widen l by a micrometre
+    args = dict(x0=point.warm.x, lam_x0=point.warm.lam_x, lam_g0=point.warm.lam_g, p=p,
+                lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)  # fmt: skip
+    shared, reference = nlp.warm_solver(**args), own(**args)
+    assert nlp.warm_solver.stats()["iter_count"] == own.stats()["iter_count"] > 0
+    for key in ("x", "lam_g", "lam_x", "lam_p"):
+        assert np.array_equal(np.asarray(shared[key]), np.asarray(reference[key])), key
