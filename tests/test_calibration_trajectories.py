@@ -118,7 +118,7 @@ def test_air_drag_is_outside_the_library_and_said_so(nonlinear, tmp_path):
     )
 
 
-def test_a_held_out_trial_is_predicted_from_its_own_rest(nonlinear, tmp_path):
+def test_a_held_out_trial_is_predicted_from_its_own_rest(nonlinear, tmp_path, monkeypatch):
     bench.video_trajectories(
         NONLINEAR, tmp_path / "two.csv", compressions_m=(0.110, 0.100), seed=8,
         effects=Effects(viscous=0.0657),
@@ -137,6 +137,24 @@ def test_a_held_out_trial_is_predicted_from_its_own_rest(nonlinear, tmp_path):
     # A prediction from the measured rest alone, with the marker offsets guessed equal: a
     # few millimetres, not the metres of a model that does not know the trial.
     assert abs(predicted[~(predicted != predicted)]).max() < 0.015
+    # The fold's warm solver reuses the cold solver's derivative functions; one that
+    # derives its own (nlpsol's default) must give the same fold to the bit.
+    import casadi as ca
+
+    from tmpopt.calibration.shooting import ShootingNLP
+    from tmpopt.numerics import ipopt
+
+    def own_derivatives(nlp):
+        options = dict(nlp.options)
+        options["ipopt"] = {**options["ipopt"], **ipopt.WARM_START}
+        return ca.nlpsol("own_derivatives", "ipopt", nlp.problem, options)
+
+    monkeypatch.setattr(ShootingNLP, "warm_solver", property(own_derivatives))
+    again = fitter.fit(
+        nonlinear, data, (LIBRARY["viscous_damping"],), fit_rows=~held_out, covariance=False,
+        warm=full.solution,
+    )  # fmt: skip
+    assert np.array_equal(again.residual, fold.residual, equal_nan=True)
 
 
 def test_the_compiled_fit_step_and_its_hessian_are_the_written_out_runge_kutta(nonlinear):

@@ -218,6 +218,8 @@ class ShootingNLP:
         if self._warm is None:
             options = dict(self.options)
             options["ipopt"] = {**options["ipopt"], **ipopt.WARM_START}
+            # The cold solver's derivative functions, not a second derivation of them.
+            options.update(ipopt.shared_derivatives(self.solver))
             self._warm = ca.nlpsol("trajectory_fit_warm", "ipopt", self.problem, options)
         return self._warm
 

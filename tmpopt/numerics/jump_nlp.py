@@ -69,9 +69,6 @@ MAX_SPEED = 50.0
 GEOMETRY_SLACK_MM = 1e-6
 #: Upper bound of every time and time scale [s].
 MAX_TIME = 5.0
-#: ``nlpsol`` options that take a derivative function, and the name of the function an
-#: IPOPT ``nlpsol`` made for each: a second solver of the same NLP reuses them.
-SHARED_DERIVATIVES = {"grad_f": "nlp_grad_f", "jac_g": "nlp_jac_g", "hess_lag": "nlp_hess_l"}
 #: Price of the elastic epsilon bound's slack, in objective units per unit of the other
 #: objective (s/m when air-time is maximised, m/s for clearance).
 EPSILON_PENALTY = 1000.0
@@ -180,8 +177,7 @@ class JumpNLP:
             # The cold solver's derivative functions, not new ones: nlpsol would derive the
             # same Hessian and Jacobian again (measured on the default grid: 2.6 s instead
             # of 0.6 s; the warm solves' iterates are identical to the bit).
-            options.update({option: self.solver.get_function(name)
-                            for option, name in SHARED_DERIVATIVES.items()})  # fmt: skip
+            options.update(ipopt.shared_derivatives(self.solver))
             self._warm["solver"] = ca.nlpsol("tmp_jump_design_warm", "ipopt", self.problem, options)
         return self._warm["solver"]
 
