@@ -160,10 +160,13 @@ def test_the_selection_statistics_are_the_mean_the_quantile_and_the_lower_tail_m
     assert math.isnan(sample_statistic(np.array([np.nan]), "mean", 0.2))
 
 
-def test_the_scenario_nlp_of_linear_spring_jumps_has_their_closed_form_mean():
+@pytest.mark.parametrize("statistic", ["mean", "cvar"])
+def test_the_scenario_nlp_of_linear_spring_jumps_has_their_closed_form_mean(statistic):
     """Three linear-spring jumpers of different end masses side by side, the design held:
     the robust NLP's scenario values are their closed-form air-times, its mean their mean
-    (to 1e-6 s), and a scenario of weight zero leaves the mean of the others."""
+    (to 1e-6 s), and a scenario of weight zero leaves the mean of the others. The CVaR NLP
+    at level 1/3 gives the lowest of them: one scenario in three is the tail (of the two
+    kept ones, the tail is 2/3 of a scenario, the lowest again)."""
     from tmpopt.design.nlp_inputs import guess_from_simulation
     from tmpopt.design.points import NO_EPSILON
     from tmpopt.design.robust import build_robust_nlp
@@ -191,7 +194,8 @@ def test_the_scenario_nlp_of_linear_spring_jumps_has_their_closed_form_mean():
         exact.append(ClosedFormJump(LinearSpring.stiffness, m1, m2, 9.81,
                                     full * math.sin(math.radians(45)), 0.06))  # fmt: skip
     S = len(scenarios)
-    robust = build_robust_nlp(base, S, "mean", 0.1)
+    level = 1.0 / 3.0
+    robust = build_robust_nlp(base, S, statistic, level)
     guesses = [guess_from_simulation(base, e, N, design) for e in exact]
     columns = np.column_stack([nlp_parameters(base, sc, N, "airtime", NO_EPSILON, 0.0)
                                for sc in scenarios])  # fmt: skip
@@ -207,14 +211,22 @@ def test_the_scenario_nlp_of_linear_spring_jumps_has_their_closed_form_mean():
     gub = np.concatenate([np.zeros(robust.n_design * S), ubg, np.tile(ubg[rows], S - 1)])
     airtimes = np.array([e.airtime for e in exact])
     assert np.ptp(airtimes) > 1e-3  # the scenarios differ
+    if statistic == "cvar":  # the threshold t and the shortfalls u, started off the optimum
+        x0 = np.concatenate([x0, [airtimes.mean()], np.zeros(S)])
+        lb = np.concatenate([lb, [-np.inf], np.zeros(S)])
+        ub = np.concatenate([ub, [np.inf], np.full(S, np.inf)])
+        glb, gub = np.concatenate([glb, np.zeros(S)]), np.concatenate([gub, np.full(S, np.inf)])
     for weights in (np.ones(S), np.array([1.0, 0.0, 1.0])):
         p = robust.parameters(columns, weights)
         solution = robust.solver(x0=x0, p=p, lbx=lb, ubx=ub, lbg=glb, ubg=gub)
         assert ipopt_converged(robust.solver.stats()["return_status"])
         values = np.asarray(robust.values(solution["x"], p)).ravel()
         assert values == pytest.approx(airtimes, abs=1e-6)
-        mean = float(np.sum(weights * airtimes) / np.sum(weights))
-        assert -float(solution["f"]) == pytest.approx(mean, abs=1e-6)
+        if statistic == "mean":
+            expected = float(np.sum(weights * airtimes) / np.sum(weights))
+        else:
+            expected = float(airtimes[weights > 0].min())
+        assert -float(solution["f"]) == pytest.approx(expected, abs=1e-6)
 
 
 def test_the_paired_quantile_difference_of_a_shifted_copy_is_the_shift_without_error():

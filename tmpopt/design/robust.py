@@ -180,7 +180,7 @@ def _build(base, scenarios: int, statistic: str, level: float, assembled: bool =
         objective = -(t - ca.dot(weights, u) / (level * ca.sum1(weights)))
     nlp = {"x": ca.vertcat(*variables), "p": ca.vertcat(ca.vec(P), weights), "f": objective,
            "g": ca.vertcat(*constraints)}  # fmt: skip
-    options = _ipopt_options(base)
+    options = _ipopt_options(base, statistic)
     # The Hessian of the Lagrangian assembled from the scenarios' own (measured at 16
     # scenarios, N = 10 from the nominal optimum: the NLP built in 1.7 s instead of 6.1 s,
     # the solve 21 iterations and 9.9 s instead of 24 and 14.4 s, 1.1 s of it in the
@@ -195,8 +195,9 @@ def _build(base, scenarios: int, statistic: str, level: float, assembled: bool =
                      time.perf_counter() - began)  # fmt: skip
 
 
-def _ipopt_options(base) -> dict:
-    """The single jump NLP's ``nlpsol`` options with the robust NLP's IPOPT settings."""
+def _ipopt_options(base, statistic: str = "mean") -> dict:
+    """The single jump NLP's ``nlpsol`` options with the robust NLP's IPOPT settings for
+    ``statistic`` ("mean" or "cvar")."""
     options = dict(base.solver_options)
     # Measured at 16 scenarios: the scenarios' trajectories converge to 1e-10 feasibility
     # within 240 iterations, and the dual infeasibility then alternates between 7e-6 and
@@ -212,6 +213,14 @@ def _ipopt_options(base) -> dict:
     options["ipopt"] = {**options["ipopt"], "acceptable_tol": 1e-6, "acceptable_iter": 5,
                         "acceptable_dual_inf_tol": 1e-3, "mumps_pivot_order": 2,
                         "mu_oracle": "probing"}  # fmt: skip
+    if statistic == "cvar":
+        # The CVaR NLP with MUMPS's own scalings off, measured from the nominal optima at
+        # 16 scenarios, one discarded: N = 10 Solve_Succeeded in 124 iterations, 63 s (with
+        # them: not converged after 150, 111 s); N = 7 acceptable in 66, 43 s (with them:
+        # not done after 240 s). The mean NLP keeps them: without, N = 10 took 35
+        # iterations instead of 114, but N = 6 71 s instead of 13 s and N = 7 447 s
+        # instead of 24 s (docs/robust.md).
+        options["ipopt"].update(mumps_scaling=0, mumps_permuting_scaling=0)
     return options
 
 
