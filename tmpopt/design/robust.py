@@ -196,8 +196,7 @@ def _build(base, scenarios: int, statistic: str, level: float, assembled: bool =
 
 
 def _ipopt_options(base, statistic: str = "mean") -> dict:
-    """The single jump NLP's ``nlpsol`` options with the robust NLP's IPOPT settings for
-    ``statistic`` ("mean" or "cvar")."""
+    """The single jump NLP's options with the robust NLP's IPOPT settings ("mean", "cvar")."""
     options = dict(base.solver_options)
     # Measured at 16 scenarios: the scenarios' trajectories converge to 1e-10 feasibility
     # within 240 iterations, and the dual infeasibility then alternates between 7e-6 and
@@ -214,12 +213,9 @@ def _ipopt_options(base, statistic: str = "mean") -> dict:
                         "acceptable_dual_inf_tol": 1e-3, "mumps_pivot_order": 2,
                         "mu_oracle": "probing"}  # fmt: skip
     if statistic == "cvar":
-        # The CVaR NLP with MUMPS's own scalings off, measured from the nominal optima at
-        # 16 scenarios, one discarded: N = 10 Solve_Succeeded in 124 iterations, 63 s (with
-        # them: not converged after 150, 111 s); N = 7 acceptable in 66, 43 s (with them:
-        # not done after 240 s). The mean NLP keeps them: without, N = 10 took 35
-        # iterations instead of 114, but N = 6 71 s instead of 13 s and N = 7 447 s
-        # instead of 24 s (docs/robust.md).
+        # MUMPS's own scalings off: N = 10 converged in 124 iterations, 63 s (not after 150
+        # with them), N = 7 in 66, 43 s (not in 240 s). The mean NLP keeps them: without,
+        # N = 6 and 7 took 71 and 447 s instead of 13 and 24 s (docs/robust.md).
         options["ipopt"].update(mumps_scaling=0, mumps_permuting_scaling=0)
     return options
 
