@@ -214,3 +214,36 @@ def test_an_ill_conditioned_sensitivity_is_the_least_squares_minimum_norm_one(m,
                        range(k, k + n))  # fmt: skip
     expected = J_par - J_dep @ np.linalg.pinv(A_dep) @ A_par
     assert np.abs(G - expected).max() <= 1e-8 * np.abs(expected).max()
+
+
+def test_a_second_pass_never_repeats_a_start_already_solved(monkeypatch):
+    """A misfitting fit gets two more passes: from its own optimum and from the moved
+    parameters reflected about the start. An effect that left its bound at 0 reflects
+    back onto that bound, i.e. onto the start already solved: that pass is skipped (the
+    solve is deterministic, so it could only repeat the first one)."""
+    from types import SimpleNamespace
+
+    from tmpopt.calibration import trajectories
+
+    layout = SimpleNamespace(lower=np.array([0.5, 0.0]), upper=np.array([2.0, 1.0]))
+    declared = np.array([1.0, 0.0])  # kM_scale 1, an effect parameter at its bound 0
+    starts = [("the declared model", declared), ("the measured heights", ("data", declared))]
+    monkeypatch.setattr(trajectories, "_worth_a_second_pass", lambda *args: True)
+
+    def passes(optimum):
+        """The starts solved when every solve ends at ``optimum``, the first the best."""
+        solved_from = []
+
+        def solve(problem, effects, dynamics, layout_, trials, rows, noise, q):
+            solved_from.append(np.array(q).tolist())
+            return (float(len(solved_from)), SimpleNamespace(n_q=2), np.array(optimum))
+
+        monkeypatch.setattr(trajectories, "solve_from_start", solve)
+        best = trajectories._best_of_starts(None, (), None, layout, [], None, 1e-3, starts)
+        assert best[0] == 1.0
+        return solved_from
+
+    # the reflection (1, -0.3) clips to (1, 0), the declared start: not solved again
+    assert passes([1.0, 0.3]) == [[1.0, 0.0], [1.0, 0.3]]
+    # a reflection that lands elsewhere is solved: kM_scale at 1.2 reflects to 0.8
+    assert passes([1.2, 0.3]) == [[1.0, 0.0], [1.2, 0.3], [0.8, 0.0]]

@@ -139,8 +139,14 @@ def _best_of_starts(problem, effects, dynamics, layout, trials, rows, noise, sta
         # passes: from the model's own jump at its optimum, and with the moved parameters
         # reflected about their start.
         q_fit = best[2][: best[1].n_q]
+        tried = [q for _, q in starts if isinstance(q, np.ndarray)]
         for q in (q_fit, 2 * q_start - q_fit):
             q = np.clip(q, layout.lower, layout.upper)
+            if any(np.array_equal(q, t) for t in tried):
+                # A start already solved, to the bit (an effect moved off its bound at 0
+                # reflects back onto it): the same solve again, a whole fit's time.
+                continue
+            tried.append(q)
             try:
                 again = solve_from_start(problem, effects, dynamics, layout, trials, rows, noise, q)
             except SolveError:
