@@ -3,12 +3,11 @@ point before each time, so they are as accurate as the integration's own steps."
 
 from __future__ import annotations
 
-import threading
-
 import casadi as ca
 import numpy as np
 
 from tmpopt.numerics.integrate import Path
+from tmpopt.numerics.per_thread import PerThread
 
 #: Requested times evaluated per mapped call of the dense output.
 DENSE_CHUNK = 256
@@ -82,19 +81,10 @@ class _ChunkSteps:
         return self._x_new[:n]
 
 
-class _PerThread(threading.local):
-    """Each thread's buffers (a Dask worker may evaluate dense outputs on several)."""
-
-    def __init__(self):
-        self.by_stepper: dict[int, tuple] = {}
-
-
-_PER_THREAD = _PerThread()
+_PER_THREAD = PerThread(_ChunkSteps)
 
 
 def _chunked(stepper: ca.Function) -> _ChunkSteps:
-    """The calling thread's :class:`_ChunkSteps` of ``stepper`` (made on first use)."""
-    kept = _PER_THREAD.by_stepper.get(id(stepper))
-    if kept is None or kept[0] is not stepper:
-        kept = _PER_THREAD.by_stepper[id(stepper)] = (stepper, _ChunkSteps(stepper))
-    return kept[1]
+    """The calling thread's :class:`_ChunkSteps` of ``stepper`` (made on first use; a
+    Dask worker may evaluate dense outputs on several threads)."""
+    return _PER_THREAD.of(stepper)

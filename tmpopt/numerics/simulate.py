@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import functools
 import math
-import threading
 
 import numpy as np
 
@@ -44,6 +43,7 @@ from tmpopt.numerics.jump_outcomes import (
     refusal_before_release,
 )
 from tmpopt.numerics.jumpmodel import JumpModel, SimulationSettings
+from tmpopt.numerics.per_thread import PerThread
 from tmpopt.numerics.results import EnergyLedger, JumpResult, Trajectory
 from tmpopt.numerics.step_batch import Batch
 
@@ -93,34 +93,30 @@ class _Evaluator:
         return self(x)[0].copy()
 
 
-class _Workspace(threading.local):
-    """Each thread's buffers of a phase's compiled functions, made once and reset for
-    each simulation: making them anew cost about 0.35 ms of a 3-4 ms screening jump
-    (measured). Per thread, because a Dask worker may simulate on several."""
-
-    def __init__(self):
-        self.by_phase: dict[int, tuple] = {}
-
-    def of(self, phase: Phase, p, rtol: float, atol: float):
-        """``(step, batch or None, rhs)`` of ``phase``, reset to ``p``, ``rtol``, ``atol``."""
-        batched = BATCHED and compiler() is not None
-        key = id(phase)
-        if key not in self.by_phase or self.by_phase[key][0] is not phase:
-            step = Step(phase.stepper, p, rtol, atol)
-            batch = Batch(phase.batch, p, rtol, atol, step.nx, step.g.size, phase.locator)
-            self.by_phase[key] = (phase, step, batch, _Evaluator(phase.rhs, p))
-        _, step, batch, rhs = self.by_phase[key]
-        step.reset(p, rtol, atol)
-        batch.reset(p, rtol, atol)
-        rhs.reset(p)
-        return step, batch if batched else None, rhs
+def _buffers(phase: Phase) -> tuple:
+    """``(step, batch, rhs)``: a phase's compiled functions with their buffers, made once
+    per thread and reset for each simulation (making them anew cost about 0.35 ms of a
+    3-4 ms screening jump, measured)."""
+    p = np.zeros(phase.stepper.size1_in(2))  # placeholders until the first reset
+    step = Step(phase.stepper, p, 1e-8, 1e-10)
+    batch = Batch(phase.batch, p, 1e-8, 1e-10, step.nx, step.g.size, phase.locator)
+    return step, batch, _Evaluator(phase.rhs, p)
 
 
-_WORKSPACE = _Workspace()
+_WORKSPACE = PerThread(_buffers)
+
+
+def _workspace(phase: Phase, p, rtol: float, atol: float):
+    """``(step, batch or None, rhs)`` of ``phase``, reset to ``p``, ``rtol``, ``atol``."""
+    step, batch, rhs = _WORKSPACE.of(phase)
+    step.reset(p, rtol, atol)
+    batch.reset(p, rtol, atol)
+    rhs.reset(p)
+    return step, batch if BATCHED and compiler() is not None else None, rhs
 
 
 def _run(phase: Phase, model_p, x0, t0, t_end, settings, restart_at_kinks):
-    step, batch, rhs = _WORKSPACE.of(phase, model_p, settings.rtol, settings.atol)
+    step, batch, rhs = _workspace(phase, model_p, settings.rtol, settings.atol)
     step(x0, 0.0)  # a step of length zero returns the event functions at x0
     g0 = step.g.copy()
     kinks = list(phase.kinks) if restart_at_kinks else []
