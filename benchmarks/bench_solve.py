@@ -13,7 +13,8 @@ thesis start, December 2026):
 
 * On the default grid (200 flight intervals, an SX NLP) an iteration took about 12 ms:
   4.4 ms in the NLP's functions (3.4 ms of it the exact Hessian), 7.3 ms in IPOPT and
-  MUMPS.
+  MUMPS. On a quiet evening (19 December 2026, the run in results/benchmarks/solve.csv):
+  3.8 ms and 6.0 ms; at 8x 174 ms and 110 ms, 29.7 times the 1x iteration.
 * Beyond :data:`tmpopt.numerics.nlp_model.SX_MAX_FLIGHT_INTERVALS` the NLP is MX with the
   force law mapped, because the SX NLP's build grows faster than the grid (35 s at 8x).
   Its Hessian and Jacobian cost more: 63 ms an iteration at 2x, against 10 ms as SX.
