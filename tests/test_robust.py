@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from scipy.optimize import minimize_scalar
 
 import tmpopt
 from tmpopt.cli import main
@@ -41,11 +42,19 @@ def scatter_problem():
 
 def test_with_zero_scatter_the_robust_optimum_is_the_nominal_one():
     """Two identical scenarios: the sample average is the nominal objective, so the
-    robust NLP must find the nominal optimum (to 1e-6 s)."""
+    robust NLP must find the nominal optimum (to 1e-6 s), and the design of the robust NLP
+    of one scenario (to 1e-9 m).
+
+    The design NLP leaves its rise/descent junction free, the robust NLP holds it at the
+    lower mass's apex (its apex row): its collocation grid differs, and its design lies
+    1.1 um of d from the design NLP's along Eq. 2.14, at the same simulated air-time
+    (to 1e-9 s). So the design is compared with the one-scenario robust NLP's; the c, l and
+    m bounds the nominal optimum sits on must be the same."""
     problem = tmpopt.load_problem("problems/thesis_optimum.yaml")
     nominal = solve_point(problem, 10, "airtime", OPTIMUM)
     robust = solve_robust(problem, 10, OPTIMUM, "mean", scenarios=[problem, problem])
-    assert robust.converged and nominal.success
+    single = solve_robust(problem, 10, OPTIMUM, "mean", scenarios=[problem])
+    assert robust.converged and single.converged and nominal.success
     # The optimum as tmpopt reports it: the simulator's air-time of the design.
     verified = simulate_design(problem, 10, robust.design).airtime_s
     assert verified == pytest.approx(nominal.airtime_s, abs=1e-6)
@@ -53,7 +62,10 @@ def test_with_zero_scatter_the_robust_optimum_is_the_nominal_one():
     # Each scenario has its own trajectory variables, equal to the solver's tolerance.
     assert robust.scenario_values == pytest.approx([robust.value] * 2, abs=1e-6)
     for key in ("c", "d", "l", "m"):
-        assert getattr(robust.design, key) == pytest.approx(getattr(nominal.design, key), abs=1e-6)
+        assert getattr(robust.design, key) == pytest.approx(getattr(single.design, key), abs=1e-9)
+    assert robust.design.alpha_deg == pytest.approx(single.design.alpha_deg, abs=1e-7)
+    for key in ("c", "l", "m"):
+        assert getattr(robust.design, key) == pytest.approx(getattr(nominal.design, key), abs=1e-9)
 
 
 @pytest.mark.parametrize("statistic", ["mean", "cvar"])
@@ -114,12 +126,12 @@ def test_after_a_solve_the_kept_scenario_priced_highest_at_the_limit_is_discarde
     are candidates; of those, the one whose fold angles' upper-bound multipliers sum
     highest goes (lower-bound multipliers, negative, do not count). Discarding it zeroes
     its weight and moves its fold-angle bounds, and only those, to the model's own."""
-    from tmpopt.design.robust import (
+    from tmpopt.design.robust import build_robust_nlp
+    from tmpopt.design.robust_discard import (
         AT_LIMIT,
         DISCARDED_FOLD_STATE,
-        _discard,
-        _to_discard,
-        build_robust_nlp,
+        discard_scenario,
+        scenario_to_discard,
     )
     from tmpopt.numerics.jump_nlp import Grid, problem_jump_nlp
 
@@ -135,13 +147,13 @@ def test_after_a_solve_the_kept_scenario_priced_highest_at_the_limit_is_discarde
     x[angles[7, 1]], lam[angles[7, 1]] = at_limit, 3.0  # held, priced 3 - 2.5 if lower counted
     lam[angles[8, 1]] = -2.5
     lam[angles[:, 2]] = 10.0  # priced highest, but not held
-    assert _to_discard(robust, grid, x, lam, np.ones(3)) == 1
-    assert _to_discard(robust, grid, x, lam, np.array([1.0, 0.0, 1.0])) == 0  # 1 is gone
+    assert scenario_to_discard(robust, grid, x, lam, np.ones(3)) == 1
+    assert scenario_to_discard(robust, grid, x, lam, np.array([1.0, 0.0, 1.0])) == 0  # 1 is gone
     x[angles[5, 0]] = math.asin(grid.max_fold_state - 2 * AT_LIMIT)
-    assert _to_discard(robust, grid, x, lam, np.array([1.0, 0.0, 1.0])) is None
+    assert scenario_to_discard(robust, grid, x, lam, np.array([1.0, 0.0, 1.0])) is None
 
     ubx, discarded = np.full(n, 9.0), []
-    weights = _discard(robust, 1, np.ones(3), ubx, discarded)
+    weights = discard_scenario(robust, 1, np.ones(3), ubx, discarded)
     assert discarded == [1] and weights.tolist() == [1.0, 0.0, 1.0]
     assert np.all(ubx[angles[:, 1]] == math.asin(DISCARDED_FOLD_STATE))
     others = np.ones(n, bool)
@@ -205,23 +217,30 @@ def test_the_scenario_nlp_of_linear_spring_jumps_has_their_closed_form_mean(stat
     lbx, ubx = base.variables.bounds()
     lb = np.concatenate([guesses[0][d], np.tile(guesses[0][d], S), np.tile(lbx[o], S)])
     ub = np.concatenate([guesses[0][d], np.tile(guesses[0][d], S), np.tile(ubx[o], S)])
-    lbg, ubg = base.constraints.bounds()
-    rows = robust.scenario_rows
-    glb = np.concatenate([np.zeros(robust.n_design * S), lbg, np.tile(lbg[rows], S - 1)])
-    gub = np.concatenate([np.zeros(robust.n_design * S), ubg, np.tile(ubg[rows], S - 1)])
+    glb, gub = robust.row_bounds(*base.constraints.bounds())
     airtimes = np.array([e.airtime for e in exact])
     assert np.ptp(airtimes) > 1e-3  # the scenarios differ
     if statistic == "cvar":  # the threshold t and the shortfalls u, started off the optimum
         x0 = np.concatenate([x0, [airtimes.mean()], np.zeros(S)])
         lb = np.concatenate([lb, [-np.inf], np.zeros(S)])
         ub = np.concatenate([ub, [np.inf], np.full(S, np.inf)])
-        glb, gub = np.concatenate([glb, np.zeros(S)]), np.concatenate([gub, np.full(S, np.inf)])
     for weights in (np.ones(S), np.array([1.0, 0.0, 1.0])):
         p = robust.parameters(columns, weights)
         solution = robust.solver(x0=x0, p=p, lbx=lb, ubx=ub, lbg=glb, ubg=gub)
         assert ipopt_converged(robust.solver.stats()["return_status"])
         values = np.asarray(robust.values(solution["x"], p)).ravel()
         assert values == pytest.approx(airtimes, abs=1e-6)
+        # The apex row: each scenario's rise/descent junction is its lower mass's apex, so
+        # its clearance there is the closed form's highest y1 (the air-time alone would
+        # leave the junction anywhere in the flight).
+        x = np.asarray(solution["x"]).ravel()
+        for s, jump in enumerate(exact):
+            own = np.empty(base.problem["x"].numel())
+            own[d], own[o] = x[: robust.n_design], robust.own_variables(x)[:, s]
+            near_apex = (jump.apex - 2e-5, jump.apex + 2e-5)  # the closed form's grid apex
+            highest = -minimize_scalar(lambda t, j=jump: -j.y1(t), bounds=near_apex,
+                                       method="bounded", options={"xatol": 1e-12}).fun  # fmt: skip
+            assert float(base.outputs(own, columns[:, s])[1]) == pytest.approx(highest, abs=1e-7)
         if statistic == "mean":
             expected = float(np.sum(weights * airtimes) / np.sum(weights))
         else:

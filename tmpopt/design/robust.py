@@ -16,30 +16,24 @@ statistic of the scenarios' air-times (or clearances):
 
 A lower quantile itself is not smooth in the design (its scenario changes). For
 ``quantile`` the NLP maximises the mean, and the quantile chooses among its optima and the
-nominal one on a Monte Carlo (:mod:`tmpopt.design.robust_search`). The CVaR at the same
-level, a smooth lower bound of the quantile, was the NLP's objective for ``quantile``
-before; at 16 scenarios it does not converge: IPOPT drives the barrier parameter to its
-floor within 20-50 iterations and then crawls with a Hessian regularisation of 0.03-0.3,
-at a dual infeasibility of 1.4e-4 (measured, N = 10 from the nominal optimum: 150
-iterations, 111 s, the tail mean rising by 2e-6 s an iteration). ``cvar`` still solves it.
+nominal ones on a Monte Carlo (:mod:`tmpopt.design.robust_search`).
+
+**The apex row.** Each scenario has one row more than the single jump NLP: the lower
+mass's vertical speed at the rise/descent junction, held at 0, so that the junction is the
+lower mass's apex. For the air-time the single jump leaves the junction free (the
+air-time is the same wherever the flight is split): one direction of zero curvature per
+scenario. Sixteen of them made every iteration of the robust NLP need a Hessian
+regularisation, and it crept (measured, 16 scenarios, N = 10 from the nominal optimum,
+scenario 15 discarded: 114 iterations, 64.5-69.6 s, stopped at the acceptable level; with
+the row 25 iterations, 14.0 s, converged, and a 2e-5 s higher mean; the CVaR NLP 124
+iterations, 63 s, against 46, 21.6 s, and at N = 6 not done in 240 s against 25, 10.3 s).
+For the clearance the junction is at the apex at the optimum anyway.
 
 Each scenario starts from its own simulated jump at the start design; a scenario whose
 jump at the start does not complete within the extension limit starts from the nominal
 jump instead (and the solve reports how many did).
 
-**Discarding** (``scatter.discard``, sampling-and-discarding after Campi and Garatti, 2011):
-every scenario must keep the extension limit (``solver.max_fold_state``), as the nominal
-jump does, and one stiff draw at the limit can hold every other jumper back. The robust
-NLP may discard up to ``discard`` scenarios. A discarded scenario gets weight zero in the
-statistic and the model's own limit (:data:`DISCARDED_FOLD_STATE`) instead of the
-extension limit. First discarded are the scenarios whose jump at the start design already
-leaves the extension limit, furthest first; then, after each solve, of the scenarios held
-at the limit the one whose limit has the largest price (the sum of its multipliers on the
-fold-angle bound), and the NLP is solved again from the last solution. Discarding at the
-start saves a solve: at N = 10 from the nominal optimum, 16 scenarios, the robust NLP took
-99 iterations (49.0 s) with scenario 15 discarded at the start, and 227 (110.6 s) with it
-discarded after a first solve (measured in two runs of the all-N command). The scenarios'
-weights are NLP parameters, so discarding rebuilds nothing.
+**Discarding** (``scatter.discard``): see :mod:`tmpopt.design.robust_discard`.
 """
 
 from __future__ import annotations
@@ -63,8 +57,10 @@ from tmpopt.design.probes import within_extension_limit
 from tmpopt.design.robust_derivatives import (
     ScenarioLayout,
     lagrangian_hessian,
+    scenario_hessian,
     selection_matrix,
 )
+from tmpopt.design.robust_discard import AT_LIMIT, solve_discarding
 from tmpopt.design.scatter import draw, scattered
 from tmpopt.errors import ProblemError
 from tmpopt.model.design import Design
@@ -73,14 +69,6 @@ from tmpopt.numerics.jump_nlp import Grid, problem_jump_nlp
 from tmpopt.numerics.simulate import JumpModel, simulate_model
 
 STATISTICS = ("mean", "quantile", "cvar")
-
-#: A discarded scenario's bound on the fold state: still a jump of the model (Eq. 2.1's
-#: force diverges at s = 1), no longer held at the extension limit.
-DISCARDED_FOLD_STATE = 0.99999
-
-#: A scenario is held at the extension limit when its peak fold state at the collocation
-#: points is this close to it.
-AT_LIMIT = 1e-6
 
 
 @dataclass(frozen=True)
@@ -103,6 +91,19 @@ class RobustNLP:
         """The NLP's parameter vector: each scenario's jump parameters (one column each,
         ``columns``) and the scenarios' weights in the statistic."""
         return np.r_[columns.ravel(order="F"), weights]
+
+    def row_bounds(self, lbg: np.ndarray, ubg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The robust NLP's constraint bounds from the single jump's ``lbg`` and ``ubg``:
+        the links, the first scenario's rows, the others' own, each with its apex row held
+        at 0, and the CVaR's tail rows (``u_s - t - f_s >= 0``)."""
+        S, rows = self.scenarios, self.scenario_rows
+        lbg, ubg = np.r_[lbg, 0.0], np.r_[ubg, 0.0]
+        lower = [np.zeros(self.n_design * S), lbg, np.tile(lbg[rows], S - 1)]
+        upper = [np.zeros(self.n_design * S), ubg, np.tile(ubg[rows], S - 1)]
+        if self.statistic == "cvar":
+            lower.append(np.zeros(S))
+            upper.append(np.full(S, np.inf))
+        return np.concatenate(lower), np.concatenate(upper)
 
     def own_variables(self, x: np.ndarray) -> np.ndarray:
         """Each scenario's trajectory variables of a robust decision vector, one column each."""
@@ -137,7 +138,10 @@ def _build(base, scenarios: int, statistic: str, level: float, assembled: bool =
     out = base.outputs(x, p)
     maximize_airtime = p[base.parameters.index("maximize_airtime")]
     value = maximize_airtime * out[0] + (1 - maximize_airtime) * out[1]
-    scenario = ca.Function("scenario", [x, p], [base.problem["f"], base.problem["g"], value])
+    # Each scenario's apex row (see the module): the single jump's rows, then this one.
+    apex = out[5]
+    g = ca.vertcat(base.problem["g"], apex)
+    scenario = ca.Function("scenario", [x, p], [base.problem["f"], g, value])
     # Two threads: the scenarios' evaluations are half of an iteration (27.6 s instead of
     # 35.8 s at 16 scenarios, the same iterates).
     mapped = scenario.map(scenarios, "thread", 2)
@@ -186,7 +190,9 @@ def _build(base, scenarios: int, statistic: str, level: float, assembled: bool =
     # the solve 21 iterations and 9.9 s instead of 24 and 14.4 s, 1.1 s of it in the
     # Hessian instead of 3.6 s); ``assembled=False`` leaves it to CasADi.
     if assembled:
-        layout = ScenarioLayout(base, scenarios, statistic, design, other, scenario_rows, nlp)
+        single = scenario_hessian(base, apex)
+        layout = ScenarioLayout(base, single, scenarios, statistic, design, other,
+                                scenario_rows, nlp)  # fmt: skip
         options["hess_lag"] = lagrangian_hessian(layout)
     solver = ca.nlpsol("tmp_robust_design", "ipopt", nlp, options)
     values = ca.Function("scenario_values", [nlp["x"], nlp["p"]], [v_all])
@@ -288,7 +294,7 @@ def solve_robust(problem, N: int, start: Design, statistic="mean", level=0.1, sc
     base = problem_jump_nlp(problem, grid)
     robust = build_robust_nlp(base, S, "cvar" if statistic == "cvar" else "mean", level)
     start_point = _start(robust, base, problem, N, start, scenarios, objective, level, discard)
-    run = _solve_discarding(robust, grid, start_point, discard)
+    run = solve_discarding(robust, grid, start_point, discard)
     # IPOPT relaxes bounds by 1e-8 relative while it iterates: project the design back, as
     # the nominal solve does (tmpopt.design.solve), so that it never sits outside its bounds.
     lbx, ubx = design_bounds(problem, base)
@@ -349,10 +355,6 @@ def _start(robust: RobustNLP, base, problem, N, start, scenarios, objective, lev
     x0 = [nominal_guess[d], np.tile(nominal_guess[d], S), np.concatenate([g[o] for g in guesses])]
     lb = [lbx[d], np.tile(lbx[d], S), np.tile(lbx[o], S)]
     ub = [ubx[d], np.tile(ubx[d], S), np.tile(ubx[o], S)]
-    rows = robust.scenario_rows
-    links = np.zeros(robust.n_design * S)
-    glb = [links, lbg, np.tile(lbg[rows], S - 1)]
-    gub = [links, ubg, np.tile(ubg[rows], S - 1)]
     if robust.statistic == "cvar":
         values0 = np.array([float(base.outputs(g, c)[0 if objective == "airtime" else 1])
                             for g, c in zip(guesses, columns, strict=True)])  # fmt: skip
@@ -360,78 +362,8 @@ def _start(robust: RobustNLP, base, problem, N, start, scenarios, objective, lev
         x0 += [np.array([t0]), np.maximum(t0 - values0, 0.0)]
         lb += [np.array([-np.inf]), np.zeros(S)]
         ub += [np.array([np.inf]), np.full(S, np.inf)]
-        glb.append(np.zeros(S))
-        gub.append(np.full(S, np.inf))
-    return _Start(*(np.concatenate(v) for v in (x0, lb, ub, glb, gub)),
+    return _Start(*(np.concatenate(v) for v in (x0, lb, ub)), *robust.row_bounds(lbg, ubg),
                   np.column_stack(columns), fallbacks, beyond)  # fmt: skip
-
-
-@dataclass
-class _Run:
-    """The last solve of the robust NLP and what was discarded before it."""
-
-    x: np.ndarray
-    p: np.ndarray
-    weights: np.ndarray
-    discarded: tuple[int, ...]
-    objective: float  # the statistic, as the NLP maximises it
-    status: str
-    iterations: int  # summed over the solves
-    solve_time_s: float
-
-
-def _solve_discarding(robust: RobustNLP, grid, start: _Start, discard: int) -> _Run:
-    """Discard the scenarios beyond the extension limit at the start (furthest first, at
-    most ``discard``) and solve; while fewer than ``discard`` are discarded and a kept
-    scenario is held at the limit, discard the highest priced one and solve again from the
-    last point."""
-    x, ubx = start.x0, start.ubx.copy()
-    weights, discarded = np.ones(robust.scenarios), []
-    elapsed, iterations = 0.0, 0
-    for chosen in start.beyond:
-        weights = _discard(robust, chosen, weights, ubx, discarded)
-    while True:
-        p = robust.parameters(start.columns, weights)
-        began = time.perf_counter()
-        solution = robust.solver(x0=x, p=p, lbx=start.lbx, ubx=ubx, lbg=start.lbg,
-                                 ubg=start.ubg)  # fmt: skip
-        elapsed += time.perf_counter() - began
-        stats = robust.solver.stats()
-        iterations += int(stats.get("iter_count", 0))
-        x = np.asarray(solution["x"]).ravel()
-        if len(discarded) == discard or not ipopt.converged(stats["return_status"]):
-            break
-        chosen = _to_discard(robust, grid, x, np.asarray(solution["lam_x"]).ravel(), weights)
-        if chosen is None:
-            break
-        weights = _discard(robust, chosen, weights, ubx, discarded)
-    return _Run(x, p, weights, tuple(discarded), float(-solution["f"]), stats["return_status"],
-                iterations, elapsed)  # fmt: skip
-
-
-def _discard(robust: RobustNLP, chosen: int, weights, ubx, discarded: list) -> np.ndarray:
-    """Discard a scenario: its weight zero, its fold angles bounded by the model's own
-    limit (``ubx`` in place); returns the new weights and appends it to ``discarded``."""
-    discarded.append(chosen)
-    weights = weights.copy()
-    weights[chosen] = 0.0
-    own = robust.own_variables(np.arange(ubx.size))[:, chosen]
-    ubx[own[robust.theta_rows]] = math.asin(DISCARDED_FOLD_STATE)
-    return weights
-
-
-def _to_discard(robust: RobustNLP, grid, x, lam_x, weights) -> int | None:
-    """The kept scenario held at the extension limit whose limit is priced highest, or None.
-
-    Held: its peak fold state ``sin(theta)`` within :data:`AT_LIMIT` of the limit. Price:
-    the sum of its multipliers on the fold angles' upper bound (positive at an upper bound).
-    """
-    theta = robust.own_variables(x)[robust.theta_rows]
-    price = np.maximum(robust.own_variables(lam_x)[robust.theta_rows], 0.0).sum(axis=0)
-    held = (np.sin(theta.max(axis=0)) >= grid.max_fold_state - AT_LIMIT) & (weights > 0)
-    if not held.any():
-        return None
-    return int(np.flatnonzero(held)[np.argmax(price[held])])
 
 
 def _guess(nlp, problem, N, design, strict=True):

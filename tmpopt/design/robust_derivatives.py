@@ -36,13 +36,12 @@ class ScenarioLayout:
     decision vector, ``rows(s)`` the n_g x n_g_robust selection of its constraint rows.
     """
 
-    def __init__(self, base, scenarios, statistic, design, other, scenario_rows, nlp):
+    def __init__(self, base, single, scenarios, statistic, design, other, scenario_rows, nlp):
         S, n_d, n_o = scenarios, design.size, other.size
-        self.base, self.S, self.statistic = base, S, statistic
+        self.base, self.single, self.S, self.statistic = base, single, S, statistic
         self.design, self.other, self.scenario_rows = design, other, scenario_rows
         self.n_x, self.n_gr = nlp["x"].numel(), nlp["g"].numel()
-        hessian = base.solver.get_function("nlp_hess_l")
-        self.n, self.n_p, self.n_g = hessian.size1_in(0), hessian.size1_in(1), hessian.size1_in(3)
+        self.n, self.n_p, self.n_g = single.size1_in(0), single.size1_in(1), single.size1_in(3)
         self.x, self.p = ca.MX.sym("x", self.n_x), ca.MX.sym("p", nlp["p"].numel())
         copies = ca.reshape(self.x[n_d : n_d + n_d * S], n_d, S)
         z = ca.reshape(self.x[n_d + n_d * S : n_d + (n_d + n_o) * S], n_o, S)
@@ -78,6 +77,28 @@ class ScenarioLayout:
         )
 
 
+def scenario_hessian(base, apex) -> ca.Function:
+    """One scenario's Hessian of the Lagrangian: the single jump NLP's ``nlp_hess_l`` with
+    the second derivatives of its apex row ``apex`` (an expression of the single jump's
+    ``x`` and ``p``, the scenario's last constraint row) added.
+
+    Returns
+    -------
+    casadi.Function
+        ``(x, p, lam_f, lam_g) -> triu(H)``, ``lam_g`` the single jump's rows and the apex's.
+    """
+    x, p = base.problem["x"], base.problem["p"]
+    lam_apex = type(x).sym("lam_apex")
+    apex_hessian = ca.Function("apex_hess", [x, p, lam_apex],
+                               [ca.triu(ca.hessian(lam_apex * apex, x)[0])])  # fmt: skip
+    single = base.solver.get_function("nlp_hess_l")
+    n_g = single.size1_in(3)
+    X, P = ca.MX.sym("x", x.numel()), ca.MX.sym("p", p.numel())
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_g + 1)
+    H = single(X, P, lam_f, lam_g[:n_g]) + apex_hessian(X, P, lam_g[n_g])
+    return ca.Function("scenario_hess_l", [X, P, lam_f, lam_g], [H])
+
+
 def lagrangian_hessian(layout: ScenarioLayout) -> ca.Function:
     """The robust NLP's Hessian of the Lagrangian, assembled from each scenario's own.
 
@@ -102,8 +123,7 @@ def lagrangian_hessian(layout: ScenarioLayout) -> ca.Function:
         objective_weights = lam_f * L.weights.T / ca.sum1(L.weights)
     else:  # each f_s enters its tail row u_s - t - f_s >= 0
         objective_weights = -lam_g[L.tail : L.tail + S].T
-    single = L.base.solver.get_function("nlp_hess_l")
-    blocks = single.map(S, "thread", 2)(L.X, L.P, objective_weights, multipliers)
+    blocks = L.single.map(S, "thread", 2)(L.X, L.P, objective_weights, multipliers)
     total = ca.MX(L.n_x, L.n_x)
     for s in range(S):
         block = blocks[:, s * n : (s + 1) * n]

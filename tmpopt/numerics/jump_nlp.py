@@ -299,6 +299,9 @@ def build_jump_nlp(
     y1_descent = lower_height(descent.interior[2, :], descent.interior[0, :])
     y1 = ca.horzcat(y1_rise, y1_descent)
     clearance = lower_height(rise.end[2], rise.end[0])
+    # d y1 / dt at the rise/descent junction [m/s] (dh/dt = v_rel in flight): zero when the
+    # junction is the lower mass's apex.
+    apex_rate = v_com0 - g * (rise.end[2] - t_lo) - m2 * rise.end[1] / M
     # The ground margin guards the troughs of the descent, where an early touch-down
     # threatens; it ramps to zero at the landing. During the rise the lower mass only has to
     # stay above ground: right after lift-off it rises like t^3, slower than any fixed margin.
@@ -370,9 +373,9 @@ def build_jump_nlp(
     outputs = ca.Function(
         "jump_outputs",
         [x, p],
-        [airtime, clearance, y1, ca.mmax(ca.fabs(defects)), slack],
+        [airtime, clearance, y1, ca.mmax(ca.fabs(defects)), slack, apex_rate],
         ["x", "p"],
-        ["airtime", "clearance", "y1", "max_defect", "epsilon_slack"],
+        ["airtime", "clearance", "y1", "max_defect", "epsilon_slack", "apex_rate"],
     )
     return JumpNLP(
         grid=grid,
