@@ -16,6 +16,7 @@ from tmpopt.design.optimum import solve_design
 from tmpopt.design.pareto import trace_front
 from tmpopt.design.pareto_result import FRONT_COLUMNS
 from tmpopt.design.pareto_robust import robust_front
+from tmpopt.numerics.ipopt import converged as ipopt_converged
 
 from .conftest import PROBLEMS
 
@@ -124,6 +125,10 @@ def test_robust_front_without_scatter_is_refused_before_the_sweep(tmp_path, caps
     assert main(args) == 2
     assert "--robust needs a scatter: section" in capsys.readouterr().err
     assert not (tmp_path / "front.csv").exists()
+    scatter = "scatter={parameters: {crease.kM_hat: {relative_sd: 0.1}}}"
+    assert main([*args, "--set", scatter, "--robust-points", "1"]) == 2
+    assert "--robust-points must be 0 or at least 2, got 1" in capsys.readouterr().err
+    assert not (tmp_path / "front.csv").exists()
 
 
 @pytest.fixture(scope="module")
@@ -193,10 +198,12 @@ def test_linear_reference_beside_the_knee_and_the_robust_front(tmp_path):
         )
         == 0
     )
-    # The same run ranks its front under scatter (--robust): one row per front design.
-    scatter = "scatter={samples: 4, parameters: {crease.kM_hat: {relative_sd: 0.1}}}"
+    # The same run ranks its front under scatter (--robust): one row per front design; and
+    # traces the robust NLP's front, at most 3 points per N, over 2 scenarios.
+    scatter = ("scatter={samples: 4, scenarios: 2, parameters: "
+               "{crease.kM_hat: {relative_sd: 0.1}}}")  # fmt: skip
     _run_cli(tmp_path / "front", "--linear-reference", str(fit_out / "linear_fit.csv"),
-             "--robust", "--set", scatter)  # fmt: skip
+             "--robust", "--set", scatter, "--robust-points", "3")  # fmt: skip
     table = pd.read_csv(tmp_path / "front" / "linear_reference.csv")
     front = pd.read_csv(tmp_path / "front" / "front.csv")
     knee = front[front.knee].iloc[0]
@@ -208,6 +215,23 @@ def test_linear_reference_beside_the_knee_and_the_robust_front(tmp_path):
     assert len(ranked) == len(on_front) and (ranked.samples == 4).all()
     assert ranked.airtime_s.tolist() == pytest.approx(on_front.airtime_s.tolist(), abs=1e-12)
     assert ranked.robust_nondominated.any()
+    traced = pd.read_csv(tmp_path / "front" / "robust_nlp_front.csv")
+    several = on_front.N.value_counts()
+    assert sorted(traced.N.unique()) == sorted(several[several >= 2].index)
+    for _, one in traced.groupby("N"):
+        # The air-time end, then (when the front bulges beyond the ends' chord) the point
+        # of the chord's slope as its price, then the clearance end: in order of clearance,
+        # the mean air-time falling.
+        ends = one.iloc[[0, -1]]
+        assert ends.objective.tolist() == ["airtime", "clearance"] and len(one) <= 3
+        assert (one.status.map(ipopt_converged)).all() and (one.samples == 4).all()
+        assert np.all(np.diff(one.mean_clearance_m) > 0) and np.all(np.diff(one.mean_airtime_s) < 0)
+        if len(one) == 3:
+            chord = -np.diff(ends.mean_airtime_s).item() / np.diff(ends.mean_clearance_m).item()
+            middle = one.iloc[1]
+            assert middle.price_s_per_m == pytest.approx(chord, rel=1e-12)
+            priced = one.mean_airtime_s + chord * one.mean_clearance_m
+            assert priced.iloc[1] > priced.iloc[[0, 2]].max()
     record = json.loads((tmp_path / "front" / "run.json").read_text())
     assert record["status"] == "ok" and record["stage_times_s"]["robust_front"] > 0
 

@@ -68,10 +68,12 @@ def test_with_zero_scatter_the_robust_optimum_is_the_nominal_one():
         assert getattr(robust.design, key) == pytest.approx(getattr(nominal.design, key), abs=1e-9)
 
 
-@pytest.mark.parametrize("statistic", ["mean", "cvar"])
-def test_the_assembled_hessian_is_casadis_own(scatter_problem, statistic):
+@pytest.mark.parametrize(("statistic", "front"), [("mean", False), ("cvar", False),
+                                                  ("mean", True)])  # fmt: skip
+def test_the_assembled_hessian_is_casadis_own(scatter_problem, statistic, front):
     """The robust NLP's Hessian of the Lagrangian, assembled from each scenario's
-    single-jump Hessian, equals CasADi's Hessian of the whole mapped graph, at a real start
+    single-jump Hessian (and its apex row's, and for a front NLP its priced second
+    objective's), equals CasADi's Hessian of the whole mapped graph, at a real start
     (three scattered scenarios, unequal weights) and random multipliers."""
     import casadi as ca
 
@@ -80,13 +82,15 @@ def test_the_assembled_hessian_is_casadis_own(scatter_problem, statistic):
 
     base = problem_jump_nlp(scatter_problem, Grid.from_problem(scatter_problem))
     scenarios = robust.scenarios_of(scatter_problem, 3)
-    assembled = robust._build(base, 3, statistic, 0.1)
-    by_casadi = robust._build(base, 3, statistic, 0.1, assembled=False)
-    # The clearance objective: the air-time is a decision variable, its Hessian zero.
+    assembled = robust._build(base, 3, statistic, 0.1, front=front)
+    by_casadi = robust._build(base, 3, statistic, 0.1, assembled=False, front=front)
+    # The air-time is linear in the decision variables, its Hessian zero: the clearance is
+    # the objective, or for a front the priced second objective.
+    objective = "airtime" if front else "clearance"
     start = robust._start(assembled, base, scatter_problem, 10, OPTIMUM, scenarios,
-                          "clearance", 0.1, 0)  # fmt: skip
+                          objective, 0.1, 0)  # fmt: skip
     weights = np.array([1.0, 0.5, 2.0])
-    p = assembled.parameters(start.columns, weights)
+    p = assembled.parameters(start.columns, weights, 3.0)
     hessian = assembled.solver.get_function("nlp_hess_l")
     multipliers = np.random.default_rng(3).normal(size=hessian.size1_in(3))
     # The objective's part alone: the constraints' second derivatives are 1e9 times its
@@ -100,6 +104,29 @@ def test_the_assembled_hessian_is_casadis_own(scatter_problem, statistic):
         theirs = by_casadi.solver.get_function("nlp_hess_l")(start.x0, p, 0.7, lam_g)
         scale = float(ca.norm_inf(theirs))  # sparse: the dense Hessian is 300 MB
         assert scale > 0 and float(ca.norm_inf(ours - theirs)) <= 1e-12 * scale
+
+
+def test_with_zero_scatter_priced_robust_optima_are_points_of_the_nominal_front():
+    """The robust front's NLP (the mean air-time plus a price times the mean clearance) on
+    two identical scenarios, at prices 3 and 4 s/m: a maximiser at each price, so the
+    chord between the two optima has a slope between the prices; and each optimum is the
+    nominal front's point at its clearance (the design NLP's epsilon-constraint solve
+    there, simulated air-time to 1e-6 s)."""
+    problem = tmpopt.load_problem("problems/thesis_optimum.yaml")
+    pair = [problem, problem]
+    priced = [solve_robust(problem, 10, OPTIMUM, "mean", scenarios=pair, price=price)
+              for price in (3.0, 4.0)]  # fmt: skip
+    assert all(p.converged and p.price is not None for p in priced)
+    airtime = [p.mean("airtime") for p in priced]
+    clearance = [p.mean("clearance") for p in priced]
+    assert clearance[1] > clearance[0] and airtime[1] < airtime[0]
+    assert 3.0 <= (airtime[0] - airtime[1]) / (clearance[1] - clearance[0]) <= 4.0
+    for point in priced:
+        nominal = solve_point(problem, 10, "airtime", OPTIMUM, epsilon=point.mean("clearance"))
+        jump = simulate_design(problem, 10, point.design)
+        assert nominal.success
+        assert jump.airtime_s == pytest.approx(nominal.airtime_s, abs=1e-6)
+        assert jump.clearance_m == pytest.approx(nominal.clearance_m, abs=1e-6)
 
 
 def test_a_scenario_held_at_the_extension_limit_is_discarded_and_frees_the_others():
@@ -228,7 +255,7 @@ def test_the_scenario_nlp_of_linear_spring_jumps_has_their_closed_form_mean(stat
         p = robust.parameters(columns, weights)
         solution = robust.solver(x0=x0, p=p, lbx=lb, ubx=ub, lbg=glb, ubg=gub)
         assert ipopt_converged(robust.solver.stats()["return_status"])
-        values = np.asarray(robust.values(solution["x"], p)).ravel()
+        values = np.asarray(robust.values(solution["x"], p)[0]).ravel()
         assert values == pytest.approx(airtimes, abs=1e-6)
         # The apex row: each scenario's rise/descent junction is its lower mass's apex, so
         # its clearance there is the closed form's highest y1 (the air-time alone would

@@ -36,7 +36,15 @@ def register(sub) -> None:
         "--robust",
         action="store_true",
         help="also rank the front's designs by robust statistics under the problem's "
-        "scatter: (robust_front.csv, robust_front.png; see docs/robust.md)",
+        "scatter:, and trace the robust front with the robust NLP (robust_front.csv, "
+        "robust_nlp_front.csv, robust_front.png; see docs/robust.md)",
+    )
+    p.add_argument(
+        "--robust-points",
+        type=int,
+        default=6,
+        help="--robust: points per N of the robust front traced by the robust NLP, its two "
+        "ends included (default 6; 0: only rank the front's designs)",
     )
     options.robust_statistic(p, "the statistic of each objective", "mean")
     options.linear_reference(p, "the knee of the front")
@@ -144,26 +152,39 @@ def _check_robust(problem, args) -> None:
     require_scatter(problem)
     if not 0.0 < args.level < 1.0:
         raise ProblemError(f"--level must be in (0, 1), got {args.level}")
+    if args.robust_points == 1 or args.robust_points < 0:
+        raise ProblemError(f"--robust-points must be 0 or at least 2, got {args.robust_points}")
 
 
 def _write_robust_front(out, problem, result, args) -> None:
-    """robust_front.csv and robust_front.png: the front's designs under scatter."""
+    """robust_front.csv, robust_nlp_front.csv and robust_front.png: the front's designs
+    under scatter, and the robust front traced by the robust NLP."""
     from tmpopt.design.pareto_robust import robust_front
+    from tmpopt.design.robust_front import robust_nlp_front
     from tmpopt.report import plot
     from tmpopt.runtime import files
 
-    table = robust_front(problem, result, args.statistic, args.level, workers=args.workers or 1,
-                         scheduler=args.scheduler, progress=progress_bar)  # fmt: skip
+    run = {"workers": args.workers or 1, "scheduler": args.scheduler, "progress": progress_bar}
+    table = robust_front(problem, result, args.statistic, args.level, **run)
     files.write_csv(out / "robust_front.csv", table)
+    traced, written = None, "robust_front.csv"
+    if args.robust_points:
+        traced = robust_nlp_front(problem, result, args.robust_points, args.statistic,
+                                  args.level, **run)  # fmt: skip
+        files.write_csv(out / "robust_nlp_front.csv", traced)
+        written += ", robust_nlp_front.csv"
     fig, axes = plot.new_figure(ncols=2, width=11.0)
-    plot.plot_robust_front(axes, table, title=problem.name)
+    plot.plot_robust_front(axes, table, title=problem.name, traced=traced)
     files.write_figure(out / "robust_front.png", fig)
     kept = table[table.robust_nondominated]
-    print(
-        f"  robust ({args.statistic}{'' if args.statistic == 'mean' else f' at {args.level:g}'},"
-        f" {problem.scatter.samples} jumps each): {len(kept)} of {len(table)} front designs "
-        f"non-dominated; wrote {out}/robust_front.csv, robust_front.png"
-    )
+    what = f"{args.statistic}{'' if args.statistic == 'mean' else f' at {args.level:g}'}"
+    print(f"  robust ({what}, {problem.scatter.samples} jumps each): {len(kept)} of "
+          f"{len(table)} front designs non-dominated")  # fmt: skip
+    if traced is not None:
+        print(f"  robust NLP front: {len(traced)} points, best air-time {what} "
+              f"{traced.airtime_statistic_s.max():.5f} s, best clearance {what} "
+              f"{traced.clearance_statistic_m.max() * 1e3:.2f} mm")  # fmt: skip
+    print(f"  wrote {out}/{written}, robust_front.png")
 
 
 def _print_front(problem, result, summary, seed) -> None:

@@ -84,13 +84,16 @@ class RobustNLP:
     scenario_rows: np.ndarray  # the constraint rows every scenario has (not Eq. 2.13/2.14)
     theta_rows: np.ndarray  # the fold angles' positions in a scenario's own variables
     statistic: str
-    values: ca.Function  # (x_robust, p_robust) -> the scenarios' objective values
+    values: ca.Function  # (x, p) -> the scenarios' objective values, the second's mean
     build_time_s: float
+    front: bool = False  # with the second objective's mean at a price (see the module)
 
-    def parameters(self, columns: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    def parameters(self, columns: np.ndarray, weights: np.ndarray, price=0.0) -> np.ndarray:
         """The NLP's parameter vector: each scenario's jump parameters (one column each,
-        ``columns``) and the scenarios' weights in the statistic."""
-        return np.r_[columns.ravel(order="F"), weights]
+        ``columns``), the scenarios' weights in the statistic and, for a front NLP, the
+        price of the second objective's mean (objective units per unit of it)."""
+        tail = [price] if self.front else []
+        return np.r_[columns.ravel(order="F"), weights, tail]
 
     def row_bounds(self, lbg: np.ndarray, ubg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The robust NLP's constraint bounds from the single jump's ``lbg`` and ``ubg``:
@@ -116,17 +119,19 @@ class RobustNLP:
 _BUILT: dict = {}
 
 
-def build_robust_nlp(base, scenarios: int, statistic: str, level: float) -> RobustNLP:
+def build_robust_nlp(base, scenarios: int, statistic: str, level: float, front: bool = False
+                     ) -> RobustNLP:  # fmt: skip
     """The robust NLP of a single-jump NLP ``base`` (see the module), built once per
-    process for each base, scenario count, statistic and level."""
-    key = (id(base), scenarios, statistic, level)
+    process for each base, scenario count, statistic, level and ``front`` (the mean NLP
+    with the second objective's mean in its objective, at a price)."""
+    key = (id(base), scenarios, statistic, level, front)
     if key not in _BUILT:
-        _BUILT[key] = (base, _build(base, scenarios, statistic, level))
+        _BUILT[key] = (base, _build(base, scenarios, statistic, level, front=front))
     return _BUILT[key][1]
 
 
-def _build(base, scenarios: int, statistic: str, level: float, assembled: bool = True
-           ) -> RobustNLP:  # fmt: skip
+def _build(base, scenarios: int, statistic: str, level: float, assembled: bool = True,
+           front: bool = False) -> RobustNLP:  # fmt: skip
     began = time.perf_counter()
     x, p = base.problem["x"], base.problem["p"]
     n, n_p = x.numel(), p.numel()
@@ -135,13 +140,7 @@ def _build(base, scenarios: int, statistic: str, level: float, assembled: bool =
     other = np.setdiff1d(np.arange(n), design)
     theta = np.r_[tuple(np.arange(n)[base.variables.index(f"x_{segment}")][0::3]
                         for segment in ("prejump", "rise", "descent"))]  # fmt: skip
-    out = base.outputs(x, p)
-    maximize_airtime = p[base.parameters.index("maximize_airtime")]
-    value = maximize_airtime * out[0] + (1 - maximize_airtime) * out[1]
-    # Each scenario's apex row (see the module): the single jump's rows, then this one.
-    apex = out[5]
-    g = ca.vertcat(base.problem["g"], apex)
-    scenario = ca.Function("scenario", [x, p], [base.problem["f"], g, value])
+    scenario, apex, second = _scenario_function(base)
     # Two threads: the scenarios' evaluations are half of an iteration (27.6 s instead of
     # 35.8 s at 16 scenarios, the same iterates).
     mapped = scenario.map(scenarios, "thread", 2)
@@ -156,10 +155,8 @@ def _build(base, scenarios: int, statistic: str, level: float, assembled: bool =
     # and 36.9 s at 4, 8 and 16 scenarios (5.3, 5.1 and 7.0 s with the copies).
     # Sparse selections put a design and a scenario's own variables back into one jump's
     # decision vector (dense ones would couple every variable to every other).
-    select_d = selection_matrix(n, design)
-    select_z = selection_matrix(n, other)
-    X = ca.mtimes(select_d, copies) + ca.mtimes(select_z, z)
-    f_all, g_all, v_all = mapped(X, P)
+    X = ca.mtimes(selection_matrix(n, design), copies) + ca.mtimes(selection_matrix(n, other), z)
+    f_all, g_all, v_all, o_all = mapped(X, P)
     links = ca.vec(copies - ca.repmat(xd, 1, scenarios))
     # Eq. 2.13 and 2.14 constrain the shared design alone: kept once (the first scenario's),
     # since S copies of an active constraint are linearly dependent, and IPOPT then stalls
@@ -173,16 +170,14 @@ def _build(base, scenarios: int, statistic: str, level: float, assembled: bool =
     rest = g_all[scenario_rows, 1:] if scenarios > 1 else ca.MX(0, 1)
     variables = [xd, ca.vec(copies), ca.vec(z)]
     constraints = [links, g_all[:, 0], ca.vec(rest)]
-    if statistic == "mean":
-        objective = ca.mtimes(f_all, weights) / ca.sum1(weights)
-    else:  # cvar (and quantile through it)
-        t = ca.MX.sym("t")
-        u = ca.MX.sym("u", scenarios)
-        variables += [t, u]
-        # f_s = -J_s + penalty * slack: u_s >= t - J_s  <=>  u_s - t - f_s >= 0
-        constraints.append(u - t - f_all.T)
-        objective = -(t - ca.dot(weights, u) / (level * ca.sum1(weights)))
-    nlp = {"x": ca.vertcat(*variables), "p": ca.vertcat(ca.vec(P), weights), "f": objective,
+    parameters = [ca.vec(P), weights]
+    objective = _statistic(f_all, weights, statistic, level, variables, constraints)
+    mean_second = ca.mtimes(o_all, weights) / ca.sum1(weights)
+    if front:  # the second objective's mean at a price (see the module)
+        price = ca.MX.sym("price")
+        parameters.append(price)
+        objective -= price * mean_second
+    nlp = {"x": ca.vertcat(*variables), "p": ca.vertcat(*parameters), "f": objective,
            "g": ca.vertcat(*constraints)}  # fmt: skip
     options = _ipopt_options(base, statistic)
     # The Hessian of the Lagrangian assembled from the scenarios' own (measured at 16
@@ -190,15 +185,41 @@ def _build(base, scenarios: int, statistic: str, level: float, assembled: bool =
     # the solve 21 iterations and 9.9 s instead of 24 and 14.4 s, 1.1 s of it in the
     # Hessian instead of 3.6 s); ``assembled=False`` leaves it to CasADi.
     if assembled:
-        single = scenario_hessian(base, apex)
+        single = scenario_hessian(base, [apex, second] if front else [apex])
         layout = ScenarioLayout(base, single, scenarios, statistic, design, other,
-                                scenario_rows, nlp)  # fmt: skip
+                                scenario_rows, nlp, front)  # fmt: skip
         options["hess_lag"] = lagrangian_hessian(layout)
     solver = ca.nlpsol("tmp_robust_design", "ipopt", nlp, options)
-    values = ca.Function("scenario_values", [nlp["x"], nlp["p"]], [v_all])
+    values = ca.Function("scenario_values", [nlp["x"], nlp["p"]], [v_all, mean_second])
     return RobustNLP(solver, scenarios, int(design.size), int(other.size), design, other,
                      np.array(scenario_rows), np.searchsorted(other, theta), statistic, values,
-                     time.perf_counter() - began)  # fmt: skip
+                     time.perf_counter() - began, front)  # fmt: skip
+
+
+def _scenario_function(base) -> tuple[ca.Function, object, object]:
+    """One scenario: ``(x, p) -> (f, g, objective value, second objective value)``, its
+    rows those of the single jump and its apex row (see the module); and the apex row and
+    the second objective as expressions of the single jump's ``x`` and ``p``."""
+    x, p = base.problem["x"], base.problem["p"]
+    out = base.outputs(x, p)
+    maximize_airtime = p[base.parameters.index("maximize_airtime")]
+    value = maximize_airtime * out[0] + (1 - maximize_airtime) * out[1]
+    second = maximize_airtime * out[1] + (1 - maximize_airtime) * out[0]
+    apex = out[5]
+    g = ca.vertcat(base.problem["g"], apex)
+    return ca.Function("scenario", [x, p], [base.problem["f"], g, value, second]), apex, second
+
+
+def _statistic(f_all, weights, statistic: str, level: float, variables, constraints):
+    """The robust NLP's objective (minimised) from the scenarios' ``f_all``: their weighted
+    mean, or minus the CVaR at ``level``, whose variables and rows it appends."""
+    if statistic == "mean":
+        return ca.mtimes(f_all, weights) / ca.sum1(weights)
+    t, u = ca.MX.sym("t"), ca.MX.sym("u", weights.numel())
+    variables += [t, u]
+    # f_s = -J_s + penalty * slack: u_s >= t - J_s  <=>  u_s - t - f_s >= 0
+    constraints.append(u - t - f_all.T)
+    return -(t - ca.dot(weights, u) / (level * ca.sum1(weights)))
 
 
 def _ipopt_options(base, statistic: str = "mean") -> dict:
@@ -243,11 +264,21 @@ class RobustPoint:
     nominal_starts: int
     message: str
     discarded: tuple[int, ...] = ()  # scenarios discarded at the extension limit
+    second_value: float = math.nan  # the NLP's mean of the other objective (kept scenarios)
+    price: float | None = None  # a front NLP's price of that mean
+    objective: str = "airtime"  # the objective of ``value``; the other is the second
 
     @property
     def converged(self) -> bool:
         """Whether IPOPT converged."""
         return ipopt.converged(self.status)
+
+    def mean(self, objective: str) -> float:
+        """The NLP's mean over the kept scenarios of ``objective`` ("airtime" [s] or
+        "clearance" [m]); NaN for the objective of a CVaR solve."""
+        if objective != self.objective:
+            return self.second_value
+        return self.value if self.statistic == "mean" else math.nan
 
 
 def scenarios_of(problem, count: int | None = None) -> list:
@@ -257,7 +288,7 @@ def scenarios_of(problem, count: int | None = None) -> list:
 
 
 def solve_robust(problem, N: int, start: Design, statistic="mean", level=0.1, scenarios=None,
-                 objective=None, discard=None) -> RobustPoint:  # fmt: skip
+                 objective=None, discard=None, price=None) -> RobustPoint:  # fmt: skip
     """Maximise a statistic of the scenarios' objective over the design, for one N.
 
     Parameters
@@ -279,6 +310,9 @@ def solve_robust(problem, N: int, start: Design, statistic="mean", level=0.1, sc
     discard : int, optional
         How many scenarios held at the extension limit may be discarded (see the module);
         defaults to the problem's ``scatter.discard``.
+    price : float, optional
+        For the mean NLP: maximise the objective's mean plus ``price`` times the other
+        objective's mean (s per m for the air-time; the front NLP, see the module).
     """
     if statistic not in STATISTICS:
         raise ProblemError(f"--statistic must be one of {', '.join(STATISTICS)}, got {statistic!r}")
@@ -292,15 +326,19 @@ def solve_robust(problem, N: int, start: Design, statistic="mean", level=0.1, sc
         raise ProblemError(f"scatter.discard must be in [0, {S - 1}] for {S} scenarios")
     grid = Grid.from_problem(problem)
     base = problem_jump_nlp(problem, grid)
-    robust = build_robust_nlp(base, S, "cvar" if statistic == "cvar" else "mean", level)
+    if price is not None and statistic == "cvar":
+        raise ProblemError("a price of the second objective needs the mean NLP, not cvar")
+    robust = build_robust_nlp(base, S, "cvar" if statistic == "cvar" else "mean", level,
+                              front=price is not None)  # fmt: skip
     start_point = _start(robust, base, problem, N, start, scenarios, objective, level, discard)
+    start_point.price = price or 0.0
     run = solve_discarding(robust, grid, start_point, discard)
     # IPOPT relaxes bounds by 1e-8 relative while it iterates: project the design back, as
     # the nominal solve does (tmpopt.design.solve), so that it never sits outside its bounds.
     lbx, ubx = design_bounds(problem, base)
     d = robust.design_index
     shared = np.clip(run.x[: robust.n_design], lbx[d], ubx[d])
-    values = np.asarray(robust.values(run.x, run.p)).ravel()
+    values, second = (np.asarray(v).ravel() for v in robust.values(run.x, run.p))
     kept = run.weights > 0
     value = run.objective if robust.statistic == "cvar" else float(np.mean(values[kept]))
     message = f"{S} scenarios; {start_point.fallbacks} started from the nominal jump"
@@ -311,6 +349,7 @@ def solve_robust(problem, N: int, start: Design, statistic="mean", level=0.1, sc
         value=value, scenario_values=values, status=run.status, iterations=run.iterations,
         solve_time_s=run.solve_time_s, build_time_s=robust.build_time_s,
         nominal_starts=start_point.fallbacks, message=message, discarded=run.discarded,
+        second_value=float(second[0]), price=price, objective=objective,
     )  # fmt: skip
 
 
@@ -326,6 +365,7 @@ class _Start:
     columns: np.ndarray  # one column of jump parameters per scenario
     fallbacks: int  # scenarios started from the nominal jump
     beyond: list[int]  # scenarios to discard at the start: beyond the limit, furthest first
+    price: float = 0.0  # a front NLP's price of the second objective's mean
 
 
 def _start(robust: RobustNLP, base, problem, N, start, scenarios, objective, level,

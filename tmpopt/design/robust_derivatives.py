@@ -36,12 +36,17 @@ class ScenarioLayout:
     decision vector, ``rows(s)`` the n_g x n_g_robust selection of its constraint rows.
     """
 
-    def __init__(self, base, single, scenarios, statistic, design, other, scenario_rows, nlp):
+    def __init__(self, base, single, scenarios, statistic, design, other, scenario_rows, nlp,
+                 front=False):  # fmt: skip
         S, n_d, n_o = scenarios, design.size, other.size
         self.base, self.single, self.S, self.statistic = base, single, S, statistic
         self.design, self.other, self.scenario_rows = design, other, scenario_rows
+        self.front = front  # the second objective's mean in the objective, at a price
         self.n_x, self.n_gr = nlp["x"].numel(), nlp["g"].numel()
-        self.n, self.n_p, self.n_g = single.size1_in(0), single.size1_in(1), single.size1_in(3)
+        # A scenario's rows: the single jump's and its apex row; ``single`` takes, for a
+        # front, the second objective's weight after them.
+        self.n, self.n_p = single.size1_in(0), single.size1_in(1)
+        self.n_g = single.size1_in(3) - int(front)
         self.x, self.p = ca.MX.sym("x", self.n_x), ca.MX.sym("p", nlp["p"].numel())
         copies = ca.reshape(self.x[n_d : n_d + n_d * S], n_d, S)
         z = ca.reshape(self.x[n_d + n_d * S : n_d + (n_d + n_o) * S], n_o, S)
@@ -50,8 +55,9 @@ class ScenarioLayout:
         )
         self.P, self.weights = (
             ca.reshape(self.p[: self.n_p * S], self.n_p, S),
-            self.p[self.n_p * S :],
+            self.p[self.n_p * S : self.n_p * S + S],
         )
+        self.price = self.p[self.n_p * S + S] if front else None
         self.first = n_d * S  # scenario 0's rows (all of them), then the others' own rows
         self.rest = self.first + self.n_g
         self.tail = self.rest + len(scenario_rows) * (S - 1)  # the CVaR's rows, if any
@@ -77,25 +83,27 @@ class ScenarioLayout:
         )
 
 
-def scenario_hessian(base, apex) -> ca.Function:
+def scenario_hessian(base, extra: list) -> ca.Function:
     """One scenario's Hessian of the Lagrangian: the single jump NLP's ``nlp_hess_l`` with
-    the second derivatives of its apex row ``apex`` (an expression of the single jump's
-    ``x`` and ``p``, the scenario's last constraint row) added.
+    the second derivatives of the ``extra`` expressions (of the single jump's ``x`` and
+    ``p``: its apex row, and for a front NLP its second objective) added, each weighted.
 
     Returns
     -------
     casadi.Function
-        ``(x, p, lam_f, lam_g) -> triu(H)``, ``lam_g`` the single jump's rows and the apex's.
+        ``(x, p, lam_f, lam_g) -> triu(H)``, ``lam_g`` the single jump's rows' multipliers
+        and then the extra expressions' weights.
     """
     x, p = base.problem["x"], base.problem["p"]
-    lam_apex = type(x).sym("lam_apex")
-    apex_hessian = ca.Function("apex_hess", [x, p, lam_apex],
-                               [ca.triu(ca.hessian(lam_apex * apex, x)[0])])  # fmt: skip
+    lam_extra = type(x).sym("lam_extra", len(extra))
+    weighted = ca.dot(lam_extra, ca.vertcat(*extra))
+    extra_hessian = ca.Function("extra_hess", [x, p, lam_extra],
+                                [ca.triu(ca.hessian(weighted, x)[0])])  # fmt: skip
     single = base.solver.get_function("nlp_hess_l")
     n_g = single.size1_in(3)
     X, P = ca.MX.sym("x", x.numel()), ca.MX.sym("p", p.numel())
-    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_g + 1)
-    H = single(X, P, lam_f, lam_g[:n_g]) + apex_hessian(X, P, lam_g[n_g])
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_g + len(extra))
+    H = single(X, P, lam_f, lam_g[:n_g]) + extra_hessian(X, P, lam_g[n_g:])
     return ca.Function("scenario_hess_l", [X, P, lam_f, lam_g], [H])
 
 
@@ -119,6 +127,9 @@ def lagrangian_hessian(layout: ScenarioLayout) -> ca.Function:
     L, S, n = layout, layout.S, layout.n
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", L.n_gr)
     multipliers = ca.horzcat(*[ca.mtimes(L.rows(s), lam_g) for s in range(S)])
+    if L.front:  # the objective's - price * (weighted mean of the second objectives)
+        second_weights = -lam_f * L.price * L.weights.T / ca.sum1(L.weights)
+        multipliers = ca.vertcat(multipliers, second_weights)
     if L.statistic == "mean":
         objective_weights = lam_f * L.weights.T / ca.sum1(L.weights)
     else:  # each f_s enters its tail row u_s - t - f_s >= 0

@@ -62,7 +62,7 @@ def solve_discarding(robust, grid, start, discard: int) -> DiscardingRun:
     for chosen in start.beyond:
         weights = discard_scenario(robust, chosen, weights, ubx, discarded)
     while True:
-        p = robust.parameters(start.columns, weights)
+        p = robust.parameters(start.columns, weights, start.price)
         began = time.perf_counter()
         solution = robust.solver(x0=x, p=p, lbx=start.lbx, ubx=ubx, lbg=start.lbg,
                                  ubg=start.ubg)  # fmt: skip

@@ -396,10 +396,11 @@ def plot_robust(ax, result, objective: str, title: str = ""):
     return ax
 
 
-def plot_robust_front(axes, table, title: str = ""):
+def plot_robust_front(axes, table, title: str = "", traced=None):
     """The front's designs (``tmpopt pareto --robust``): left at their nominal values,
     right at their robust statistics, the robust front (non-dominated in the statistics)
-    filled in both."""
+    filled in both; and on the right the robust NLP's front (``traced``, the table of
+    :func:`tmpopt.design.robust_front.robust_nlp_front`) at its Monte Carlo statistics."""
     statistic = table.statistic.iloc[0] if len(table) else "mean"
     kept = table.robust_nondominated.to_numpy(bool)
     panels = (
@@ -415,6 +416,10 @@ def plot_robust_front(axes, table, title: str = ""):
         ax.set_xlabel(f"clearance of the lower mass, {what} [mm]")
         ax.set_ylabel(f"air-time, {what} [s]")
         ax.grid(alpha=0.3)
+    if traced is not None and len(traced):
+        x, y = traced.clearance_statistic_m.to_numpy() * 1e3, traced.airtime_statistic_s
+        axes[1].plot(x, y, "s-", color="tab:green", ms=4, lw=0.8, label="robust NLP front")
+        axes[1].legend(fontsize=8)
     axes[0].legend(fontsize=8)
     if title:
         axes[0].set_title(title, fontsize=9)

@@ -1,0 +1,187 @@
+"""``tmpopt pareto --robust``: the robust front, traced by the robust NLP.
+
+The scenarios' mean air-time against their mean clearance, both objectives robust
+statistics, traced on the robust NLP of :mod:`tmpopt.design.robust` (the problem's
+``scatter:`` scenarios, one design for all). For each N of the nominal front with at least
+two designs:
+
+1. its two ends start the robust NLP: the design of most air-time maximises the
+   scenarios' mean air-time, the design of most clearance their mean clearance; an end
+   whose objective the other end's design does better starts again from that design;
+2. between two neighbouring robust points P1 and P2 (P1 of more air-time), the robust NLP
+   maximises the mean air-time plus ``price`` times the mean clearance, the price the
+   slope of the chord from P1 to P2, from P1's design (the non-inferior set estimation of
+   Cohon, 1978). The solve finds the front's point farthest from the chord, or a point on
+   it when the front has none there; a point beyond the chord splits the pair in two, and
+   the pair of widest clearance gap goes next, until ``points`` points;
+3. every converged point is simulated for ``scatter.samples`` fresh jumpers (seed
+   ``scatter.seed`` + 1, the jumpers of :func:`tmpopt.design.pareto_robust.robust_front`
+   for the nominal front's designs) and gets the statistic of each objective over the
+   jumps that land.
+
+A price finds only the front's supported points (those on its concave hull). A bound on
+the mean clearance would find the others too; as an NLP it was tried and left out (see
+docs/robust.md).
+
+The NLP's statistic is the scenarios' mean: for ``--statistic quantile`` and ``cvar`` the
+traced designs are mean-robust, and their quantiles or CVaRs are the Monte Carlo's (see
+:mod:`tmpopt.design.robust` on why the quantile is not an NLP objective). Scenarios are
+discarded at the extension limit as in ``tmpopt solve --robust`` (``scatter.discard``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from tmpopt.design.epsilon import non_dominated
+from tmpopt.design.robust import solve_robust
+from tmpopt.design.scatter import monte_carlo, require_scatter, sample_statistic
+from tmpopt.errors import ProblemError
+from tmpopt.runtime.progress import silent
+
+#: A point counts as beyond the chord of its pair when its priced objective exceeds the
+#: pair's by more than this [s] (the verification tolerance of the air-time is 1e-5 s).
+BEYOND_CHORD_S = 1e-6
+
+#: The columns of robust_nlp_front.csv, in order (statistics in the objectives' units).
+ROBUST_NLP_FRONT_COLUMNS = [
+    "N", "c", "d", "l", "m", "alpha_deg", "objective", "price_s_per_m", "mean_airtime_s",
+    "mean_clearance_m", "status", "iterations", "solve_time_s", "discarded", "statistic",
+    "level", "airtime_statistic_s", "clearance_statistic_m", "samples", "failed_share",
+    "robust_nondominated",
+]  # fmt: skip
+
+
+def robust_nlp_front(problem, result, points: int = 6, statistic: str = "mean",
+                     level: float = 0.1, workers=1, scheduler=None, progress=None
+                     ) -> pd.DataFrame:  # fmt: skip
+    """The robust front of every N of a traced nominal front (see the module).
+
+    Parameters
+    ----------
+    problem : Problem
+        With a ``scatter:`` section that scatters at least one key.
+    result : ParetoResult
+        The traced nominal front: its ends per N start the robust NLP.
+    points : int
+        Robust solves per N at most, the two ends included (at least 2).
+    statistic : {"mean", "quantile", "cvar"}
+        The Monte Carlo statistic of each objective.
+    level : float
+        Lower tail share of ``quantile`` and ``cvar``.
+    workers, scheduler, progress : optional
+        As for :func:`tmpopt.design.scatter.monte_carlo`; ``progress`` also counts solves.
+
+    Returns
+    -------
+    DataFrame
+        :data:`ROBUST_NLP_FRONT_COLUMNS`, one row per robust solve in order of mean
+        clearance; ``mean_*`` are the NLP's scenario means, ``*_statistic_*`` the Monte
+        Carlo's (NaN for a solve that did not converge).
+    """
+    require_scatter(problem)
+    if points < 2:
+        raise ProblemError(f"--robust-points must be at least 2, got {points}")
+    ends = _ends_per_N(result)
+    # At most four solves for the ends, then two per point (one for each pair it makes).
+    bar = (progress or silent)(f"robust front NLP solves ({problem.scatter.scenarios} "
+                               "scenarios)", len(ends) * (2 * points + 1))  # fmt: skip
+    solved = []
+    for N, (most_airtime, most_clearance) in ends.items():
+        solved += _trace_N(problem, N, most_airtime, most_clearance, points, bar)
+    bar.close()
+    rows = [_row(problem, point, statistic, level, workers, scheduler, progress)
+            for point in solved]  # fmt: skip
+    frame = pd.DataFrame(rows, columns=ROBUST_NLP_FRONT_COLUMNS[:-1])
+    statistics = frame[["airtime_statistic_s", "clearance_statistic_m"]].to_numpy(float)
+    landed = np.isfinite(statistics).all(axis=1)
+    frame["robust_nondominated"] = False
+    if landed.any():
+        frame.loc[landed, "robust_nondominated"] = non_dominated(statistics[landed],
+                                                                 keep_duplicates=True)  # fmt: skip
+    return frame
+
+
+def _ends_per_N(result) -> dict:
+    """Each N's front designs of most air-time and of most clearance (N with two or more)."""
+    by_N: dict[int, list] = {}
+    for entry in result.front:
+        by_N.setdefault(entry.N, []).append(entry.point)
+    return {
+        N: (max(p, key=lambda q: q.airtime_s).design, max(p, key=lambda q: q.clearance_m).design)
+        for N, p in sorted(by_N.items())
+        if len(p) >= 2
+    }
+
+
+def _trace_N(problem, N, most_airtime, most_clearance, points, bar) -> list:
+    """The robust ends of one N and the priced solves between them (see the module),
+    in order of mean clearance."""
+    solves = []
+
+    def solve(start, objective, price=None):
+        point = solve_robust(problem, N, start, "mean", objective=objective, price=price)
+        bar.set_postfix_str(f"N={N}: {point.status}, {point.solve_time_s:.0f} s")
+        bar.update()
+        solves.append(point)
+        return point
+
+    airtime_end, clearance_end = solve(most_airtime, "airtime"), solve(most_clearance, "clearance")
+    # Each end NLP stays on the landing branches of its start: when the other end's design
+    # is better in an end's own objective, that end starts again from it (measured on
+    # problems/thesis_optimum_scatter.yaml: the clearance end's scenario mean air-time was
+    # 5.3 ms above the air-time end's).
+    if _better(clearance_end, airtime_end, "airtime"):
+        airtime_end = _best(airtime_end, solve(clearance_end.design, "airtime"), "airtime")
+    if _better(airtime_end, clearance_end, "clearance"):
+        clearance_end = _best(clearance_end, solve(airtime_end.design, "clearance"), "clearance")
+    traced = [airtime_end, clearance_end]
+    pairs = [(0, 1)] if all(p.converged for p in traced) else []
+    while pairs and len(traced) < points:
+        # the pair of widest clearance gap first
+        pairs.sort(key=lambda ab: traced[ab[1]].mean("clearance") - traced[ab[0]].mean("clearance"))
+        a, b = pairs.pop()
+        P1, P2 = traced[a], traced[b]
+        gap = P2.mean("clearance") - P1.mean("clearance")
+        if gap <= 0.0:
+            continue
+        price = (P1.mean("airtime") - P2.mean("airtime")) / gap
+        point = solve(P1.design, "airtime", max(price, 0.0))
+        if not point.converged:
+            continue
+        priced = point.mean("airtime") + price * point.mean("clearance")
+        if priced > P1.mean("airtime") + price * P1.mean("clearance") + BEYOND_CHORD_S:
+            traced.append(point)
+            pairs += [(a, len(traced) - 1), (len(traced) - 1, b)]
+    bar.update(2 * points + 1 - len(solves))
+    return sorted(traced, key=lambda p: p.mean("clearance"))
+
+
+def _better(a, b, objective: str) -> bool:
+    """Whether converged robust point ``a`` has the larger scenario mean of ``objective``."""
+    return a.converged and (not b.converged or a.mean(objective) > b.mean(objective))
+
+
+def _best(a, b, objective: str):
+    """Of two robust points, the one of larger scenario mean of ``objective``."""
+    return b if _better(b, a, objective) else a
+
+
+def _row(problem, point, statistic, level, workers, scheduler, progress) -> dict:
+    """One robust solve's row: its NLP means and its Monte Carlo statistics."""
+    row = {"N": point.N, **point.design.as_dict(), "objective": point.objective,
+           "price_s_per_m": point.price, "mean_airtime_s": point.mean("airtime"),
+           "mean_clearance_m": point.mean("clearance"), "status": point.status,
+           "iterations": point.iterations, "solve_time_s": point.solve_time_s,
+           "discarded": " ".join(map(str, point.discarded)), "statistic": statistic,
+           "level": level}  # fmt: skip
+    if not point.converged:
+        return row
+    mc = monte_carlo(problem, point.N, point.design, workers=workers, scheduler=scheduler,
+                     progress=progress)  # fmt: skip
+    return {**row,
+            "airtime_statistic_s": sample_statistic(mc.landed("airtime_s"), statistic, level),
+            "clearance_statistic_m": sample_statistic(mc.landed("clearance_m"), statistic,
+                                                      level),
+            "samples": len(mc.frame), "failed_share": mc.failed_share}  # fmt: skip
