@@ -29,6 +29,12 @@ the row 25 iterations, 14.0 s, converged, and a 2e-5 s higher mean; the CVaR NLP
 iterations, 63 s, against 46, 21.6 s, and at N = 6 not done in 240 s against 25, 10.3 s).
 For the clearance the junction is at the apex at the optimum anyway.
 
+**The front NLP** (``front``): the mean NLP that maximises the scenarios' mean objective
+plus a ``price`` (an NLP parameter) times their mean of the other objective, with which
+:mod:`tmpopt.design.robust_front` traces the robust front. A bound on the other mean
+instead (the design NLP's epsilon constraint) was measured and left out: one row coupling
+every scenario's trajectory made an iteration take seconds, and the NLP crept.
+
 Each scenario starts from its own simulated jump at the start design; a scenario whose
 jump at the start does not complete within the extension limit starts from the nominal
 jump instead (and the solve reports how many did).

@@ -5,7 +5,7 @@
    (:func:`tmpopt.design.robust.solve_robust`), whose scenarios are the problem's
    ``scatter:`` draws.
 2. The other objective's nominal optimum (the other end of the nominal front) starts the
-   robust NLP too, unless it is within a tenth of the ranges of a start of its N.
+   robust NLP too.
 3. The robust design is chosen by a *selection* Monte Carlo: every converged robust
    optimum and the nominal optima of both objectives are simulated for
    ``scatter.samples`` draws of their own seed (``scatter.seed`` +
@@ -141,7 +141,11 @@ def robust_design(problem, statistic="quantile", level=0.1, objective=None, work
     clock = time.perf_counter()
     points = []
     starts = _starts(nominal)
-    if other is not None and all(_apart(other.design, d) for N, d in starts if N == other.N):
+    # Always a start, however near a start of its N: its jumpers land on other branches.
+    # From the thesis problem's clearance optimum (a twentieth of the ranges from the N = 10
+    # start) the mean NLP reached a scenario mean air-time of 0.62922 s, against 0.62270 s
+    # from the air-time optimum (measured by tmpopt pareto --robust's robust front).
+    if other is not None:
         starts.append((other.N, other.design))
     bar = (progress or silent)(f"robust NLP solves ({problem.scatter.scenarios} scenarios)",
                                len(starts))  # fmt: skip
