@@ -407,3 +407,41 @@ def test_solve_robust_end_to_end_selects_the_best_candidate_and_reports_its_mont
         assert value["samples"] == len(rows) == 40
         assert value["mean"] == pytest.approx(np.mean(landed), rel=1e-12)
         assert value["q10"] == pytest.approx(np.quantile(landed, 0.10), rel=1e-12)
+
+
+def test_the_robust_front_restarts_an_end_from_the_other_ends_design(monkeypatch):
+    """The robust front's tracing on stubbed robust solves: the air-time end's start does
+    not jump (a ProblemError), so the clearance end's design starts the air-time end again;
+    the chord between the ends (0.63 s, 500 mm) and (0.60 s, 520 mm) has a slope of
+    1.5 s/m, the priced solve there lands 12.5 ms beyond it and is kept, and with three
+    points the tracing stops, the points in order of clearance."""
+    from types import SimpleNamespace
+
+    from tmpopt.design import robust_front
+    from tmpopt.errors import ProblemError
+    from tmpopt.runtime.progress import silent
+
+    def point(design, airtime, clearance, objective, price=None):
+        means = {"airtime": airtime, "clearance": clearance}
+        return SimpleNamespace(design=design, converged=True, status="Solve_Succeeded",
+                               solve_time_s=1.0, objective=objective, price=price,
+                               mean=means.__getitem__)  # fmt: skip
+
+    calls = []
+
+    def solve(problem, N, start, statistic, objective, price=None):
+        calls.append((start, objective, price))
+        if start == "A":
+            raise ProblemError("the start design does not jump within the extension limit")
+        if objective == "clearance":
+            return point("B", 0.60, 0.520, objective)
+        if price is None:
+            return point("B2", 0.63, 0.500, objective)
+        return point("M", 0.62, 0.515, objective, price)
+
+    monkeypatch.setattr(robust_front, "solve_robust", solve)
+    traced = robust_front._trace_N(None, 10, "A", "B", 3, silent("solves", 7))
+    assert [p.design for p in traced] == ["B2", "M", "B"]
+    assert calls[:3] == [("A", "airtime", None), ("B", "clearance", None), ("B", "airtime", None)]
+    assert calls[3][:2] == ("B2", "airtime") and calls[3][2] == pytest.approx(1.5)
+    assert len(calls) == 4

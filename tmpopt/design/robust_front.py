@@ -121,8 +121,12 @@ def _trace_N(problem, N, most_airtime, most_clearance, points, bar) -> list:
     solves = []
 
     def solve(start, objective, price=None):
-        point = solve_robust(problem, N, start, "mean", objective=objective, price=price)
-        bar.set_postfix_str(f"N={N}: {point.status}, {point.solve_time_s:.0f} s")
+        try:
+            point = solve_robust(problem, N, start, "mean", objective=objective, price=price)
+        except ProblemError:  # a start that does not jump within the extension limit
+            point = None
+        status = point.status if point else "no start"
+        bar.set_postfix_str(f"N={N}: {status}" + (f", {point.solve_time_s:.0f} s" if point else ""))
         bar.update()
         solves.append(point)
         return point
@@ -136,8 +140,8 @@ def _trace_N(problem, N, most_airtime, most_clearance, points, bar) -> list:
         airtime_end = _best(airtime_end, solve(clearance_end.design, "airtime"), "airtime")
     if _better(airtime_end, clearance_end, "clearance"):
         clearance_end = _best(clearance_end, solve(airtime_end.design, "clearance"), "clearance")
-    traced = [airtime_end, clearance_end]
-    pairs = [(0, 1)] if all(p.converged for p in traced) else []
+    traced = [p for p in (airtime_end, clearance_end) if p is not None]
+    pairs = [(0, 1)] if len(traced) == 2 and all(p.converged for p in traced) else []
     while pairs and len(traced) < points:
         # the pair of widest clearance gap first
         pairs.sort(key=lambda ab: traced[ab[1]].mean("clearance") - traced[ab[0]].mean("clearance"))
@@ -148,7 +152,7 @@ def _trace_N(problem, N, most_airtime, most_clearance, points, bar) -> list:
             continue
         price = (P1.mean("airtime") - P2.mean("airtime")) / gap
         point = solve(P1.design, "airtime", max(price, 0.0))
-        if not point.converged:
+        if point is None or not point.converged:
             continue
         priced = point.mean("airtime") + price * point.mean("clearance")
         if priced > P1.mean("airtime") + price * P1.mean("clearance") + BEYOND_CHORD_S:
@@ -159,8 +163,11 @@ def _trace_N(problem, N, most_airtime, most_clearance, points, bar) -> list:
 
 
 def _better(a, b, objective: str) -> bool:
-    """Whether converged robust point ``a`` has the larger scenario mean of ``objective``."""
-    return a.converged and (not b.converged or a.mean(objective) > b.mean(objective))
+    """Whether robust point ``a`` converged and has the larger scenario mean of
+    ``objective`` than ``b`` (None, a start that did not jump, is never better)."""
+    if a is None or not a.converged:
+        return False
+    return b is None or not b.converged or a.mean(objective) > b.mean(objective)
 
 
 def _best(a, b, objective: str):
