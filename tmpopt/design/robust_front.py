@@ -65,7 +65,8 @@ def robust_nlp_front(problem, result, points: int = 6, statistic: str = "mean",
     result : ParetoResult
         The traced nominal front: its ends per N start the robust NLP.
     points : int
-        Robust solves per N at most, the two ends included (at least 2).
+        Robust front points per N at most, the two ends included (at least 2); it takes
+        up to ``2 * points + 1`` robust solves per N (four for the ends, one per pair).
     statistic : {"mean", "quantile", "cvar"}
         The Monte Carlo statistic of each objective.
     level : float
