@@ -56,19 +56,31 @@ def robust_front(problem, result, statistic: str = "mean", level: float = 0.1, w
     rows = []
     for k, entry in enumerate(result.front):
         point = entry.point
-        mc = monte_carlo(problem, entry.N, point.design, workers=workers, scheduler=scheduler,
-                         progress=progress)  # fmt: skip
         rows.append({
             "front_index": k, "N": entry.N, **point.design.as_dict(),
             "airtime_s": point.airtime_s, "clearance_m": point.clearance_m,
             "statistic": statistic, "level": level,
-            "airtime_statistic_s": sample_statistic(mc.landed("airtime_s"), statistic, level),
-            "clearance_statistic_m": sample_statistic(mc.landed("clearance_m"), statistic,
-                                                      level),
-            "samples": len(mc.frame), "failed_share": mc.failed_share,
+            **monte_carlo_statistics(problem, entry.N, point.design, statistic, level,
+                                     workers=workers, scheduler=scheduler, progress=progress),
         })  # fmt: skip
     frame = pd.DataFrame(rows, columns=ROBUST_FRONT_COLUMNS[:-1])
     statistics = frame[["airtime_statistic_s", "clearance_statistic_m"]].to_numpy()
     # Two designs with the same statistics are both on the robust front.
     frame["robust_nondominated"] = non_dominated(statistics, keep_duplicates=True)
     return frame
+
+
+def monte_carlo_statistics(problem, N, design, statistic, level, workers=1, scheduler=None,
+                           progress=None) -> dict:  # fmt: skip
+    """A design's statistic of each objective over its Monte Carlo jumps that land (the
+    problem's ``scatter.samples`` jumpers, seed ``scatter.seed`` + 1): the
+    ``airtime_statistic_s``, ``clearance_statistic_m``, ``samples`` and ``failed_share``
+    of a robust front's row."""
+    mc = monte_carlo(problem, N, design, workers=workers, scheduler=scheduler,
+                     progress=progress)  # fmt: skip
+    return {
+        "airtime_statistic_s": sample_statistic(mc.landed("airtime_s"), statistic, level),
+        "clearance_statistic_m": sample_statistic(mc.landed("clearance_m"), statistic, level),
+        "samples": len(mc.frame),
+        "failed_share": mc.failed_share,
+    }

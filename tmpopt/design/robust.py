@@ -192,7 +192,7 @@ def _build(base, scenarios: int, statistic: str, level: float, assembled: bool =
     # Hessian instead of 3.6 s); ``assembled=False`` leaves it to CasADi.
     if assembled:
         single = scenario_hessian(base, [apex, second] if front else [apex])
-        layout = ScenarioLayout(base, single, scenarios, statistic, design, other,
+        layout = ScenarioLayout(single, scenarios, statistic, design, other,
                                 scenario_rows, nlp, front)  # fmt: skip
         options["hess_lag"] = lagrangian_hessian(layout)
     solver = ca.nlpsol("tmp_robust_design", "ipopt", nlp, options)

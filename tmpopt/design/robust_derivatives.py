@@ -36,10 +36,10 @@ class ScenarioLayout:
     decision vector, ``rows(s)`` the n_g x n_g_robust selection of its constraint rows.
     """
 
-    def __init__(self, base, single, scenarios, statistic, design, other, scenario_rows, nlp,
+    def __init__(self, single, scenarios, statistic, design, other, scenario_rows, nlp,
                  front=False):  # fmt: skip
         S, n_d, n_o = scenarios, design.size, other.size
-        self.base, self.single, self.S, self.statistic = base, single, S, statistic
+        self.single, self.S, self.statistic = single, S, statistic
         self.design, self.other, self.scenario_rows = design, other, scenario_rows
         self.front = front  # the second objective's mean in the objective, at a price
         self.n_x, self.n_gr = nlp["x"].numel(), nlp["g"].numel()

@@ -31,12 +31,12 @@ discarded at the extension limit as in ``tmpopt solve --robust`` (``scatter.disc
 
 from __future__ import annotations
 
-import numpy as np
 import pandas as pd
 
 from tmpopt.design.epsilon import non_dominated
+from tmpopt.design.pareto_robust import monte_carlo_statistics
 from tmpopt.design.robust import solve_robust
-from tmpopt.design.scatter import monte_carlo, require_scatter, sample_statistic
+from tmpopt.design.scatter import require_scatter
 from tmpopt.errors import ProblemError
 from tmpopt.runtime.progress import silent
 
@@ -96,11 +96,8 @@ def robust_nlp_front(problem, result, points: int = 6, statistic: str = "mean",
             for point in solved]  # fmt: skip
     frame = pd.DataFrame(rows, columns=ROBUST_NLP_FRONT_COLUMNS[:-1])
     statistics = frame[["airtime_statistic_s", "clearance_statistic_m"]].to_numpy(float)
-    landed = np.isfinite(statistics).all(axis=1)
-    frame["robust_nondominated"] = False
-    if landed.any():
-        frame.loc[landed, "robust_nondominated"] = non_dominated(statistics[landed],
-                                                                 keep_duplicates=True)  # fmt: skip
+    # A solve that did not converge has NaN statistics: never on the robust front.
+    frame["robust_nondominated"] = non_dominated(statistics, keep_duplicates=True)
     return frame
 
 
@@ -186,10 +183,6 @@ def _row(problem, point, statistic, level, workers, scheduler, progress) -> dict
            "level": level}  # fmt: skip
     if not point.converged:
         return row
-    mc = monte_carlo(problem, point.N, point.design, workers=workers, scheduler=scheduler,
-                     progress=progress)  # fmt: skip
-    return {**row,
-            "airtime_statistic_s": sample_statistic(mc.landed("airtime_s"), statistic, level),
-            "clearance_statistic_m": sample_statistic(mc.landed("clearance_m"), statistic,
-                                                      level),
-            "samples": len(mc.frame), "failed_share": mc.failed_share}  # fmt: skip
+    return {**row, **monte_carlo_statistics(problem, point.N, point.design, statistic, level,
+                                            workers=workers, scheduler=scheduler,
+                                            progress=progress)}  # fmt: skip
