@@ -121,9 +121,11 @@ def main() -> None:
             intervals_rise=grid.intervals_rise * factor,
             intervals_descent=grid.intervals_descent * factor,
         )
+        # A fresh build (the solves below use the process's cached one, built once more).
         began = time.perf_counter()
-        nlp = problem_jump_nlp(problem, g)
+        build_jump_nlp(g)
         build = time.perf_counter() - began
+        nlp = problem_jump_nlp(problem, g)
         times = [solve_point(problem, 10, "airtime", thesis_start, grid=g) for _ in range(3)]
         solve = statistics.median(p.solve_time_s for p in times)
         per_iteration = solve / max(times[0].iterations, 1)

@@ -102,9 +102,10 @@ def test_parameters_that_enter_only_as_a_product_have_equal_elasticities(optimum
     assert e["sheet_thickness"] == pytest.approx(e["mass_share"], rel=1e-6)
 
 
-def test_the_warm_solver_sharing_the_cold_ones_derivatives_solves_to_the_same_bits(optimum):
-    """The warm solver reuses the cold solver's Hessian and Jacobian functions; a warm
-    solver that derives its own (nlpsol's default) must take the same iterates."""
+def test_the_warm_solver_with_assembled_derivatives_takes_casadis_iterates(optimum):
+    """The warm solver evaluates the NLP through the assembled pointwise derivatives
+    (tmpopt.numerics.pointwise); a warm solver of the written-out SX NLP that derives its
+    own (nlpsol's default) must take the same iterates, to rounding."""
     import casadi as ca
 
     from tmpopt.numerics import ipopt
@@ -122,4 +123,6 @@ def test_the_warm_solver_sharing_the_cold_ones_derivatives_solves_to_the_same_bi
     shared, reference = nlp.warm_solver(**args), own(**args)
     assert nlp.warm_solver.stats()["iter_count"] == own.stats()["iter_count"] > 0
     for key in ("x", "lam_g", "lam_x", "lam_p"):
-        assert np.array_equal(np.asarray(shared[key]), np.asarray(reference[key])), key
+        mine, theirs = np.asarray(shared[key]).ravel(), np.asarray(reference[key]).ravel()
+        # measured: 1.4e-14 of the largest entry (x), 7e-16 (lam_g)
+        np.testing.assert_allclose(mine, theirs, rtol=0, atol=1e-12 * np.max(np.abs(theirs)))

@@ -92,6 +92,16 @@ class Blocks:
         """The slice of a named block in the stacked vector."""
         return self._slices[name]
 
+    def positions(self, name: str) -> np.ndarray:
+        """Where each entry of a named block sits in the stacked vector, in the block's
+        shape (integers)."""
+        where = self._slices[name]
+        return np.arange(where.start, where.stop).reshape(self._shapes[name], order="F")
+
+    def get(self, name: str):
+        """The symbols (or expressions) of a named block, in its shape."""
+        return ca.reshape(self._exprs[self._names.index(name)], *self._shapes[name])
+
     def unpack(self, values) -> dict[str, np.ndarray]:
         """A numeric stacked vector as ``{name: array of the block's shape}``."""
         values = np.asarray(values, dtype=float).ravel()

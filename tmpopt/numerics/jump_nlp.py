@@ -57,7 +57,9 @@ from tmpopt.model import forcelaw
 from tmpopt.model import geometry as geo
 from tmpopt.numerics import ipopt
 from tmpopt.numerics.collocation import Blocks, RadauScheme, collocate
-from tmpopt.numerics.nlp_model import MM, SX_MAX_FLIGHT_INTERVALS, MappedLaw, symbolic_jumper
+from tmpopt.numerics.jump_points import Jumper, jump_point_functions
+from tmpopt.numerics.nlp_model import MM, symbolic_jumper
+from tmpopt.numerics.pointwise import pointwise_nlp
 
 #: Names of the four length variables, in the order of the ``lengths_mm`` block.
 LENGTHS = ("c", "d", "l", "m")
@@ -165,6 +167,8 @@ class JumpNLP:
     build_time_s: float
     problem: dict = field(repr=False, compare=False, default_factory=dict)
     solver_options: dict = field(repr=False, compare=False, default_factory=dict)
+    derivatives: dict = field(repr=False, compare=False, default_factory=dict)
+    oracle: ca.Function | None = field(repr=False, compare=False, default=None)
     _warm: dict = field(repr=False, compare=False, default_factory=dict)
 
     @property
@@ -174,11 +178,9 @@ class JumpNLP:
         if "solver" not in self._warm:
             options = dict(self.solver_options)
             options["ipopt"] = {**options["ipopt"], **ipopt.WARM_START}
-            # The cold solver's derivative functions, not new ones: nlpsol would derive the
-            # same Hessian and Jacobian again (measured on the default grid: 2.6 s instead
-            # of 0.6 s; the warm solves' iterates are identical to the bit).
-            options.update(ipopt.shared_derivatives(self.solver))
-            self._warm["solver"] = ca.nlpsol("tmp_jump_design_warm", "ipopt", self.problem, options)
+            # The cold solver's assembled derivative functions (tmpopt.numerics.pointwise).
+            options.update(self.derivatives)
+            self._warm["solver"] = ca.nlpsol("tmp_jump_design_warm", "ipopt", self.oracle, options)
         return self._warm["solver"]
 
 
@@ -218,9 +220,7 @@ def build_jump_nlp(
     start = time.perf_counter()
     scheme = RadauScheme.of_degree(grid.degree)
     K = grid.degree
-    mapped = grid.intervals_flight > SX_MAX_FLIGHT_INTERVALS
-    kind = ca.MX if mapped else ca.SX
-    P, V, G = Blocks("parameter", kind), Blocks("variable", kind), Blocks("constraint", kind)
+    P, V, G = Blocks("parameter"), Blocks("variable"), Blocks("constraint")
     geometry, crease, m1, m2 = symbolic_jumper(P, V, grid.stiffening)
     C = P.symbol("damping")
     g = P.symbol("g")
@@ -233,10 +233,8 @@ def build_jump_nlp(
     ramp = P.symbol("ground_margin_ramp")
 
     M = m1 + m2
-    mu = m1 * m2 / M
     full = geo.full_extension_height(geometry)
-    # design-dependent parts built once; on a large grid one mapped call per row of states
-    law = MappedLaw(force_law, geometry, crease) if mapped else force_law(geometry, crease)
+    law = force_law(geometry, crease)
     theta_max = float(np.arcsin(grid.max_fold_state))
     state_lb = np.array([[MIN_FOLD_ANGLE], [-MAX_SPEED], [0.0]])
     state_ub = np.array([[theta_max], [MAX_SPEED], [MAX_TIME]])
@@ -249,55 +247,37 @@ def build_jump_nlp(
     S_pre, X_pre = segment("prejump", grid.intervals_prejump, 0.05)
     S_rise, X_rise = segment("rise", grid.intervals_rise, 0.5)
     S_descent, X_descent = segment("descent", grid.intervals_descent, 0.5)
-
-    # State rows: 0 theta_M, 1 velocity (v2 before lift-off, v_rel in flight), 2 time t.
-    # Right-hand sides per unit of tau (dt/dtau = S cos(theta_M)); each function takes one
-    # column or a matrix of columns.
-    def rhs_prejump(scale):
-        def rhs(x):
-            theta, v2 = x[0, :], x[1, :]
-            c = ca.cos(theta)
-            accel_c = (law.force_times_cos_at(theta) - (m2 * g + C * v2) * c) / m2
-            return scale * ca.vertcat(v2 / full, accel_c, c)
-
-        return rhs
-
-    def rhs_flight(scale):
-        def rhs(x):
-            theta, v_rel = x[0, :], x[1, :]
-            c = ca.cos(theta)
-            accel_c = (law.force_times_cos_at(theta) - C * v_rel * c) / mu
-            return scale * ca.vertcat(v_rel / full, accel_c, c)
-
-        return rhs
-
-    def reaction_times_cos(x):
-        theta, v2 = x[0, :], x[1, :]
-        c = ca.cos(theta)
-        return m1 * g * c + law.force_times_cos_at(theta) - C * v2 * c
-
-    pre = collocate(rhs_prejump(S_pre), X_pre, 1.0, grid.intervals_prejump, scheme)
-    rise = collocate(rhs_flight(S_rise), X_rise, 1.0, grid.intervals_rise, scheme)
-    descent = collocate(rhs_flight(S_descent), X_descent, 1.0, grid.intervals_descent, scheme)
-
-    theta_release = folding_ratio_mode * geo.final_main_fold_angle(folding_ratio) + (
-        1 - folding_ratio_mode
-    ) * ca.asin(ca.sin(crease.theta_M0) - displacement / full)
-
-    # Flight kinematics: the centre of mass is ballistic from its lift-off state.
-    theta_lo, v2_lo, t_lo = pre.end[0], pre.end[1], pre.end[2]
+    theta_lo, v2_lo, t_lo = X_pre[0, -1], X_pre[1, -1], X_pre[2, -1]
+    t_land = X_descent[2, -1]
     y_com0 = m2 * full * ca.sin(theta_lo) / M
     v_com0 = m2 * v2_lo / M
-    t_land = descent.end[2]
-    airtime = t_land - t_lo
 
     def lower_height(t, theta):
         tf = t - t_lo
         return y_com0 + v_com0 * tf - 0.5 * g * tf**2 - m2 * full * ca.sin(theta) / M
 
-    y1_rise = lower_height(rise.interior[2, :], rise.interior[0, :])
-    y1_descent = lower_height(descent.interior[2, :], descent.interior[0, :])
-    y1 = ca.horzcat(y1_rise, y1_descent)
+    # Everything nonlinear at a collocation point is one pointwise function of the point's
+    # variables (tmpopt.numerics.jump_points); O_pre and O_flight stand for their values.
+    point_functions = jump_point_functions(
+        V, law, Jumper(full, m1, m2, g, C, ramp, lower_height, (theta_lo, v2_lo, t_lo, t_land))
+    )
+    O_pre, O_flight = (fn.placeholder for fn in point_functions)
+    n_rise = grid.intervals_rise * K
+    pre = collocate(lambda _: O_pre[:3, :], X_pre, 1.0, grid.intervals_prejump, scheme)
+    rise = collocate(lambda _: O_flight[:3, :n_rise], X_rise, 1.0, grid.intervals_rise, scheme)
+    descent = collocate(
+        lambda _: O_flight[:3, n_rise:], X_descent, 1.0, grid.intervals_descent, scheme
+    )
+
+    theta_release = folding_ratio_mode * geo.final_main_fold_angle(folding_ratio) + (
+        1 - folding_ratio_mode
+    ) * ca.asin(ca.sin(crease.theta_M0) - displacement / full)
+
+    # Flight kinematics: the centre of mass is ballistic from its lift-off state, so the
+    # lower mass's height y1 is exact algebra (lower_height).
+    airtime = t_land - t_lo
+    y1_rise, y1_descent = O_flight[3, :n_rise], O_flight[3, n_rise:]
+    y1 = O_flight[3, :]
     clearance = lower_height(rise.end[2], rise.end[0])
     # d y1 / dt at the rise/descent junction [m/s] (dh/dt = v_rel in flight): zero when the
     # junction is the lower mass's apex.
@@ -305,12 +285,13 @@ def build_jump_nlp(
     # The ground margin guards the troughs of the descent, where an early touch-down
     # threatens; it ramps to zero at the landing. During the rise the lower mass only has to
     # stay above ground: right after lift-off it rises like t^3, slower than any fixed margin.
-    ramp_factor = ca.fmin(1, (t_land - descent.interior[2, :]) / ramp)
+    ramp_factor = O_flight[4, n_rise:]
+    reaction_times_cos = O_pre[3, :]
 
     G.expression("release_state", pre.start - ca.vertcat(theta_release, 0, 0))
     G.expression("prejump_defects", pre.defects)
-    G.expression("ground_reaction", reaction_times_cos(pre.interior[:, :-1]).T, 0, np.inf)
-    G.expression("liftoff", reaction_times_cos(pre.end))
+    G.expression("ground_reaction", reaction_times_cos[:, :-1].T, 0, np.inf)
+    G.expression("liftoff", reaction_times_cos[:, -1])
     G.expression("liftoff_continuity", rise.start - pre.end)
     G.expression("rise_defects", rise.defects)
     G.expression("apex_continuity", descent.start - rise.end)
@@ -356,8 +337,9 @@ def build_jump_nlp(
     surrogate = P.symbol("surrogate")  # 1: maximise com_flight_time instead
     exact = maximize_airtime * airtime + (1 - maximize_airtime) * clearance
     objective = -((1 - surrogate) * exact + surrogate * com_flight_time) + EPSILON_PENALTY * slack
-    x, p, gvec = V.vector(), P.vector(), G.vector()
-    problem = {"x": x, "p": p, "f": objective, "g": gvec}
+    x, p = V.vector(), P.vector()
+    pointwise = pointwise_nlp(x, p, objective, G.vector(), point_functions, "tmp_jump")
+    problem = pointwise.problem
     # Measured on the shipped problems: the adaptive barrier update needs 3-10x fewer
     # iterations than the monotone default on this NLP. Its probing oracle (Mehrotra's
     # predictor) instead of the quality function, measured over 33 solves (N = 6, 8, 10,
@@ -368,15 +350,18 @@ def build_jump_nlp(
         tol=tol, max_iter=max_iter, max_wall_time_s=max_wall_time_s, mu_strategy="adaptive",
         mu_oracle="probing",
     )  # fmt: skip
-    solver = ca.nlpsol("tmp_jump_design", "ipopt", problem, options)
+    solver = ca.nlpsol(
+        "tmp_jump_design", "ipopt", pointwise.oracle, {**options, **pointwise.derivatives}
+    )
     defects = ca.vertcat(pre.defects, rise.defects, descent.defects)
     outputs = ca.Function(
         "jump_outputs",
         [x, p],
-        [airtime, clearance, y1, ca.mmax(ca.fabs(defects)), slack, apex_rate],
+        pointwise.substitute([airtime, clearance, y1, ca.mmax(ca.fabs(defects)), slack,
+                              apex_rate]),
         ["x", "p"],
         ["airtime", "clearance", "y1", "max_defect", "epsilon_slack", "apex_rate"],
-    )
+    )  # fmt: skip
     return JumpNLP(
         grid=grid,
         scheme=scheme,
@@ -385,10 +370,14 @@ def build_jump_nlp(
         parameters=P,
         constraints=G,
         outputs=outputs,
-        constraint_values=ca.Function("jump_constraints", [x, p], [gvec], ["x", "p"], ["g"]),
+        constraint_values=ca.Function(
+            "jump_constraints", [x, p], [problem["g"]], ["x", "p"], ["g"]
+        ),
         build_time_s=time.perf_counter() - start,
         problem=problem,
         solver_options=options,
+        derivatives=pointwise.derivatives,
+        oracle=pointwise.oracle,
     )
 
 

@@ -1,0 +1,263 @@
+"""Exact NLP derivatives assembled from small functions evaluated point by point.
+
+A collocation NLP is mostly the same nonlinear function at every collocation point (the
+force law, the right-hand side, the ground reaction), each call on a handful of decision
+variables: the point's own states and the few shared ones (the design, a time scale).
+Written out as one SX graph and differentiated by CasADi, that structure is lost: the
+design NLP's exact Hessian became an SX graph of 838,538 nodes (74 MB serialised), which
+took 1.3-2.4 s to derive, a new process every time, and 2.1 ms to evaluate in CasADi's
+virtual machine.
+
+Here the NLP's expressions are written with *placeholders* standing for those pointwise
+outputs, linear in them, and the pointwise function once, on a template point
+(:class:`PointFunction`). Then, with ``O(x)`` the outputs at every point,
+
+* the constraints are ``g(x, O(x))``, their Jacobian ``g_x + g_O O_x``;
+* the Hessian of the Lagrangian ``sigma f + lambda' g`` is the placeholder-free part's own
+  plus, at every point, the Hessian of ``mu' phi`` on the point's variables, with
+  ``mu = g_O' lambda`` its outputs' multipliers, put in place.
+
+(The objective is written without placeholders: the design NLP's is a few global terms.)
+
+The pointwise function, its Jacobian and the Hessian of ``mu' phi`` are three small SX
+functions compiled to C (:mod:`tmpopt.numerics.compiled_cache`) and mapped over the
+points; the placement is one constant sparse matrix product. Nothing large is derived,
+so the derivatives of any grid are ready in a fraction of a second, and they grow
+linearly with the grid.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from tmpopt.numerics.compiled_cache import native_all
+
+
+@dataclass(frozen=True)
+class PointFunction:
+    """One nonlinear function of the NLP, evaluated at many points.
+
+    Attributes
+    ----------
+    name : str
+        A C identifier (the compiled functions are named after it).
+    inputs : casadi.SX
+        The template point's variables ``w`` (distinct symbols, a column).
+    outputs : casadi.SX
+        ``phi(w, p)``, a column of the point's outputs; ``p`` is the NLP's parameter vector.
+    index : numpy.ndarray
+        ``len(w) x points``: where each point's ``w`` sits in the NLP's decision vector
+        (an entry may appear twice in a column: its derivatives are summed).
+    placeholder : casadi.SX
+        ``len(phi) x points`` symbols standing for the outputs in the NLP's expressions.
+    """
+
+    name: str
+    inputs: ca.SX
+    outputs: ca.SX
+    index: np.ndarray
+    placeholder: ca.SX
+
+    @property
+    def points(self) -> int:
+        """How many points the function is evaluated at."""
+        return self.index.shape[1]
+
+
+@dataclass(frozen=True)
+class PointwiseNLP:
+    """An NLP whose derivatives are assembled point by point.
+
+    Attributes
+    ----------
+    problem : dict
+        ``{"x", "p", "f", "g"}`` as SX with the pointwise outputs written out (what
+        other NLPs can be built from).
+    oracle : casadi.Function
+        ``(x, p) -> (f, g)`` through the compiled pointwise functions: what ``nlpsol``
+        evaluates ``f`` and ``g`` with.
+    derivatives : dict
+        ``nlpsol`` options ``grad_f``, ``jac_g`` and ``hess_lag``: the assembled functions.
+    substitute : callable
+        ``substitute(expressions)``: a list of expressions of ``x``, ``p`` and the
+        placeholders with the pointwise outputs written out (for output functions).
+    """
+
+    problem: dict
+    oracle: ca.Function
+    derivatives: dict
+    substitute: object
+
+
+def _assembly(n_rows: int, n_cols: int, rows: np.ndarray, cols: np.ndarray, keep=None):
+    """The sparsity of a matrix with entries at ``(rows, cols)``, duplicates summed, and
+    the constant matrix that maps the entries (in order) to its nonzeros; entries where
+    ``keep`` is False are left out."""
+    kept = np.arange(len(rows)) if keep is None else np.flatnonzero(keep)
+    keys = cols[kept].astype(np.int64) * n_rows + rows[kept]  # CasADi's nonzero order
+    unique, position = np.unique(keys, return_inverse=True)
+    sparsity = ca.Sparsity.triplet(
+        n_rows, n_cols, [int(k % n_rows) for k in unique], [int(k // n_rows) for k in unique]
+    )
+    summation = ca.DM.triplet(
+        [int(i) for i in position], [int(i) for i in kept], ca.DM.ones(len(kept)),
+        len(unique), len(rows),
+    )  # fmt: skip
+    return sparsity, summation
+
+
+def _local_pattern(expr: ca.SX) -> tuple[np.ndarray, np.ndarray, ca.SX]:
+    """Rows, columns and nonzeros (a column) of a sparse SX matrix."""
+    rows, cols = expr.sparsity().get_triplet()
+    return np.array(rows, dtype=int), np.array(cols, dtype=int), ca.vertcat(*expr.nonzeros())
+
+
+def _gathered(x, fn: PointFunction):
+    """Every point's variables ``w`` gathered from ``x``, one column per point."""
+    return ca.reshape(x[fn.index.ravel(order="F").tolist()], fn.inputs.numel(), fn.points)
+
+
+class _Points:
+    """One pointwise function's three SX functions, compiled, and where their nonzeros go.
+
+    ``value`` is ``phi``; ``with_jacobian`` is ``phi`` with the nonzeros of its Jacobian
+    below it (the constraints and their Jacobian in one pass over the points);
+    ``hessian`` gives the nonzeros of the Hessian of ``mu' phi``.
+    """
+
+    def __init__(self, fn: PointFunction, p):
+        w, phi = fn.inputs, fn.outputs
+        mu = ca.SX.sym("mu", phi.numel())
+        self.fn, self.n_o = fn, phi.numel()
+        self.j_rows, self.j_cols, j_nz = _local_pattern(ca.jacobian(phi, w))
+        self.h_rows, self.h_cols, h_nz = _local_pattern(ca.hessian(ca.dot(mu, phi), w)[0])
+        self.value = ca.Function(f"{fn.name}_value", [w, p], [phi])
+        self.with_jacobian = ca.Function(f"{fn.name}_jacobian", [w, p], [ca.vertcat(phi, j_nz)])
+        self.hessian = ca.Function(f"{fn.name}_hessian", [w, p, mu], [h_nz])
+
+    def compile(self) -> None:
+        """Compile the three functions (from the cache when they are there). The value
+        gets its derivatives too: nlpsol derives the Lagrangian's gradient from the oracle
+        once, for the bounds' and parameters' multipliers at the solution."""
+        (self.value,) = native_all([self.value], derivatives=True)
+        self.with_jacobian, self.hessian = native_all([self.with_jacobian, self.hessian])
+
+    def jacobian_entries(self, offset: int) -> tuple[np.ndarray, np.ndarray]:
+        """Rows (in the stacked outputs, from ``offset``) and columns (in ``x``) of the
+        Jacobian's nonzeros of every point, in the order of the mapped call's output."""
+        points = np.arange(self.fn.points)[:, None]
+        rows = offset + points * self.n_o + self.j_rows[None, :]
+        return rows.ravel(), self.fn.index[self.j_cols, :].T.ravel()
+
+    def hessian_entries(self) -> tuple[np.ndarray, np.ndarray]:
+        """Rows and columns (in ``x``) of the Hessian's nonzeros of every point."""
+        index = self.fn.index
+        return index[self.h_rows, :].T.ravel(), index[self.h_cols, :].T.ravel()
+
+
+def _explicit_parts(x, p, f, g, O, name):
+    """The placeholder-free parts of the derivatives as small SX functions (CasADi refuses
+    one that depends on the placeholders): ``(f, grad f)``, ``g_x``, the Hessian of the
+    Lagrangian in ``x``, ``g_O`` and the outputs' multipliers ``g_O' lambda``."""
+    sigma, lam = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.numel())
+    g_O = ca.jacobian(g, O)
+    lagrangian = sigma * f + ca.dot(lam, g)
+    return (
+        ca.Function(f"{name}_grad_explicit", [x, p], [f, ca.gradient(f, x)]),
+        ca.Function(f"{name}_jac_explicit", [x, p], [ca.jacobian(g, x)]),
+        ca.Function(f"{name}_hess_explicit", [x, p, sigma, lam],
+                    [ca.triu(ca.hessian(lagrangian, x)[0])]),
+        ca.Function(f"{name}_linear", [p], [g_O]),
+        ca.Function(f"{name}_multipliers", [p, lam], [ca.mtimes(g_O.T, lam)]),
+    )  # fmt: skip
+
+
+def _placed(n_rows: int, n_cols: int, entries, values, upper: bool = False) -> ca.MX:
+    """The sparse matrix with ``values`` at ``entries`` (rows, columns), summed where an
+    entry repeats; with ``upper``, the entries below the diagonal are left out."""
+    rows, cols = (np.concatenate(e) for e in zip(*entries, strict=True))
+    sparsity, summation = _assembly(n_rows, n_cols, rows, cols, rows <= cols if upper else None)
+    return ca.MX(sparsity, ca.mtimes(summation, ca.vertcat(*values)))
+
+
+def pointwise_nlp(x, p, f, g, functions: list[PointFunction], name: str) -> PointwiseNLP:
+    """The NLP ``min f(x) s.t. g(x, O(x))`` with its derivatives assembled per point.
+
+    Parameters
+    ----------
+    x, p : casadi.SX
+        Decision and parameter vectors (columns of symbols).
+    f, g : casadi.SX
+        Objective, in ``x`` and ``p``; constraints, in ``x``, ``p`` and the functions'
+        placeholders, linear in the placeholders with coefficients that depend on ``p``
+        only.
+    functions : list of PointFunction
+    name : str
+        Prefix of the derivative functions' names.
+
+    Returns
+    -------
+    PointwiseNLP
+
+    Raises
+    ------
+    ValueError
+        If ``f`` uses the placeholders or ``g`` is not linear in them.
+    """
+    O = ca.vertcat(*(ca.vec(fn.placeholder) for fn in functions))
+    if ca.depends_on(f, O) or ca.depends_on(ca.jacobian(g, O), ca.vertcat(x, O)):
+        raise ValueError(f"{name}: f uses the pointwise outputs, or g is not linear in them")
+    gradient_part, jacobian_part, hessian_part, linear_part, multipliers = _explicit_parts(
+        x, p, f, g, O, name
+    )
+    with_placeholders = ca.Function(f"{name}_placeholders", [x, O, p], [g])
+    points = [_Points(fn, p) for fn in functions]
+    O_full = ca.vertcat(*(ca.vec(pt.value.map(pt.fn.points)(_gathered(x, pt.fn), p))
+                          for pt in points))  # fmt: skip
+    for pt in points:
+        pt.compile()
+
+    xm, pm = ca.MX.sym("x", x.sparsity()), ca.MX.sym("p", p.sparsity())
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.numel())
+    mu = multipliers(pm, lam_g)
+    values, values_with_jac, jac_values, hess_values, jac_entries = [], [], [], [], []
+    offset = 0
+    for pt in points:
+        n = pt.fn.points
+        W = _gathered(xm, pt.fn)
+        values.append(ca.vec(pt.value.map(n)(W, pm)))
+        both = pt.with_jacobian.map(n)(W, pm)
+        values_with_jac.append(ca.vec(both[: pt.n_o, :]))
+        jac_values.append(ca.vec(both[pt.n_o :, :]))
+        Mu = ca.reshape(mu[offset : offset + pt.n_o * n], pt.n_o, n)
+        hess_values.append(ca.vec(pt.hessian.map(n)(W, pm, Mu)))
+        jac_entries.append(pt.jacobian_entries(offset))
+        offset += pt.n_o * n
+    # O_x: each point's Jacobian put in place (an entry twice in a point's w: summed); the
+    # points' Hessians in place, their upper triangle (the explicit part's is too).
+    O_x = _placed(O.numel(), x.numel(), jac_entries, jac_values)
+    hess_entries = [pt.hessian_entries() for pt in points]
+    hess_points = _placed(x.numel(), x.numel(), hess_entries, hess_values, upper=True)
+    jacobian = jacobian_part(xm, pm) + ca.mtimes(linear_part(pm), O_x)
+    derivatives = {
+        "grad_f": ca.Function(f"{name}_grad_f", [xm, pm], gradient_part(xm, pm), ["x", "p"],
+                              ["f", "grad_f_x"]),
+        "jac_g": ca.Function(f"{name}_jac_g", [xm, pm],
+                             [with_placeholders(xm, ca.vertcat(*values_with_jac), pm), jacobian],
+                             ["x", "p"], ["g", "jac_g_x"]),
+        "hess_lag": ca.Function(f"{name}_hess_l", [xm, pm, lam_f, lam_g],
+                                [hessian_part(xm, pm, lam_f, lam_g) + hess_points],
+                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
+    }  # fmt: skip
+    g_m = with_placeholders(xm, ca.vertcat(*values), pm)
+    f_m = gradient_part(xm, pm)[0]  # the objective needs no pass over the points
+    oracle = ca.Function(name, [xm, pm], [f_m, g_m], ["x", "p"], ["f", "g"])
+
+    def substitute(expressions: list) -> list:
+        return list(ca.Function("expand", [x, O, p], expressions)(x, O_full, p))
+
+    problem = {"x": x, "p": p, "f": f, "g": with_placeholders(x, O_full, p)}
+    return PointwiseNLP(problem, oracle, derivatives, substitute)
