@@ -346,9 +346,15 @@ def build_jump_nlp(
     # the middle of the bounds and 10 Latin-hypercube starts each): 60.6 iterations on
     # average instead of 70.6, IPOPT time 19.2 s instead of 23.4 s, all 33 verified either
     # way, and better local optima (summed air-time 18.495 s instead of 17.992 s).
+    # MUMPS's QAMD ordering (made for matrices with quasi-dense rows, which the design
+    # variables and time scales give the KKT matrix: they enter every point's equations)
+    # instead of its automatic choice: the same iterates on the default grid (N = 6..10
+    # from the screened starts: the same iteration counts and air-times to 1e-10 s) and
+    # 10-25 % less IPOPT time; at 8x the intervals 1.8 s instead of 3.0-3.5 s a solve, its
+    # symbolic analysis 0.31 s instead of 0.75-0.93 s.
     options = ipopt.options(
         tol=tol, max_iter=max_iter, max_wall_time_s=max_wall_time_s, mu_strategy="adaptive",
-        mu_oracle="probing",
+        mu_oracle="probing", mumps_pivot_order=6,
     )  # fmt: skip
     solver = ca.nlpsol(
         "tmp_jump_design", "ipopt", pointwise.oracle, {**options, **pointwise.derivatives}
