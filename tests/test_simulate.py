@@ -292,3 +292,46 @@ def test_batched_jumps_equal_the_python_loop_across_the_design_bounds(settings):
             completed += 1
             assert python.trajectory.to_frame().equals(fast.trajectory.to_frame())
     assert completed >= 4
+
+
+def test_continuous_extension_is_of_order_seven_on_the_harmonic_oscillator():
+    """DOP853's continuous extension over one step of x'' = -x from (1, 0): halving the
+    step divides the error inside it by 2^8 (local error of order 8, an interpolant of
+    order 7), against the exact cos/sin."""
+    import casadi as ca
+
+    from tmpopt.numerics.dense_output import dop853_interpolant
+
+    x, p = ca.SX.sym("x", 2), ca.SX.sym("p")
+    coefficients = dop853_interpolant(ca.Function("oscillator", [x, p], [ca.vertcat(x[1], -x[0])]),
+                                      "oscillator_interpolant")  # fmt: skip
+
+    def error(h, theta):
+        F = np.array(coefficients([1.0, 0.0], h, 0.0))
+        y = np.zeros(2)
+        for i in range(6, -1, -1):
+            y = (y + F[:, i]) * (theta if (6 - i) % 2 == 0 else 1 - theta)
+        exact = np.array([math.cos(theta * h), -math.sin(theta * h)])
+        return np.max(np.abs(y + [1.0, 0.0] - exact))
+
+    for theta in (0.3, 0.5, 0.9):
+        ratio = error(0.5, theta) / error(0.25, theta)
+        assert 2**7.5 < ratio < 2**8.5, (theta, ratio)
+        assert error(0.25, theta) < 2e-11
+
+
+def test_interpolated_states_agree_with_the_step_dense_output(nonlinear_result):
+    """The continuous extension of a jump's accepted steps agrees with the dense output
+    that takes one step to each time, to well within the steps' tolerance-level error
+    (measured on the thesis problem: 5e-9 m, 2.4e-6 m/s); at the accepted points both
+    give the path's own states."""
+    result = nonlinear_result
+    times = np.linspace(0.0, result.landing_time_s, 3001)
+    stepped, interpolated = result.states_at(times), result.states_at(times, interpolate=True)
+    for key in ("y1_m", "y2_m"):
+        np.testing.assert_allclose(interpolated[key], stepped[key], rtol=0, atol=2e-8)
+    for key in ("v1_m_s", "v2_m_s"):
+        np.testing.assert_allclose(interpolated[key], stepped[key], rtol=0, atol=1e-5)
+    flight = result.dense[1]
+    at_points = flight.interpolate(flight._times[:-1])
+    np.testing.assert_allclose(at_points, flight._states[:-1].T, rtol=1e-14, atol=1e-14)

@@ -74,7 +74,8 @@ class ClosedFormJump:
     def landing_time_s(self):
         return self.t_lo + self.airtime
 
-    def states_at(self, times):
+    def states_at(self, times, interpolate=False):
+        # exact at any time: ``interpolate`` (a simulated result's cheap mode) changes nothing
         times = np.asarray(times, dtype=float)
         pre = times <= self.t_lo
         tau = np.where(pre, 0.0, times - self.t_lo)

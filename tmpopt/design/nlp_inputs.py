@@ -149,14 +149,14 @@ def guess_from_simulation(nlp: JumpNLP, result: JumpResult, N: int, design: Desi
     for segment, (block, n) in segments(nlp).items():
         t0, t1 = spans[segment]
         fine_t = np.linspace(t0, t1, GUESS_SAMPLES)
-        cos_theta = np.cos(angle(result.states_at(fine_t)))
+        cos_theta = np.cos(angle(result.states_at(fine_t, interpolate=True)))
         node_t, elapsed_tau = _cumulative_simpson(fine_t, 1.0 / cos_theta)
         scale = elapsed_tau[-1]
         # t(u) for u = tau / S in [0, 1], with its exact slope dt/du = S cos(theta_M).
         u = segment_taus(n, nlp.scheme)
         times = _hermite(elapsed_tau / scale, node_t, scale * cos_theta[::2], u)
         times = np.clip(times, t0, t1)
-        states = result.states_at(times)
+        states = result.states_at(times, interpolate=True)
         blocks[f"S_{segment}"] = scale
         blocks[block] = np.vstack([angle(states), states["v2_m_s"] - states["v1_m_s"], times])
     return nlp.variables.pack(blocks)

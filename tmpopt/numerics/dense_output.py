@@ -1,29 +1,66 @@
 """States of an integration at arbitrary times: one DOP853 step from the last accepted
-point before each time, so they are as accurate as the integration's own steps."""
+point before each time, so they are as accurate as the integration's own steps; or, for
+many times at once, DOP853's continuous extension of the accepted steps."""
 
 from __future__ import annotations
 
 import casadi as ca
 import numpy as np
 
-from tmpopt.numerics.integrate import Path
+from tmpopt.numerics import dop853_tableau as tableau
+from tmpopt.numerics.integrate import Path, dop853_stages
 from tmpopt.numerics.per_thread import PerThread
 
 #: Requested times evaluated per mapped call of the dense output.
 DENSE_CHUNK = 256
 
 
+def dop853_interpolant(rhs: ca.Function, name: str) -> ca.Function:
+    """The coefficients of DOP853's continuous extension (order 7) over one step.
+
+    Parameters
+    ----------
+    rhs : casadi.Function
+        ``(x, p) -> dx/dt`` (only the first output is used).
+    name : str
+
+    Returns
+    -------
+    casadi.Function
+        ``(x, h, p) -> F``, ``F`` of shape ``nx x 7``: the state at ``x + theta h``
+        (``theta`` in [0, 1]) is ``x + F0 theta + F1 theta (1 - theta) + F2 theta^2
+        (1 - theta) + ...``, the Horner form of :meth:`Dense.interpolate` (the same polynomial as
+        SciPy's ``DOP853`` dense output).
+    """
+    x = ca.SX.sym("x", rhs.size1_in(0))
+    h = ca.SX.sym("h")
+    p = ca.SX.sym("p", rhs.size1_in(1))
+
+    def f(state):
+        return rhs(state, p)[0] if rhs.n_out() > 1 else rhs(state, p)
+
+    stages, x_new = dop853_stages(f, x, h)
+    for a in tableau.A_EXTRA:
+        stages.append(f(x + h * sum(value * stages[j] for j, value in a.items())))
+    delta = x_new - x
+    F = [delta, h * stages[0] - delta, 2 * delta - h * (stages[12] + stages[0])]
+    F += [h * sum(value * stages[j] for j, value in d.items()) for d in tableau.D]
+    return ca.Function(name, [x, h, p], [ca.horzcat(*F)])
+
+
 class Dense:
     """The states of a :class:`Path` at arbitrary times, each by one DOP853 step from the
     last accepted point before it.
 
-    ``stepper`` is a zero-argument callable returning the compiled step (a module-level
-    function or a ``functools.partial`` of one), so that a result can be pickled to
-    another process without the compiled function.
+    ``stepper`` and ``interpolant`` are zero-argument callables returning the compiled
+    step and the continuous extension's coefficients (module-level functions or
+    ``functools.partial`` of them), so that a result can be pickled to another process
+    without the compiled functions.
     """
 
-    def __init__(self, stepper, p, rtol: float, atol: float, path: Path):
+    def __init__(self, stepper, p, rtol: float, atol: float, path: Path, interpolant=None):
         self._stepper, self._p = stepper, np.asarray(p, float)
+        self._interpolant = interpolant
         self._tol = (rtol, atol)
         self._times = np.asarray(path.times, float)
         self._states = np.asarray(path.states, float)
@@ -50,6 +87,30 @@ class Dense:
             j = min(i + DENSE_CHUNK, times.size)
             out[i:j] = steps(starts[i:j], h[i:j], self._p, self._tol)
         return out.T
+
+    def interpolate(self, times) -> np.ndarray:
+        """States at ``times`` by DOP853's continuous extension (order 7) of the accepted
+        steps, as a (n_state, len) array: one call of the coefficients per step instead of
+        a step per time (a 4001-time request took 10-15 ms as steps). Each pair of
+        consecutive points of the path is one step (the events and kinks end steps, never
+        cut a state), so the polynomial of the step holding a time is the extension there;
+        it agrees with :meth:`__call__` to the integration's tolerance."""
+        times = np.atleast_1d(np.asarray(times, float))
+        if self._interpolant is None or len(self._times) < 2:
+            return self(times)
+        k = np.clip(np.searchsorted(self._times, times, side="right") - 1, 0,
+                    len(self._times) - 2)  # fmt: skip
+        steps, where = np.unique(k, return_inverse=True)
+        h = self._times[steps + 1] - self._times[steps]
+        coefficients = np.asarray(
+            self._interpolant().map(len(steps))(self._states[steps].T, h, self._p)
+        ).reshape(self._states.shape[1], len(steps), -1)  # (n_state, steps, 7)
+        theta = ((times - self._times[k]) / h[where])[None, :]
+        F = coefficients[:, where, :]
+        y = np.zeros((self._states.shape[1], times.size))
+        for i in range(F.shape[2] - 1, -1, -1):  # Horner's form, as SciPy's DOP853
+            y = (y + F[:, :, i]) * (theta if (F.shape[2] - 1 - i) % 2 == 0 else 1 - theta)
+        return y + self._states[k].T
 
 
 class _ChunkSteps:

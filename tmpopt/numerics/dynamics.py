@@ -20,6 +20,7 @@ import casadi as ca
 from tmpopt.model import compiled, forcelaw
 from tmpopt.model import geometry as geo
 from tmpopt.numerics.compiled_cache import native_all
+from tmpopt.numerics.dense_output import dop853_interpolant
 from tmpopt.numerics.integrate import EventSpec, dop853_stepper
 from tmpopt.numerics.jumpmodel import EXTRA_PARAMETERS, MAX_KINKS
 from tmpopt.numerics.step_batch import batch_stepper, event_locator
@@ -71,6 +72,9 @@ class Phase:
     locator : casadi.Function
         The location of an event crossed in a step
         (:func:`~tmpopt.numerics.step_batch.event_locator`).
+    interpolant : casadi.Function
+        The continuous extension's coefficients over a step
+        (:func:`~tmpopt.numerics.dense_output.dop853_interpolant`).
     """
 
     rhs: ca.Function
@@ -79,12 +83,18 @@ class Phase:
     kinks: tuple
     batch: ca.Function
     locator: ca.Function
+    interpolant: ca.Function
 
 
 def stepper_of(stiffening: bool, index: int):
     """The compiled step of phase ``index`` (0 pre-jump, 1 flight): what a
     :class:`tmpopt.numerics.dense_output.Dense` output asks for after a pickle."""
     return phases(stiffening)[index].stepper
+
+
+def interpolant_of(stiffening: bool, index: int):
+    """The compiled continuous extension of phase ``index`` (0 pre-jump, 1 flight)."""
+    return phases(stiffening)[index].interpolant
 
 
 @functools.lru_cache(maxsize=2)
@@ -144,16 +154,18 @@ def phases(stiffening: bool = True) -> tuple[Phase, Phase]:
         pre_step,
         batch_stepper(pre_step, PREJUMP_EVENTS, pre_kinks),
         event_locator(pre_step),
+        dop853_interpolant(pre_rhs, "interpolant_prejump"),
     )
     flight_functions = (
         flight_step,
         batch_stepper(flight_step, FLIGHT_EVENTS, flight_kinks),
         event_locator(flight_step),
+        dop853_interpolant(flight_rhs, "interpolant_flight"),
     )
     compiled_functions = native_all([*pre_functions, *flight_functions])
     return (
-        Phase(pre_rhs, compiled_functions[0], PREJUMP_EVENTS, pre_kinks, *compiled_functions[1:3]),
+        Phase(pre_rhs, compiled_functions[0], PREJUMP_EVENTS, pre_kinks, *compiled_functions[1:4]),
         Phase(
-            flight_rhs, compiled_functions[3], FLIGHT_EVENTS, flight_kinks, *compiled_functions[4:]
+            flight_rhs, compiled_functions[4], FLIGHT_EVENTS, flight_kinks, *compiled_functions[5:]
         ),  # fmt: skip
     )

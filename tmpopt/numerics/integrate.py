@@ -75,12 +75,7 @@ def dop853_stepper(rhs: ca.Function, event_values: ca.Function, name: str, event
     def f(state):
         return rhs(state, p)[0] if rhs.n_out() > 1 else rhs(state, p)
 
-    stages = [f(x)]
-    for s in range(1, tableau.N_STAGES):
-        increment = sum(a * stages[j] for j, a in enumerate(tableau.A[s]) if a != 0.0)
-        stages.append(f(x + h * increment))
-    x_new = x + h * sum(b * k for b, k in zip(tableau.B, stages, strict=True))
-    stages.append(f(x_new))
+    stages, x_new = dop853_stages(f, x, h)
     scale = atol + ca.fmax(ca.fabs(x), ca.fabs(x_new)) * rtol
     err5 = sum(e * k for e, k in zip(tableau.E5, stages, strict=True) if e != 0.0) / scale
     err3 = sum(e * k for e, k in zip(tableau.E3, stages, strict=True) if e != 0.0) / scale
@@ -100,6 +95,18 @@ def dop853_stepper(rhs: ca.Function, event_values: ca.Function, name: str, event
         side_new = ca.if_else(g[k] > 0, 1, -1)
         alert += ca.fabs(side_new - sides[j]) > 1
     return ca.Function(name, [x, h, p, rtol, atol, g_old, sides], [x_new, error, g, alert])
+
+
+def dop853_stages(f, x, h) -> tuple[list, ca.SX]:
+    """DOP853's twelve stages from ``x`` over a step ``h``, the new state, and the
+    derivative there appended as the thirteenth stage."""
+    stages = [f(x)]
+    for s in range(1, tableau.N_STAGES):
+        increment = sum(a * stages[j] for j, a in enumerate(tableau.A[s]) if a != 0.0)
+        stages.append(f(x + h * increment))
+    x_new = x + h * sum(b * k for b, k in zip(tableau.B, stages, strict=True))
+    stages.append(f(x_new))
+    return stages, x_new
 
 
 def crossed_symbolic(g_old, g_new, event) -> ca.SX:

@@ -130,13 +130,17 @@ class JumpResult:
         """The jump sampled every ``sample_dt_s`` (made on first use)."""
         return self.sampler()
 
-    def states_at(self, times) -> dict[str, np.ndarray]:
+    def states_at(self, times, interpolate: bool = False) -> dict[str, np.ndarray]:
         """The exact (dense-output) states at arbitrary times within the jump.
 
         Parameters
         ----------
         times : array_like
             Times from release [s], between 0 and the landing.
+        interpolate : bool
+            By DOP853's continuous extension of the accepted steps (cheap for thousands
+            of times, accurate to the integration's tolerance) instead of one step from
+            the last accepted point before each time.
 
         Returns
         -------
@@ -150,10 +154,10 @@ class JumpResult:
         before = times <= self.liftoff_time_s
         out = {k: np.zeros(times.shape) for k in ("y1_m", "v1_m_s", "y2_m", "v2_m_s")}
         if before.any():
-            x = pre(times[before])
+            x = pre.interpolate(times[before]) if interpolate else pre(times[before])
             out["y2_m"][before], out["v2_m_s"][before] = x[0], x[1]
         if (~before).any():
-            x = flight(times[~before])
+            x = flight.interpolate(times[~before]) if interpolate else flight(times[~before])
             for i, key in enumerate(("y1_m", "v1_m_s", "y2_m", "v2_m_s")):
                 out[key][~before] = x[i]
         return out

@@ -34,7 +34,7 @@ from tmpopt.model import compiled
 from tmpopt.model.problem import Problem
 from tmpopt.numerics.compiled_cache import compiler
 from tmpopt.numerics.dense_output import Dense
-from tmpopt.numerics.dynamics import FOLDED_FLAT_S, Phase, phases, stepper_of
+from tmpopt.numerics.dynamics import FOLDED_FLAT_S, Phase, interpolant_of, phases, stepper_of
 from tmpopt.numerics.integrate import Step, integrate
 from tmpopt.numerics.jump_outcomes import (
     failed_jump,
@@ -179,9 +179,7 @@ def simulate_model(model: JumpModel, settings: SimulationSettings | None = None)
     except RuntimeError as exc:  # the step size underflowed: no jump to report
         return fail("integration_failed", f"the integrator failed before lift-off: {exc}",
                     _empty_trajectory)  # fmt: skip
-    dense_pre = Dense(
-        functools.partial(stepper_of, stiffening, 0), p, settings.rtol, settings.atol, first
-    )
+    dense_pre = _dense(stiffening, 0, p, settings, first)
     t_lo = first.t_end
     partial = _Sampler(stiffening, p, dense_pre, None, t_lo, t_lo, settings.sample_dt_s)
     stopped = pre_jump_stop(first.stopped_by, full, settings)
@@ -198,9 +196,7 @@ def simulate_model(model: JumpModel, settings: SimulationSettings | None = None)
     except RuntimeError as exc:
         return fail("integration_failed", f"the integrator failed in flight: {exc}", partial,
                     liftoff_time_s=t_lo)  # fmt: skip
-    dense_flight = Dense(
-        functools.partial(stepper_of, stiffening, 1), p, settings.rtol, settings.atol, second
-    )
+    dense_flight = _dense(stiffening, 1, p, settings, second)
     sampler = _Sampler(
         stiffening, p, dense_pre, dense_flight, t_lo, second.t_end, settings.sample_dt_s
     )
@@ -335,6 +331,15 @@ def simulate(problem: Problem, settings: SimulationSettings | None = None) -> Ju
     if not result.success:
         raise SolveError(f"{problem.name}: simulation {result.status}: {result.message}")
     return result
+
+
+def _dense(stiffening: bool, index: int, p, settings: SimulationSettings, path) -> Dense:
+    """The dense output of phase ``index``'s integration ``path`` (picklable: the compiled
+    functions are looked up again where it is used)."""
+    return Dense(
+        functools.partial(stepper_of, stiffening, index), p, settings.rtol, settings.atol, path,
+        functools.partial(interpolant_of, stiffening, index),
+    )  # fmt: skip
 
 
 def prepare(problem: Problem) -> None:
