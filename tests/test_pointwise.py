@@ -60,14 +60,14 @@ def test_jump_nlp_derivatives_equal_casadis_of_the_written_out_nlp(
     reference_gradient = ca.Function("df", [x, p], [ca.gradient(written["f"], x)])(x0, p0)
     reference_g = ca.Function("g", [x, p], [written["g"]])(x0, p0)
 
-    derivatives = nlp.derivatives
+    derivatives = nlp.pointwise.derivatives
     g_value, jacobian = derivatives["jac_g"](x0, p0)
     hessian = derivatives["hess_lag"](x0, p0, 0.7, lam_g)
     assert _relative(jacobian, reference_jacobian) < 1e-13
     assert _relative(hessian, reference_hessian) < 1e-13
     assert _relative(derivatives["grad_f"](x0, p0)[1], reference_gradient) < 1e-13
     assert _relative(g_value, reference_g) < 1e-13
-    assert _relative(nlp.oracle(x0, p0)[1], reference_g) < 1e-13
+    assert _relative(nlp.pointwise.oracle(x0, p0)[1], reference_g) < 1e-13
     for mine, theirs in ((jacobian, reference_jacobian), (hessian, reference_hessian)):
         union = ca.DM(mine).sparsity() + ca.DM(theirs).sparsity()
         assert union.nnz() == ca.DM(mine).nnz()

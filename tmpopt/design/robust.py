@@ -207,7 +207,7 @@ def _scenario_function(base) -> tuple[ca.Function, object, object]:
     rows those of the single jump and its apex row (see the module); and the apex row and
     the second objective as expressions of the single jump's ``x`` and ``p``."""
     x, p = base.problem["x"], base.problem["p"]
-    out = base.outputs(x, p)
+    out = base.symbolic_outputs(x, p)
     maximize_airtime = p[base.parameters.index("maximize_airtime")]
     value = maximize_airtime * out[0] + (1 - maximize_airtime) * out[1]
     second = maximize_airtime * out[1] + (1 - maximize_airtime) * out[0]

@@ -94,21 +94,33 @@ def native_all(functions, derivatives: bool = False) -> list[ca.Function]:
     with tempfile.TemporaryDirectory() as work:
         targets, running = [], []
         for function in functions:
-            name = function.name()
-            source = Path(work) / f"{name}.c"
-            generator = ca.CodeGenerator(source.name, {"with_header": False})
-            for part in _with_derivatives(function) if derivatives else [function]:
-                generator.add(part)
-            generator.generate(str(Path(work)) + os.sep)
-            code = source.read_bytes()
-            digest = hashlib.sha256(code + ca.__version__.encode() + " ".join(flags).encode())
-            target = cache_dir() / f"{name}-{digest.hexdigest()[:20]}.so"
+            target = cache_dir() / f"{function.name()}-{_key(function, derivatives, flags)}.so"
             targets.append(target)
             if not target.exists():
+                source = _generate(function, derivatives, Path(work))
                 running.append((*_start_compiling(cc, flags, source, target), target))
         for process, partial, target in running:
             _finish_compiling(process, partial, target)
     return [_load(f, target) for f, target in zip(functions, targets, strict=True)]
+
+
+def _key(function: ca.Function, derivatives: bool, flags) -> str:
+    """The cache key of a compiled function: a hash of its serialised expression graph, the
+    CasADi version, the flags and whether its derivatives are compiled with it. (Hashing
+    the generated C instead cost every process 24 ms of code generation for the design
+    NLP's six pointwise functions, measured, compiled or not.)"""
+    text = function.serialize() + ca.__version__ + " ".join(flags) + str(derivatives)
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def _generate(function: ca.Function, derivatives: bool, work: Path) -> Path:
+    """Write ``function``'s C code (with its derivatives) into ``work``; returns the file."""
+    source = work / f"{function.name()}.c"
+    generator = ca.CodeGenerator(source.name, {"with_header": False})
+    for part in _with_derivatives(function) if derivatives else [function]:
+        generator.add(part)
+    generator.generate(str(work) + os.sep)
+    return source
 
 
 def _start_compiling(cc: str, flags, source: Path, target: Path):

@@ -59,7 +59,7 @@ from tmpopt.numerics import ipopt
 from tmpopt.numerics.collocation import Blocks, RadauScheme, collocate
 from tmpopt.numerics.jump_points import Jumper, jump_point_functions
 from tmpopt.numerics.nlp_model import MM, symbolic_jumper
-from tmpopt.numerics.pointwise import pointwise_nlp
+from tmpopt.numerics.pointwise import PointwiseNLP, pointwise_nlp
 
 #: Names of the four length variables, in the order of the ``lengths_mm`` block.
 LENGTHS = ("c", "d", "l", "m")
@@ -71,6 +71,8 @@ MAX_SPEED = 50.0
 GEOMETRY_SLACK_MM = 1e-6
 #: Upper bound of every time and time scale [s].
 MAX_TIME = 5.0
+#: The outputs of :attr:`JumpNLP.outputs`.
+OUTPUT_NAMES = ["airtime", "clearance", "y1", "max_defect", "epsilon_slack", "apex_rate"]
 #: Price of the elastic epsilon bound's slack, in objective units per unit of the other
 #: objective (s/m when air-time is maximised, m/s for clearance).
 EPSILON_PENALTY = 1000.0
@@ -150,10 +152,13 @@ class JumpNLP:
         Named layouts of the decision, parameter and constraint vectors.
     outputs : casadi.Function
         ``(x, p) -> (airtime, clearance, y1 at every flight point, max defect,
-        epsilon slack)``.
+        epsilon slack, apex rate)``, numerically (through the compiled pointwise
+        functions); :attr:`symbolic_outputs` is the same as SX.
     constraint_values : casadi.Function
         ``(x, p) -> g``, to say which named constraint a point violates.
     build_time_s : float
+    pointwise : PointwiseNLP
+        The NLP with its assembled derivatives (:mod:`tmpopt.numerics.pointwise`).
     """
 
     grid: Grid
@@ -165,11 +170,26 @@ class JumpNLP:
     outputs: ca.Function
     constraint_values: ca.Function
     build_time_s: float
-    problem: dict = field(repr=False, compare=False, default_factory=dict)
+    pointwise: PointwiseNLP = field(repr=False, compare=False)
     solver_options: dict = field(repr=False, compare=False, default_factory=dict)
-    derivatives: dict = field(repr=False, compare=False, default_factory=dict)
-    oracle: ca.Function | None = field(repr=False, compare=False, default=None)
+    _output_expressions: list = field(repr=False, compare=False, default_factory=list)
     _warm: dict = field(repr=False, compare=False, default_factory=dict)
+
+    @property
+    def problem(self) -> dict:
+        """``{"x", "p", "f", "g"}`` written out as SX (for NLPs built from this one, such
+        as the robust NLP's scenarios; made on first use)."""
+        return self.pointwise.problem
+
+    @property
+    def symbolic_outputs(self) -> ca.Function:
+        """:attr:`outputs` as an SX function, callable on symbols (made on first use)."""
+        if "outputs" not in self._warm:
+            x, p = self.problem["x"], self.problem["p"]
+            expressions = self.pointwise.substitute(self._output_expressions)
+            self._warm["outputs"] = ca.Function("jump_outputs_sx", [x, p], expressions,
+                                                ["x", "p"], OUTPUT_NAMES)  # fmt: skip
+        return self._warm["outputs"]
 
     @property
     def warm_solver(self) -> ca.Function:
@@ -179,8 +199,10 @@ class JumpNLP:
             options = dict(self.solver_options)
             options["ipopt"] = {**options["ipopt"], **ipopt.WARM_START}
             # The cold solver's assembled derivative functions (tmpopt.numerics.pointwise).
-            options.update(self.derivatives)
-            self._warm["solver"] = ca.nlpsol("tmp_jump_design_warm", "ipopt", self.oracle, options)
+            options.update(self.pointwise.derivatives)
+            self._warm["solver"] = ca.nlpsol(
+                "tmp_jump_design_warm", "ipopt", self.pointwise.oracle, options
+            )
         return self._warm["solver"]
 
 
@@ -339,7 +361,6 @@ def build_jump_nlp(
     objective = -((1 - surrogate) * exact + surrogate * com_flight_time) + EPSILON_PENALTY * slack
     x, p = V.vector(), P.vector()
     pointwise = pointwise_nlp(x, p, objective, G.vector(), point_functions, "tmp_jump")
-    problem = pointwise.problem
     # Measured on the shipped problems: the adaptive barrier update needs 3-10x fewer
     # iterations than the monotone default on this NLP. Its probing oracle (Mehrotra's
     # predictor) instead of the quality function, measured over 33 solves (N = 6, 8, 10,
@@ -360,14 +381,7 @@ def build_jump_nlp(
         "tmp_jump_design", "ipopt", pointwise.oracle, {**options, **pointwise.derivatives}
     )
     defects = ca.vertcat(pre.defects, rise.defects, descent.defects)
-    outputs = ca.Function(
-        "jump_outputs",
-        [x, p],
-        pointwise.substitute([airtime, clearance, y1, ca.mmax(ca.fabs(defects)), slack,
-                              apex_rate]),
-        ["x", "p"],
-        ["airtime", "clearance", "y1", "max_defect", "epsilon_slack", "apex_rate"],
-    )  # fmt: skip
+    output_expressions = [airtime, clearance, y1, ca.mmax(ca.fabs(defects)), slack, apex_rate]
     return JumpNLP(
         grid=grid,
         scheme=scheme,
@@ -375,15 +389,12 @@ def build_jump_nlp(
         variables=V,
         parameters=P,
         constraints=G,
-        outputs=outputs,
-        constraint_values=ca.Function(
-            "jump_constraints", [x, p], [problem["g"]], ["x", "p"], ["g"]
-        ),
+        outputs=pointwise.function("jump_outputs", output_expressions, OUTPUT_NAMES),
+        constraint_values=pointwise.function("jump_constraints", [G.vector()], ["g"]),
         build_time_s=time.perf_counter() - start,
-        problem=problem,
+        pointwise=pointwise,
         solver_options=options,
-        derivatives=pointwise.derivatives,
-        oracle=pointwise.oracle,
+        _output_expressions=output_expressions,
     )
 
 

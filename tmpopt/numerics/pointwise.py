@@ -28,6 +28,7 @@ linearly with the grid.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import casadi as ca
@@ -67,29 +68,49 @@ class PointFunction:
         return self.index.shape[1]
 
 
-@dataclass(frozen=True)
 class PointwiseNLP:
-    """An NLP whose derivatives are assembled point by point.
+    """An NLP whose derivatives are assembled point by point (:func:`pointwise_nlp`).
 
     Attributes
     ----------
-    problem : dict
-        ``{"x", "p", "f", "g"}`` as SX with the pointwise outputs written out (what
-        other NLPs can be built from).
     oracle : casadi.Function
         ``(x, p) -> (f, g)`` through the compiled pointwise functions: what ``nlpsol``
         evaluates ``f`` and ``g`` with.
     derivatives : dict
         ``nlpsol`` options ``grad_f``, ``jac_g`` and ``hess_lag``: the assembled functions.
-    substitute : callable
-        ``substitute(expressions)``: a list of expressions of ``x``, ``p`` and the
-        placeholders with the pointwise outputs written out (for output functions).
     """
 
-    problem: dict
-    oracle: ca.Function
-    derivatives: dict
-    substitute: object
+    def __init__(self, symbols, oracle, derivatives, point_values, value_functions):
+        self._x, self._p, self._f, self._g, self._O = symbols
+        self.oracle, self.derivatives = oracle, derivatives
+        self._point_values = point_values  # (xm, pm, the compiled values of O)
+        self._value_functions = value_functions  # (SX function, PointFunction) pairs
+
+    @functools.cached_property
+    def _written_out(self):
+        """The pointwise outputs as SX expressions of ``x`` and ``p`` (every point's
+        function written out: built on first use, 40 ms on the design NLP's grid)."""
+        return ca.vertcat(*(ca.vec(value.map(fn.points)(_gathered(self._x, fn), self._p))
+                            for value, fn in self._value_functions))  # fmt: skip
+
+    @functools.cached_property
+    def problem(self) -> dict:
+        """``{"x", "p", "f", "g"}`` as SX with the pointwise outputs written out (what
+        other NLPs can be built from)."""
+        (g,) = self.substitute([self._g])
+        return {"x": self._x, "p": self._p, "f": self._f, "g": g}
+
+    def substitute(self, expressions: list) -> list:
+        """Expressions of ``x``, ``p`` and the placeholders as SX of ``x`` and ``p``."""
+        expand = ca.Function("expand", [self._x, self._O, self._p], expressions)
+        return expand.call([self._x, self._written_out, self._p])
+
+    def function(self, name: str, expressions: list, names: list) -> ca.Function:
+        """``(x, p) -> expressions`` (of ``x``, ``p`` and the placeholders) evaluated
+        through the compiled pointwise functions."""
+        xm, pm, values = self._point_values
+        expand = ca.Function(f"{name}_placeholders", [self._x, self._O, self._p], expressions)
+        return ca.Function(name, [xm, pm], expand.call([xm, values, pm]), ["x", "p"], names)
 
 
 def _assembly(n_rows: int, n_cols: int, rows: np.ndarray, cols: np.ndarray, keep=None):
@@ -158,21 +179,22 @@ class _Points:
         return index[self.h_rows, :].T.ravel(), index[self.h_cols, :].T.ravel()
 
 
-def _explicit_parts(x, p, f, g, O, name):
+def _explicit_parts(x, p, f, g_x, g_O, name):
     """The placeholder-free parts of the derivatives as small SX functions (CasADi refuses
     one that depends on the placeholders): ``(f, grad f)``, ``g_x``, the Hessian of the
     Lagrangian in ``x``, ``g_O`` and the outputs' multipliers ``g_O' lambda``."""
-    sigma, lam = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.numel())
-    g_O = ca.jacobian(g, O)
-    lagrangian = sigma * f + ca.dot(lam, g)
+    sigma, lam = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g_x.size1())
+    f_x = ca.gradient(f, x)
+    # The Hessian as the Jacobian of the Lagrangian's gradient made of g_x (CasADi's own
+    # hessian would differentiate all of g again: 0.059 s against 0.038 s, measured).
+    hessian = ca.triu(ca.jacobian(sigma * f_x + ca.mtimes(g_x.T, lam), x))
     return (
-        ca.Function(f"{name}_grad_explicit", [x, p], [f, ca.gradient(f, x)]),
-        ca.Function(f"{name}_jac_explicit", [x, p], [ca.jacobian(g, x)]),
-        ca.Function(f"{name}_hess_explicit", [x, p, sigma, lam],
-                    [ca.triu(ca.hessian(lagrangian, x)[0])]),
+        ca.Function(f"{name}_grad_explicit", [x, p], [f, f_x]),
+        ca.Function(f"{name}_jac_explicit", [x, p], [g_x]),
+        ca.Function(f"{name}_hess_explicit", [x, p, sigma, lam], [hessian]),
         ca.Function(f"{name}_linear", [p], [g_O]),
         ca.Function(f"{name}_multipliers", [p, lam], [ca.mtimes(g_O.T, lam)]),
-    )  # fmt: skip
+    )
 
 
 def _placed(n_rows: int, n_cols: int, entries, values, upper: bool = False) -> ca.MX:
@@ -208,15 +230,16 @@ def pointwise_nlp(x, p, f, g, functions: list[PointFunction], name: str) -> Poin
         If ``f`` uses the placeholders or ``g`` is not linear in them.
     """
     O = ca.vertcat(*(ca.vec(fn.placeholder) for fn in functions))
-    if ca.depends_on(f, O) or ca.depends_on(ca.jacobian(g, O), ca.vertcat(x, O)):
+    g_xO = ca.jacobian(g, ca.vertcat(x, O))  # one pass for both blocks
+    g_x, g_O = g_xO[:, : x.numel()], g_xO[:, x.numel() :]
+    if ca.depends_on(f, O) or ca.depends_on(g_O, ca.vertcat(x, O)):
         raise ValueError(f"{name}: f uses the pointwise outputs, or g is not linear in them")
     gradient_part, jacobian_part, hessian_part, linear_part, multipliers = _explicit_parts(
-        x, p, f, g, O, name
+        x, p, f, g_x, g_O, name
     )
     with_placeholders = ca.Function(f"{name}_placeholders", [x, O, p], [g])
     points = [_Points(fn, p) for fn in functions]
-    O_full = ca.vertcat(*(ca.vec(pt.value.map(pt.fn.points)(_gathered(x, pt.fn), p))
-                          for pt in points))  # fmt: skip
+    value_functions = [(pt.value, pt.fn) for pt in points]  # before compiling: SX
     for pt in points:
         pt.compile()
 
@@ -255,9 +278,6 @@ def pointwise_nlp(x, p, f, g, functions: list[PointFunction], name: str) -> Poin
     g_m = with_placeholders(xm, ca.vertcat(*values), pm)
     f_m = gradient_part(xm, pm)[0]  # the objective needs no pass over the points
     oracle = ca.Function(name, [xm, pm], [f_m, g_m], ["x", "p"], ["f", "g"])
-
-    def substitute(expressions: list) -> list:
-        return list(ca.Function("expand", [x, O, p], expressions)(x, O_full, p))
-
-    problem = {"x": x, "p": p, "f": f, "g": with_placeholders(x, O_full, p)}
-    return PointwiseNLP(problem, oracle, derivatives, substitute)
+    return PointwiseNLP(
+        (x, p, f, g, O), oracle, derivatives, (xm, pm, ca.vertcat(*values)), value_functions
+    )
