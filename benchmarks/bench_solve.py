@@ -9,22 +9,20 @@ section, name, value, unit). Timings are wall-clock on this machine; nothing her
 is a test.
 
 Notes on IPOPT's time per iteration (the ``scaling`` rows; measured at N = 10 from the
-thesis start, December 2026):
+thesis start, December 2026; docs/solve.md has the tables):
 
-* On the default grid (200 flight intervals, an SX NLP) an iteration took about 12 ms:
-  4.4 ms in the NLP's functions (3.4 ms of it the exact Hessian), 7.3 ms in IPOPT and
-  MUMPS. On a quiet evening (19 December 2026, the run in results/benchmarks/solve.csv):
-  3.8 ms and 6.0 ms; at 8x 174 ms and 110 ms, 29.7 times the 1x iteration.
-* Beyond :data:`tmpopt.numerics.nlp_model.SX_MAX_FLIGHT_INTERVALS` the NLP is MX with the
-  force law mapped, because the SX NLP's build grows faster than the grid (35 s at 8x).
-  Its Hessian and Jacobian cost more: 63 ms an iteration at 2x, against 10 ms as SX.
-* IPOPT and MUMPS grow faster than the grid whichever the NLP: 7.3 ms at 1x, 182-211 ms
-  at 8x (25-29 times for 8 times the variables). MUMPS's orderings were no better at 8x:
-  AMD 275 ms, approximate minimum fill 293 ms, METIS 336 ms, QAMD 193 ms, against 182 ms
-  with its automatic choice (the default, kept). The design variables and the phase
-  durations enter every interval's equations, which gives the KKT matrix dense rows; the
-  robust NLP's per-scenario design copies (``tmpopt/design/robust.py``) are the measured
-  remedy of the same structure there, and the next thing to try here.
+* The NLP's derivatives are assembled point by point (:mod:`tmpopt.numerics.pointwise`):
+  compiled pointwise functions mapped over the collocation points. Before (an SX graph
+  differentiated by CasADi below 300 flight intervals, an MX graph with the force law
+  mapped above), the functions took 3.8-5.6 ms an iteration at 1x and 174-201 ms at 8x;
+  now 2-3 ms and 14-17 ms, linear in the grid.
+* IPOPT and MUMPS: MUMPS's QAMD ordering (``mumps_pivot_order`` 6) took 1.8 s a solve at
+  8x instead of 3.0-3.5 s with its automatic choice (the symbolic analysis 0.31 s instead
+  of 0.75-0.93 s; AMD 3.2 s, AMF 3.4 s, PORD 3.1 s, METIS 3.4 s), and the same iterates at
+  1x; but one solve of ``benchmarks/design_problems/wide_clearance.yaml`` then spent more
+  than 8 minutes in one factorisation, so the automatic choice stays.
+* ``OMP_NUM_THREADS=1`` / ``OPENBLAS_NUM_THREADS=1`` cut the solve's system time (2.3 s of
+  2.8 s at 8x: BLAS threads waiting) but not its wall time; nothing sets them.
 """
 
 from __future__ import annotations

@@ -103,7 +103,7 @@ class Dense:
         steps, where = np.unique(k, return_inverse=True)
         h = self._times[steps + 1] - self._times[steps]
         coefficients = np.asarray(
-            self._interpolant().map(len(steps))(self._states[steps].T, h, self._p)
+            self._interpolant().map(len(steps))(self._states[steps].T, h[None, :], self._p)
         ).reshape(self._states.shape[1], len(steps), -1)  # (n_state, steps, 7)
         theta = ((times - self._times[k]) / h[where])[None, :]
         F = coefficients[:, where, :]

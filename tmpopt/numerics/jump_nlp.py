@@ -173,7 +173,7 @@ class JumpNLP:
     pointwise: PointwiseNLP = field(repr=False, compare=False)
     solver_options: dict = field(repr=False, compare=False, default_factory=dict)
     _output_expressions: list = field(repr=False, compare=False, default_factory=list)
-    _warm: dict = field(repr=False, compare=False, default_factory=dict)
+    _made: dict = field(repr=False, compare=False, default_factory=dict)  # built on first use
 
     @property
     def problem(self) -> dict:
@@ -184,26 +184,26 @@ class JumpNLP:
     @property
     def symbolic_outputs(self) -> ca.Function:
         """:attr:`outputs` as an SX function, callable on symbols (made on first use)."""
-        if "outputs" not in self._warm:
+        if "outputs" not in self._made:
             x, p = self.problem["x"], self.problem["p"]
             expressions = self.pointwise.substitute(self._output_expressions)
-            self._warm["outputs"] = ca.Function("jump_outputs_sx", [x, p], expressions,
+            self._made["outputs"] = ca.Function("jump_outputs_sx", [x, p], expressions,
                                                 ["x", "p"], OUTPUT_NAMES)  # fmt: skip
-        return self._warm["outputs"]
+        return self._made["outputs"]
 
     @property
     def warm_solver(self) -> ca.Function:
         """The same NLP with IPOPT's warm start (:data:`tmpopt.ipopt.WARM_START`), for a
         start from a neighbouring solution and its multipliers; built on first use."""
-        if "solver" not in self._warm:
+        if "solver" not in self._made:
             options = dict(self.solver_options)
             options["ipopt"] = {**options["ipopt"], **ipopt.WARM_START}
             # The cold solver's assembled derivative functions (tmpopt.numerics.pointwise).
             options.update(self.pointwise.derivatives)
-            self._warm["solver"] = ca.nlpsol(
+            self._made["solver"] = ca.nlpsol(
                 "tmp_jump_design_warm", "ipopt", self.pointwise.oracle, options
             )
-        return self._warm["solver"]
+        return self._made["solver"]
 
 
 # Long: the NLP written down in the order of the module's description (variables,
@@ -367,15 +367,14 @@ def build_jump_nlp(
     # the middle of the bounds and 10 Latin-hypercube starts each): 60.6 iterations on
     # average instead of 70.6, IPOPT time 19.2 s instead of 23.4 s, all 33 verified either
     # way, and better local optima (summed air-time 18.495 s instead of 17.992 s).
-    # MUMPS's QAMD ordering (made for matrices with quasi-dense rows, which the design
-    # variables and time scales give the KKT matrix: they enter every point's equations)
-    # instead of its automatic choice: the same iterates on the default grid (N = 6..10
-    # from the screened starts: the same iteration counts and air-times to 1e-10 s) and
-    # 10-25 % less IPOPT time; at 8x the intervals 1.8 s instead of 3.0-3.5 s a solve, its
-    # symbolic analysis 0.31 s instead of 0.75-0.93 s.
+    # MUMPS's orderings: its automatic choice, kept. QAMD (for quasi-dense rows, which the
+    # design variables and time scales give the KKT matrix) took the same iterates on the
+    # default grid with 10-25 % less IPOPT time, and 1.8 s instead of 3.0-3.5 s a solve at
+    # 8x the intervals, but one solve of benchmarks/design_problems/wide_clearance.yaml
+    # then spent more than 8 minutes in a single MUMPS factorisation (measured).
     options = ipopt.options(
         tol=tol, max_iter=max_iter, max_wall_time_s=max_wall_time_s, mu_strategy="adaptive",
-        mu_oracle="probing", mumps_pivot_order=6,
+        mu_oracle="probing",
     )  # fmt: skip
     solver = ca.nlpsol(
         "tmp_jump_design", "ipopt", pointwise.oracle, {**options, **pointwise.derivatives}
