@@ -19,8 +19,9 @@ thesis start, December 2026; docs/solve.md has the tables):
 * IPOPT and MUMPS: MUMPS's QAMD ordering (``mumps_pivot_order`` 6) took 1.8 s a solve at
   8x instead of 3.0-3.5 s with its automatic choice (the symbolic analysis 0.31 s instead
   of 0.75-0.93 s; AMD 3.2 s, AMF 3.4 s, PORD 3.1 s, METIS 3.4 s), and the same iterates at
-  1x; but one solve of ``benchmarks/design_problems/wide_clearance.yaml`` then spent more
-  than 8 minutes in one factorisation, so the automatic choice stays.
+  1x; but one solve of ``benchmarks/design_problems/wide_clearance.yaml`` then ran for more
+  than 8 minutes, inside MUMPS's factorisation when sampled, so the automatic choice
+  stays.
 * ``OMP_NUM_THREADS=1`` / ``OPENBLAS_NUM_THREADS=1`` cut the solve's system time (2.3 s of
   2.8 s at 8x: BLAS threads waiting) but not its wall time; nothing sets them.
 """

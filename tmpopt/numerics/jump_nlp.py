@@ -371,7 +371,8 @@ def build_jump_nlp(
     # design variables and time scales give the KKT matrix) took the same iterates on the
     # default grid with 10-25 % less IPOPT time, and 1.8 s instead of 3.0-3.5 s a solve at
     # 8x the intervals, but one solve of benchmarks/design_problems/wide_clearance.yaml
-    # then spent more than 8 minutes in a single MUMPS factorisation (measured).
+    # then ran for more than 8 minutes, inside MUMPS's factorisation when sampled
+    # (py-spy), against 1-33 s for every other solve of that problem.
     options = ipopt.options(
         tol=tol, max_iter=max_iter, max_wall_time_s=max_wall_time_s, mu_strategy="adaptive",
         mu_oracle="probing",
