@@ -3,10 +3,10 @@
 The robust NLP (:mod:`tmpopt.design.robust`) maps the single jump's NLP over its
 scenarios. Its Lagrangian is a sum of the scenarios' Lagrangians beside linear rows (the
 links of the design copies, the CVaR's tail rows). So its Hessian is the single jump NLP's
-own sparse ``nlp_hess_l`` (which CasADi writes out once, as SX), mapped over the scenarios
-and put in place, given to ``nlpsol`` as its ``hess_lag``. Left to CasADi, the Hessian of
-the mapped MX graph takes a forward-over-adjoint sweep through a whole scenario per
-colour of the matrix.
+own sparse Hessian (assembled point by point, :mod:`tmpopt.numerics.pointwise`), mapped
+over the scenarios and put in place, given to ``nlpsol`` as its ``hess_lag``. Left to
+CasADi, the Hessian of the mapped MX graph takes a forward-over-adjoint sweep through a
+whole scenario per colour of the matrix.
 
 The constraint Jacobian was assembled the same way (equal to CasADi's to 5e-16 of its
 largest entry at a start, 5.2 ms an evaluation at 4 scenarios against 21.8 ms), and left
@@ -84,7 +84,7 @@ class ScenarioLayout:
 
 
 def scenario_hessian(base, extra: list) -> ca.Function:
-    """One scenario's Hessian of the Lagrangian: the single jump NLP's ``nlp_hess_l`` with
+    """One scenario's Hessian of the Lagrangian: the single jump NLP's own (``hess_lag``) with
     the second derivatives of the ``extra`` expressions (of the single jump's ``x`` and
     ``p``: its apex row, and for a front NLP its second objective) added, each weighted.
 
@@ -99,7 +99,7 @@ def scenario_hessian(base, extra: list) -> ca.Function:
     weighted = ca.dot(lam_extra, ca.vertcat(*extra))
     extra_hessian = ca.Function("extra_hess", [x, p, lam_extra],
                                 [ca.triu(ca.hessian(weighted, x)[0])])  # fmt: skip
-    single = base.solver.get_function("nlp_hess_l")
+    single = base.pointwise.derivatives["hess_lag"]  # the single jump's assembled Hessian
     n_g = single.size1_in(3)
     X, P = ca.MX.sym("x", x.numel()), ca.MX.sym("p", p.numel())
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_g + len(extra))
@@ -114,8 +114,8 @@ def lagrangian_hessian(layout: ScenarioLayout) -> ca.Function:
     the scenario's decision vector and parameters, with its objective weighted (its share
     of the mean; for ``cvar``, minus the multiplier of its tail row) and its constraint
     rows' multipliers; the link rows and the CVaR's rows are linear. So its Hessian is the
-    single jump NLP's own ``nlp_hess_l`` (sparse, written out by CasADi once) mapped over
-    the scenarios and put in place. CasADi's Hessian of the mapped graph instead takes a
+    single jump NLP's own (sparse, assembled point by point) mapped over the scenarios
+    and put in place. CasADi's Hessian of the mapped graph instead takes a
     forward-over-adjoint sweep of a whole scenario per colour of the Hessian (measured at
     4 scenarios: 34.7 ms an evaluation against 9.9 ms, and 4.0 s to build against 1.2 s).
 

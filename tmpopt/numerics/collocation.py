@@ -30,9 +30,8 @@ class Blocks:
         What the blocks are ("variable", "parameter", "constraint"); used in messages.
     """
 
-    def __init__(self, kind: str, symbol_type=ca.SX):
+    def __init__(self, kind: str):
         self.kind = kind
-        self._type = symbol_type  # ca.SX or ca.MX
         self._names: list[str] = []
         self._exprs: list[ca.SX] = []
         self._lb: list[np.ndarray] = []
@@ -65,11 +64,11 @@ class Blocks:
 
     def symbol(self, name: str, rows: int = 1, cols: int = 1, lb=-np.inf, ub=np.inf, init=0.0):
         """A new block of symbols (variables or parameters) of shape ``rows x cols``."""
-        return self._register(name, self._type.sym(name, rows, cols), lb, ub, init)
+        return self._register(name, ca.SX.sym(name, rows, cols), lb, ub, init)
 
     def expression(self, name: str, expr, lb=0.0, ub=0.0):
         """A block of constraint expressions with bounds ``lb <= expr <= ub``."""
-        return self._register(name, self._type(expr), lb, ub, 0.0)
+        return self._register(name, ca.SX(expr), lb, ub, 0.0)
 
     @property
     def size(self) -> int:
@@ -78,7 +77,7 @@ class Blocks:
 
     def vector(self) -> ca.SX:
         """All blocks stacked in registration order."""
-        return ca.vertcat(*self._exprs) if self._exprs else self._type(0, 1)
+        return ca.vertcat(*self._exprs) if self._exprs else ca.SX(0, 1)
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Stacked lower and upper bounds."""
