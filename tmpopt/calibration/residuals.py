@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+from scipy import special  # chdtrc is chi2.sf, without importing scipy.stats (0.5-0.9 s)
 
 #: A residual is white when the Bonferroni-combined Ljung-Box p-value is at least this.
 WHITENESS_LEVEL = 0.01
@@ -30,7 +30,7 @@ def ljung_box(residual: np.ndarray, lags: int = LJUNG_BOX_LAGS) -> tuple[float, 
     lags = min(lags, n - 1)
     rho = np.array([float(x[k:] @ x[:-k]) / denominator for k in range(1, lags + 1)])
     q = n * (n + 2) * float(np.sum(rho**2 / (n - np.arange(1, lags + 1))))
-    return q, float(stats.chi2.sf(q, lags))
+    return q, float(special.chdtrc(lags, q))
 
 
 def whiteness(series: list[np.ndarray]) -> tuple[bool, str]:
@@ -48,7 +48,7 @@ def whiteness(series: list[np.ndarray]) -> tuple[bool, str]:
 def chi_square(rss: float, dof: int) -> tuple[bool, str]:
     """The chi-square test of residuals in standard errors at :data:`WHITENESS_LEVEL`."""
     dof = max(dof, 1)
-    p = float(stats.chi2.sf(rss, dof))
+    p = float(special.chdtrc(dof, rss))
     return p >= WHITENESS_LEVEL, f"chi-square {rss:.3g} on {dof} dof, p = {p:.3g}"
 
 

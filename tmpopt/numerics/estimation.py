@@ -19,7 +19,7 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse
 import scipy.sparse.linalg
-from scipy import stats
+from scipy import special  # the quantiles scipy.stats computes with, bit for bit (see below)
 
 ESTIMATED = "estimated"
 LOWER_BOUND = "on_lower_bound"
@@ -209,11 +209,13 @@ def intervals(
     _, sigma, vt = scipy.linalg.svd(columns, full_matrices=False)
     covariance = (vt.T / sigma**2) @ vt
     dof = max(n - k, 1)
+    # ndtri and stdtrit are what scipy.stats' norm.ppf and t.ppf call; importing
+    # scipy.stats would cost every calibration 0.5-0.9 s.
     if known_noise:
-        quantile = stats.norm.ppf(0.975)
+        quantile = special.ndtri(0.975)
     else:
         covariance = covariance * rss / dof
-        quantile = stats.t.ppf(0.975, dof)
+        quantile = special.stdtrit(dof, 0.975)
     sd = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
     ci95[active] = quantile * sd
     scale = np.where(sd > 0, sd, 1.0)
