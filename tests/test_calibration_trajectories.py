@@ -137,8 +137,11 @@ def test_a_held_out_trial_is_predicted_from_its_own_rest(nonlinear, tmp_path, mo
     # A prediction from the measured rest alone, with the marker offsets guessed equal: a
     # few millimetres, not the metres of a model that does not know the trial.
     assert abs(predicted[~(predicted != predicted)]).max() < 0.015
-    # The fold's warm solver reuses the cold solver's derivative functions; one that
-    # derives its own (nlpsol's default) must give the same fold to the bit.
+    # The fold's warm solver reuses the cold solver's assembled derivative functions
+    # (tmpopt.calibration.shooting_points); one that derives its own from the NLP with the
+    # steps written in (nlpsol's default) must give the same fold: the same to rounding,
+    # since the two are the same derivatives summed in another order (measured: 2.9e-16 m
+    # on residuals of 1.2e-2 m; a wrong entry moves the optimum by far more).
     import casadi as ca
 
     from tmpopt.calibration.shooting import ShootingNLP
@@ -154,7 +157,9 @@ def test_a_held_out_trial_is_predicted_from_its_own_rest(nonlinear, tmp_path, mo
         nonlinear, data, (LIBRARY["viscous_damping"],), fit_rows=~held_out, covariance=False,
         warm=full.solution,
     )  # fmt: skip
-    assert np.array_equal(again.residual, fold.residual, equal_nan=True)
+    assert np.array_equal(np.isnan(again.residual), np.isnan(fold.residual))
+    scale = np.nanmax(abs(fold.residual))
+    assert np.nanmax(abs(again.residual - fold.residual)) <= 1e-12 * scale
 
 
 def test_the_compiled_fit_step_and_its_hessian_are_the_written_out_runge_kutta(nonlinear):
@@ -186,6 +191,102 @@ def test_the_compiled_fit_step_and_its_hessian_are_the_written_out_runge_kutta(n
         scale = np.abs(hessian_ref).max()
         assert scale > 0
         assert np.abs(hessian - hessian_ref).max() <= 1e-11 * scale
+
+
+def test_the_assembled_fit_derivatives_equal_casadis_of_the_nlp_with_the_steps_written_in(
+    wide,
+):
+    """Two trials of unequal length and events, a model whose masses and stiffness move
+    with its parameters (distributed mass, viscous damping): at an arbitrary point (off the
+    dynamics, so that every multiplier counts) the assembled Jacobian, Hessian of the
+    Lagrangian, gradient and constraints equal CasADi's derivatives of the same NLP with
+    every frame interval's steps written into its MX graph, to rounding; and the assembled
+    sparsity holds every nonzero of CasADi's."""
+    import casadi as ca
+
+    from tmpopt.calibration.effects import LIBRARY
+    from tmpopt.calibration.jump_dynamics import JumpDynamics
+    from tmpopt.calibration.shooting import ShootingNLP, TrialFrames
+
+    dynamics = JumpDynamics(wide, [LIBRARY["viscous_damping"], LIBRARY["distributed_mass"]])
+    trials = [
+        TrialFrames(np.arange(40) / 240.0, rest=5, liftoff=16),
+        TrialFrames(0.7 + np.arange(31) / 240.0, rest=2, liftoff=9),
+    ]
+    nlp = ShootingNLP(dynamics, trials, NOISE_M, substeps=4)
+    rng = np.random.default_rng(5)
+    x0 = np.zeros(nlp.n_w)
+    x0[: nlp.n_q] = dynamics.layout.start * (1 + 0.1 * rng.standard_normal(nlp.n_q))
+    for block, trial in zip(nlp.blocks, trials, strict=True):
+        t = trial.times
+        x0[block["h0"]], x0[block["off1"]], x0[block["off2"]] = 0.05, 0.002, -0.001
+        x0[block["release"]] = t[trial.rest] + 0.3 / 240
+        x0[block["liftoff"]] = t[trial.liftoff] + 0.6 / 240
+        nodes = x0[block["nodes"]].reshape(-1, 2)
+        nodes[:, 0] = rng.uniform(0.3, 1.3, len(nodes))
+        nodes[:, 1] = rng.normal(0.0, 2.0, len(nodes))
+        x0[block["nodes"]] = nodes.ravel()
+        x0[block["lengths"]] = rng.uniform(0.5, 2.0, block["lengths"].stop - block["lengths"].start)
+    p0 = rng.uniform(0.0, 0.1, nlp.n_p)
+    lam_g = rng.standard_normal(nlp.n_equalities + nlp.n_inequalities)
+
+    written = nlp.problem
+    x, p = written["x"], written["p"]
+    sigma, lam = ca.MX.sym("sigma"), ca.MX.sym("lam", lam_g.size)
+    lagrangian = sigma * written["f"] + ca.dot(lam, written["g"])
+    reference_jacobian = ca.Function("J", [x, p], [ca.jacobian(written["g"], x)])(x0, p0)
+    reference_hessian = ca.Function(
+        "H", [x, p, sigma, lam], [ca.triu(ca.hessian(lagrangian, x)[0])]
+    )(x0, p0, 0.7, lam_g)
+    reference_gradient = ca.Function("df", [x, p], [ca.gradient(written["f"], x)])(x0, p0)
+    reference_g = ca.Function("g", [x, p], [written["g"]])(x0, p0)
+
+    def relative(a, b) -> float:
+        difference = float(ca.norm_inf(ca.densify(ca.DM(a) - ca.DM(b))))
+        return difference / float(ca.norm_inf(ca.densify(ca.DM(b))))
+
+    # The constraints as the docstring of tmpopt.calibration.shooting states them, step by
+    # step from the model's own compiled steps: the check that every interval's point
+    # reads its own node, length and parameters (which the written-in NLP shares).
+    steps = {ph: dynamics.step_tau(ph, 4) for ph in ("prejump", "flight")}
+    q0, full = x0[: nlp.n_q], dynamics.full_height
+
+    def step(phase, theta_v, length):
+        return np.asarray(steps[phase](np.r_[theta_v, 0.0], q0, length * nlp.frame)).ravel()
+
+    equalities, inequalities = [], []
+    for block, trial in zip(nlp.blocks, trials, strict=True):
+        t, r, a = trial.times, trial.rest, trial.liftoff
+        nodes, lengths = x0[block["nodes"]].reshape(-1, 2), x0[block["lengths"]]
+        T_rel, T_lo = x0[block["release"]], x0[block["liftoff"]]
+        z = step("prejump", [np.arcsin(x0[block["h0"]] / full), 0.0], lengths[0])
+        equalities.append(z - np.r_[nodes[0], t[r + 1] - T_rel])
+        for k in range(r + 1, t.size - 1):
+            if k != a:
+                z = step("prejump" if k < a else "flight", nodes[k - r - 1], lengths[k - r])
+                equalities.append(z - np.r_[nodes[k - r], t[k + 1] - t[k]])
+            else:
+                lift = step("prejump", nodes[a - r - 1], lengths[-2])
+                equalities.append([lift[2] - (T_lo - t[a])])
+                z = step("flight", lift[:2], lengths[-1])
+                equalities.append(z - np.r_[nodes[a - r], t[a + 1] - T_lo])
+        equalities.append(np.asarray(dynamics.reaction_c(lift[:2], q0)).ravel())
+        inequalities += [np.asarray(dynamics.reaction_c(nodes[k - r - 1], q0)).ravel()
+                         for k in range(r + 1, a + 1)]  # fmt: skip
+    stated = np.concatenate(equalities + inequalities)
+    assert np.abs(np.asarray(reference_g).ravel() - stated).max() <= 1e-13 * np.abs(stated).max()
+
+    derivatives = nlp.pointwise.derivatives
+    g_value, jacobian = derivatives["jac_g"](x0, p0)
+    hessian = derivatives["hess_lag"](x0, p0, 0.7, lam_g)
+    assert relative(jacobian, reference_jacobian) < 1e-13
+    assert relative(hessian, reference_hessian) < 1e-13
+    assert relative(derivatives["grad_f"](x0, p0)[1], reference_gradient) < 1e-13
+    assert relative(g_value, reference_g) < 1e-13
+    assert relative(nlp.pointwise.oracle(x0, p0)[1], reference_g) < 1e-13
+    for mine, theirs in ((jacobian, reference_jacobian), (hessian, reference_hessian)):
+        union = ca.DM(mine).sparsity() + ca.DM(theirs).sparsity()
+        assert union.nnz() == ca.DM(mine).nnz()
 
 
 @pytest.mark.parametrize(

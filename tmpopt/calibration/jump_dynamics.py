@@ -141,6 +141,16 @@ class JumpDynamics:
             f"step_tau_{phase}", self.rhs_tau[phase], 3, len(self.layout), substeps, True
         )
 
+    @functools.lru_cache(maxsize=4)  # noqa: B019 - one per phase: small, per model
+    def substep_tau(self, phase: str) -> ca.Function:
+        """``(z, q, h) -> z(tau + h)``: one classical Runge-Kutta step in transformed time,
+        as SX (not compiled): what the shooting NLP's frame intervals chain, and compile
+        with their derivatives (:mod:`tmpopt.calibration.shooting_points`)."""
+        z, q, h = ca.SX.sym("z", 3), ca.SX.sym("q", len(self.layout)), ca.SX.sym("h")
+        return ca.Function(
+            f"substep_tau_{phase}", [z, q, h], [_rk4(self.rhs_tau[phase], z, q, h, 1)]
+        )
+
 
 def _runge_kutta(
     name: str, rhs: ca.Function, size: int, n_q: int, substeps: int, derivatives: bool = False

@@ -3,9 +3,11 @@
 Every frame after the release is a node holding the bellow's main-fold angle and rate
 ``(theta_M, v)`` (its height is ``N d sin(theta_M)``)
 (:mod:`tmpopt.calibration.jump_dynamics`); consecutive nodes are joined by Runge-Kutta
-steps of the model with the free parameters as decision variables, mapped over the frame
-intervals (``Function.map``), so that the NLP's size and its exact Hessian grow with the
-frames but its construction does not. The steps are taken in the transformed time of
+steps of the model with the free parameters as decision variables. Within a phase, every
+frame interval is a point of one function whose Jacobian and Hessian are compiled once
+per model and mapped over the intervals (:mod:`tmpopt.calibration.shooting_points`), so
+that the NLP's size and its exact derivatives grow with the frames but their
+construction does not. The steps are taken in the transformed time of
 the Sundman transformation (``dt = cos(theta_M) dtau``): each interval has its
 ``tau``-length as a variable, and the physical time it covers is a constraint, so the
 steps are short where the bellow bounces off full extension and long elsewhere. Per
@@ -31,8 +33,10 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from tmpopt.calibration.shooting_points import PhaseIntervals
 from tmpopt.calibration.video_trials import FINE_SUBSTEPS
 from tmpopt.numerics import ipopt
+from tmpopt.numerics.pointwise import pointwise_nlp
 
 #: Classical Runge-Kutta substeps per frame interval, in transformed time (at 240
 #: frames/s about 1 ms each away from full extension, a fraction of that at the bounce).
@@ -95,6 +99,16 @@ class ShootingNLP:
         total = m1 + m2
         variables, parameters = [q], []
         defects, reactions, residuals, weights = [], [], [], []
+        # The frame intervals within a phase, as point functions (shooting_points); the
+        # release and the lift-off interval are steps in the NLP's own graph.
+        intervals = {
+            phase: PhaseIntervals(dynamics, phase, count, substeps)
+            for phase, count in (
+                ("prejump", sum(t.liftoff - t.rest - 1 for t in trials)),
+                ("flight", sum(t.times.size - t.liftoff - 2 for t in trials)),
+            )
+        }
+        step_pre, step_flight = (dynamics.step_tau(ph, substeps) for ph in ("prejump", "flight"))
         self.blocks = []
         offset, p_offset = n_q, 0
         for trial in trials:
@@ -109,17 +123,21 @@ class ShootingNLP:
             # order 1 to 20), clear of IPOPT's absolute push of 0.01 off a zero bound.
             lengths_var = ca.MX.sym("L", n - r + 1)
             L = lengths_var * self.frame
+            nodes_at, lengths_at = offset + 5, offset + 5 + 2 * (n - r - 1)
 
             def node(k, X=X, r=r):
                 return X[:, k - r - 1]
 
-            def length(k, L=L, r=r):  # the interval from frame k to k + 1 (k > r)
-                return L[k - r]
+            def mapped(phase, ks, nodes_at=nodes_at, lengths_at=lengths_at, X=X, r=r, t=t):
+                """The defects of the frame intervals ``k -> k + 1`` for ``k`` in ``ks``."""
+                return intervals[phase].defects(
+                    [nodes_at + 2 * (k - r - 1) for k in ks],
+                    [lengths_at + k - r for k in ks],
+                    X[:, [k - r for k in ks]],
+                    [t[k + 1] - t[k] for k in ks],
+                )
 
             y1_data, y2_data, w = ca.MX.sym("y1", n), ca.MX.sym("y2", n), ca.MX.sym("w", n)
-            step_pre, step_flight = (
-                dynamics.step_tau(ph, substeps) for ph in ("prejump", "flight")
-            )
 
             def joined(step, start, end, span, tau):
                 z = step(ca.vertcat(start, 0), q, tau)
@@ -127,20 +145,12 @@ class ShootingNLP:
 
             theta0 = ca.asin(h0 / dynamics.full_height)
             parts = [joined(step_pre, ca.vertcat(theta0, 0), node(r + 1), t[r + 1] - T_rel, L[0])]
-            parts += self._mapped(
-                step_pre,
-                [(node(k), node(k + 1), t[k + 1] - t[k], length(k)) for k in range(r + 1, a)],
-                q,
-            )
+            parts += mapped("prejump", range(r + 1, a))
             z_lo = step_pre(ca.vertcat(node(a), 0), q, L[-2])
             x_lo = z_lo[:2]
             parts.append(z_lo[2] - (T_lo - t[a]))
             parts.append(joined(step_flight, x_lo, node(a + 1), t[a + 1] - T_lo, L[-1]))
-            parts += self._mapped(
-                step_flight,
-                [(node(k), node(k + 1), t[k + 1] - t[k], length(k)) for k in range(a + 1, n - 1)],
-                q,
-            )
+            parts += mapped("flight", range(a + 1, n - 1))
             defects.append(ca.vertcat(*[ca.vec(p) for p in parts], dynamics.reaction_c(x_lo, q)))
             reactions.append(
                 ca.vertcat(*[dynamics.reaction_c(node(k), q) for k in range(r + 1, a + 1)])
@@ -161,7 +171,6 @@ class ShootingNLP:
             weights.append(ca.vertcat(w, w))
             variables += [h0, off1, off2, T_rel, T_lo, ca.vec(X), lengths_var]
             parameters += [w, y1_data, y2_data]
-            nodes_end = offset + 5 + 2 * (n - r - 1)
             self.blocks.append(
                 {
                     "h0": offset,
@@ -169,14 +178,14 @@ class ShootingNLP:
                     "off2": offset + 2,
                     "release": offset + 3,
                     "liftoff": offset + 4,
-                    "nodes": slice(offset + 5, nodes_end),
-                    "lengths": slice(nodes_end, nodes_end + n - r + 1),
+                    "nodes": slice(nodes_at, lengths_at),
+                    "lengths": slice(lengths_at, lengths_at + n - r + 1),
                     "weight": slice(p_offset, p_offset + n),
                     "y1": slice(p_offset + n, p_offset + 2 * n),
                     "y2": slice(p_offset + 2 * n, p_offset + 3 * n),
                 }
             )
-            offset = nodes_end + n - r + 1
+            offset = lengths_at + n - r + 1
             p_offset += 3 * n
         w_all, p_all = ca.vertcat(*variables), ca.vertcat(*parameters)
         residual, weight = ca.vertcat(*residuals), ca.vertcat(*weights)
@@ -185,12 +194,11 @@ class ShootingNLP:
         self.n_w, self.n_p = w_all.numel(), p_all.numel()
         # In noise units the objective is of order the number of fitted values.
         objective = 0.5 * ca.dot(weight, residual**2) / noise_m**2
-        self.problem = {
-            "x": w_all,
-            "p": p_all,
-            "f": objective,
-            "g": ca.vertcat(equalities, inequalities),
-        }
+        points = [i.point_function(self.frame) for i in intervals.values() if i.count]
+        self.pointwise = pointwise_nlp(
+            w_all, p_all, objective, ca.vertcat(equalities, inequalities), points,
+            f"trajectory_fit_{substeps}",
+        )  # fmt: skip
         self.options = ipopt.options(
             tol=1e-9,
             max_iter=MAX_ITERATIONS,
@@ -204,12 +212,21 @@ class ShootingNLP:
         )
         # The parameters are data: their multipliers are never wanted.
         self.options["calc_lam_p"] = False
-        self.solver = ca.nlpsol("trajectory_fit", "ipopt", self.problem, self.options)
+        self.solver = ca.nlpsol(
+            "trajectory_fit", "ipopt", self.pointwise.oracle,
+            {**self.options, **self.pointwise.derivatives},
+        )  # fmt: skip
         self._warm = None
         self.residual_fn = ca.Function(
             "residual", [w_all, p_all], [residual, ca.jacobian(residual, w_all)]
         )
-        self.constraint_jacobian = self.solver.get_function("nlp_jac_g")
+        self.constraint_jacobian = self.pointwise.derivatives["jac_g"]
+
+    @property
+    def problem(self) -> dict:
+        """``{"x", "p", "f", "g"}`` as MX with the frame intervals' steps written in (for
+        a solver that derives its own derivatives, as a check of the assembled ones)."""
+        return self.pointwise.problem
 
     @property
     def warm_solver(self) -> ca.Function:
@@ -218,23 +235,10 @@ class ShootingNLP:
         if self._warm is None:
             options = dict(self.options)
             options["ipopt"] = {**options["ipopt"], **ipopt.WARM_START}
-            # The cold solver's derivative functions, not a second derivation of them.
-            options.update(ipopt.shared_derivatives(self.solver))
-            self._warm = ca.nlpsol("trajectory_fit_warm", "ipopt", self.problem, options)
+            # The cold solver's assembled derivative functions, not a second derivation.
+            options.update(self.pointwise.derivatives)
+            self._warm = ca.nlpsol("trajectory_fit_warm", "ipopt", self.pointwise.oracle, options)
         return self._warm
-
-    @staticmethod
-    def _mapped(step, intervals, q):
-        """Defects of the frame intervals (nodes and time), one mapped call."""
-        if not intervals:
-            return []
-        mapped = step.map(len(intervals))
-        starts = ca.horzcat(*[ca.vertcat(m[0], 0) for m in intervals])
-        ends = ca.horzcat(*[m[1] for m in intervals])
-        spans = ca.DM([m[2] for m in intervals]).T
-        lengths = ca.horzcat(*[m[3] for m in intervals])
-        z = mapped(starts, q, lengths)
-        return [ca.vertcat(z[:2, :] - ends, z[2, :] - spans)]
 
     def bounds(self, layout_lower, layout_upper, held_out: list[bool], heights: list):
         """Variable and constraint bounds.
@@ -295,115 +299,6 @@ class ShootingNLP:
             changed |= (new_r, new_a) != (r, a)
             moved.append(TrialFrames(t, new_r, new_a))
         return moved if changed else None
-
-
-def transfer(old: ShootingNLP, new: ShootingNLP, w: np.ndarray, model_state) -> np.ndarray:
-    """A solution of one event placement as the start of another.
-
-    Nodes that exist in both are copied; a frame that became a node gets ``model_state``
-    ``(trial, frame) -> (theta_M, v)``.
-    """
-    out = np.zeros(new.n_w)
-    out[: new.n_q] = w[: old.n_q]
-    for j, (a, b) in enumerate(zip(old.blocks, new.blocks, strict=True)):
-        for name in ("h0", "off1", "off2"):
-            out[b[name]] = w[a[name]]
-        old_trial, new_trial = old.trials[j], new.trials[j]
-        old_nodes = w[a["nodes"]].reshape(-1, 2)
-        new_nodes = np.zeros((new_trial.times.size - new_trial.rest - 1, 2))
-        for k in range(new_trial.rest + 1, new_trial.times.size):
-            i = k - old_trial.rest - 1
-            new_nodes[k - new_trial.rest - 1] = old_nodes[i] if i >= 0 else model_state(j, k)
-        out[b["nodes"]] = new_nodes.ravel()
-        t = new_trial.times
-        out[b["release"]] = min(max(w[a["release"]], t[new_trial.rest]), t[new_trial.rest + 1])
-        out[b["liftoff"]] = min(
-            max(w[a["liftoff"]], t[new_trial.liftoff]), t[new_trial.liftoff + 1]
-        )
-    return out
-
-
-def fill_lengths(nlp: ShootingNLP, w: np.ndarray) -> np.ndarray:
-    """``w`` with every step's tau-length set so that it covers its interval's time from
-    its start node (a secant on each step: the starting point of a solve is then
-    consistent in time, and its node defects are those of the nodes alone).
-
-    Every interval of a phase is solved at once, in one mapped call per secant step
-    (:func:`_covering_lengths`); the piece of the lift-off interval after the lift-off
-    starts where the piece before it ends, so it is solved after them.
-    """
-    out = w.copy()
-    q = w[: nlp.n_q]
-    steps = {ph: nlp.dynamics.step_tau(ph, nlp.substeps) for ph in ("prejump", "flight")}
-    requests, lift_offs = [], []  # (phase, start node, time span); per trial its indices
-    for block, trial in zip(nlp.blocks, nlp.trials, strict=True):
-        t, r, a = trial.times, trial.rest, trial.liftoff
-        nodes = w[block["nodes"]].reshape(-1, 2)
-        first = len(requests)
-        requests.append(
-            ("prejump", np.array([w[block["h0"]], 0.0]), t[r + 1] - w[block["release"]])
-        )
-        for k in range(r + 1, t.size - 1):
-            requests.append(("prejump" if k < a else "flight", nodes[k - r - 1], t[k + 1] - t[k]))
-        requests.append(("prejump", nodes[a - r - 1], w[block["liftoff"]] - t[a]))
-        lift_offs.append((first, len(requests) - 1))
-    lengths = _covering_lengths(steps, q, requests)
-    after = []  # the flight piece of each lift-off interval, from the lift-off state
-    for (_, before), block, trial in zip(lift_offs, nlp.blocks, nlp.trials, strict=True):
-        start = np.r_[requests[before][1], 0.0]
-        z = np.asarray(steps["prejump"](start, q, lengths[before])).ravel()
-        after.append(("flight", z[:2], trial.times[trial.liftoff + 1] - w[block["liftoff"]]))
-    lengths_after = _covering_lengths(steps, q, after)
-    for (first, before), block, last in zip(lift_offs, nlp.blocks, lengths_after, strict=True):
-        out[block["lengths"]] = np.r_[lengths[first : before + 1], last] / nlp.frame
-    return out
-
-
-def _covering_lengths(steps: dict, q: np.ndarray, requests: list) -> np.ndarray:
-    """The tau-length of each ``(phase, start, span)`` whose step from ``start`` covers
-    ``span`` of time (0 for an empty span): a bracket by doubling from ``span /
-    cos(theta_M)``, then regula falsi to 1e-14 of the span, on every request of a phase
-    at once (a request that has converged keeps its length while the others go on)."""
-    lengths = np.zeros(len(requests))
-    for phase, step in steps.items():
-        index = [i for i, (ph, _, span) in enumerate(requests) if ph == phase and span > 0]
-        if not index:
-            continue
-        starts = np.array([np.r_[requests[i][1], 0.0] for i in index]).T
-        span = np.array([requests[i][2] for i in index])
-        mapped = step.map(len(index))
-
-        def miss(length, starts=starts, span=span, mapped=mapped):
-            return np.asarray(mapped(starts, q, length[None, :]))[2] - span
-
-        lo, f_lo = np.zeros_like(span), -span
-        hi = span / np.maximum(np.cos(starts[0]), 1e-3)
-        f_hi = miss(hi)
-        for _ in range(30):  # the time covered grows with the length: bracket, then secant
-            short = f_hi < 0
-            if not short.any():
-                break
-            lo, f_lo, hi = (
-                np.where(short, hi, lo),
-                np.where(short, f_hi, f_lo),
-                np.where(short, 2 * hi, hi),
-            )
-            f_hi = np.where(short, miss(hi), f_hi)
-        length, active = hi.copy(), np.ones(span.size, bool)
-        for _ in range(30):
-            with np.errstate(divide="ignore", invalid="ignore"):
-                secant = hi - f_hi * (hi - lo) / (f_hi - f_lo)
-            length = np.where(active, np.where(f_hi != f_lo, secant, 0.5 * (lo + hi)), length)
-            f = miss(length)
-            active &= ~(np.abs(f) <= 1e-14 * np.maximum(span, 1e-12))
-            if not active.any():
-                break
-            below = active & (f < 0)
-            above = active & ~(f < 0)
-            lo, f_lo = np.where(below, length, lo), np.where(below, f, f_lo)
-            hi, f_hi = np.where(above, length, hi), np.where(above, f, f_hi)
-        lengths[index] = length
-    return lengths
 
 
 def noise_floor(values: np.ndarray) -> float:

@@ -11,7 +11,6 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from scipy.signal import savgol_filter
 
 from tmpopt.calibration.jump_dynamics import JumpDynamics
 from tmpopt.calibration.shooting import (
@@ -19,10 +18,9 @@ from tmpopt.calibration.shooting import (
     SUBSTEPS,
     ShootingNLP,
     TrialFrames,
-    fill_lengths,
     integration_error,
-    transfer,
 )
+from tmpopt.calibration.shooting_starts import fill_lengths, transfer
 from tmpopt.calibration.video_trials import Trial, release_guess, simulate_frames
 from tmpopt.errors import SolveError
 from tmpopt.numerics import ipopt
@@ -250,6 +248,10 @@ def _measured_nodes(trial: Trial, frames: TrialFrames) -> np.ndarray:
     """Nodes on the measured bellow heights (less the guessed offsets), with rates by a
     Savitzky-Golay derivative (a cubic over 9 frames, fewer in a short trial), which
     differentiates video noise far less than a difference quotient."""
+    # Imported here: scipy.signal imports scipy.stats, 0.7 s that a fit from a model start
+    # (the usual case) does not need.
+    from scipy.signal import savgol_filter
+
     times = trial.t[: trial.end]
     heights = (trial.y2 - trial.y1)[: trial.end] - (trial.off2 - trial.off1)
     window = min(9, times.size if times.size % 2 else times.size - 1)

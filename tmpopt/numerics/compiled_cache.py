@@ -83,14 +83,17 @@ def native(function: ca.Function, derivatives: bool = False) -> ca.Function:
     return native_all([function], derivatives)[0]
 
 
-def native_all(functions, derivatives: bool = False) -> list[ca.Function]:
+def native_all(functions, derivatives: bool = False, flags=None) -> list[ca.Function]:
     """:func:`native` of several functions, the ones not in the cache compiled at the same
     time (one compiler process each: the simulator's six functions were ready in 3.0 s
-    instead of 4.1 s one after another, on two cores, measured)."""
+    instead of 4.1 s one after another, on two cores, measured). ``flags`` replaces the
+    default compiler flags (:data:`CFLAGS`, or :data:`CFLAGS_DERIVATIVES` with the
+    derivatives)."""
     cc = compiler()
     if cc is None:
         return list(functions)
-    flags = CFLAGS_DERIVATIVES if derivatives else CFLAGS
+    if flags is None:
+        flags = CFLAGS_DERIVATIVES if derivatives else CFLAGS
     with tempfile.TemporaryDirectory() as work:
         targets, running = [], []
         for function in functions:

@@ -19,6 +19,12 @@ outputs, linear in them, and the pointwise function once, on a template point
 
 (The objective is written without placeholders: the design NLP's is a few global terms.)
 
+The NLP may also be MX, its pointwise function a chain of calls of an SX function (the
+trajectory fit's Runge-Kutta substeps, :mod:`tmpopt.calibration.shooting`): its
+Jacobian and Hessian are then generated as C with the SX function's multi-direction
+derivatives inside, which share the primal sweep (measured on a fit's 140 frame
+intervals: 3.3 ms a Hessian instead of 6.8 ms through CasADi's colouring of the NLP).
+
 The pointwise function, its Jacobian and the Hessian of ``mu' phi`` are three small SX
 functions compiled to C (:mod:`tmpopt.numerics.compiled_cache`) and mapped over the
 points; the placement is one constant sparse matrix product. Nothing large is derived,
@@ -36,7 +42,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from tmpopt.numerics.compiled_cache import native_all
+from tmpopt.numerics.compiled_cache import CFLAGS_DERIVATIVES, native_all
 
 
 @dataclass(frozen=True)
@@ -56,13 +62,35 @@ class PointFunction:
         (an entry may appear twice in a column: its derivatives are summed).
     placeholder : casadi.SX
         ``len(phi) x points`` symbols standing for the outputs in the NLP's expressions.
+    value : casadi.Function, optional
+        ``(w, p) -> phi`` (``(w, constants)`` with ``constants``), already compiled, to
+        evaluate the outputs with (default: ``phi`` itself, compiled with its derivatives).
+    constants : casadi.SX or casadi.MX, optional
+        Symbols of ``phi`` that are numbers of this NLP (``constant_values``), in place of
+        ``p``: they are inputs of the compiled functions, so that one compiled function
+        serves every value (a video's frame interval), and ``phi`` must not use ``p``.
+    constant_values : numpy.ndarray, optional
+
+    The symbols are all SX, or all MX (then ``phi`` is a graph of calls of SX functions,
+    which the generated C includes).
     """
 
     name: str
-    inputs: ca.SX
-    outputs: ca.SX
+    inputs: ca.SX | ca.MX
+    outputs: ca.SX | ca.MX
     index: np.ndarray
-    placeholder: ca.SX
+    placeholder: ca.SX | ca.MX
+    value: ca.Function | None = None
+    constants: ca.SX | ca.MX | None = None
+    constant_values: np.ndarray | None = None
+
+    def second_argument(self, p):
+        """What the functions take after ``w``: the constants' symbols, or ``p``."""
+        return p if self.constants is None else self.constants
+
+    def second_value(self, p):
+        """What they are called with: the constants' values, or ``p``."""
+        return p if self.constants is None else ca.DM(self.constant_values)
 
     @property
     def points(self) -> int:
@@ -92,7 +120,8 @@ class PointwiseNLP:
     def _written_out(self):
         """The pointwise outputs as SX expressions of ``x`` and ``p`` (every point's
         function written out: built on first use, 40 ms on the design NLP's grid)."""
-        return ca.vertcat(*(ca.vec(value.map(fn.points)(_gathered(self._x, fn), self._p))
+        return ca.vertcat(*(ca.vec(value.map(fn.points)(_gathered(self._x, fn),
+                                                        fn.second_value(self._p)))
                             for value, fn in self._value_functions))  # fmt: skip
 
     @functools.cached_property
@@ -153,20 +182,31 @@ class _Points:
 
     def __init__(self, fn: PointFunction, p):
         w, phi = fn.inputs, fn.outputs
-        mu = ca.SX.sym("mu", phi.numel())
+        mu = type(phi).sym("mu", phi.numel())
         self.fn, self.n_o = fn, phi.numel()
         self.j_rows, self.j_cols, j_nz = _local_pattern(ca.jacobian(phi, w))
         self.h_rows, self.h_cols, h_nz = _local_pattern(ca.hessian(ca.dot(mu, phi), w)[0])
-        self.value = ca.Function(f"{fn.name}_value", [w, p], [phi])
-        self.with_jacobian = ca.Function(f"{fn.name}_jacobian", [w, p], [ca.vertcat(phi, j_nz)])
-        self.hessian = ca.Function(f"{fn.name}_hessian", [w, p, mu], [h_nz])
+        if fn.constants is not None and ca.depends_on(phi, p):
+            raise ValueError(f"{fn.name}: a point function with constants uses p")
+        c = fn.second_argument(p)
+        self.given_value = fn.value is not None
+        self.value = fn.value or ca.Function(f"{fn.name}_value", [w, c], [phi])
+        self.with_jacobian = ca.Function(f"{fn.name}_jacobian", [w, c], [ca.vertcat(phi, j_nz)])
+        self.hessian = ca.Function(f"{fn.name}_hessian", [w, c, mu], [h_nz])
 
     def compile(self) -> None:
-        """Compile the three functions (from the cache when they are there). The value
-        gets its derivatives too: nlpsol derives the Lagrangian's gradient from the oracle
-        once, for the bounds' and parameters' multipliers at the solution."""
-        (self.value,) = native_all([self.value], derivatives=True)
-        self.with_jacobian, self.hessian = native_all([self.with_jacobian, self.hessian])
+        """Compile the functions (from the cache when they are there). The value gets its
+        derivatives too: nlpsol derives the Lagrangian's gradient from the oracle once,
+        for the bounds' and parameters' multipliers at the solution. A chain of calls
+        (MX) is compiled at -O1: its code is large (the SX function's derivatives in many
+        directions), and -O1 compiled a fit's in 1.7 s instead of 3.2 s at the same speed
+        (measured)."""
+        if not self.given_value:
+            (self.value,) = native_all([self.value], derivatives=True)
+        flags = CFLAGS_DERIVATIVES if isinstance(self.fn.outputs, ca.MX) else None
+        self.with_jacobian, self.hessian = native_all(
+            [self.with_jacobian, self.hessian], flags=flags
+        )
 
     def jacobian_entries(self, offset: int) -> tuple[np.ndarray, np.ndarray]:
         """Rows (in the stacked outputs, from ``offset``) and columns (in ``x``) of the
@@ -181,15 +221,22 @@ class _Points:
         return index[self.h_rows, :].T.ravel(), index[self.h_cols, :].T.ravel()
 
 
-def _explicit_parts(x, p, f, g_x, g_O, name):
-    """The placeholder-free parts of the derivatives as small SX functions (CasADi refuses
+def _explicit_parts(x, p, f, g, O, g_x, g_O, name):
+    """The placeholder-free parts of the derivatives as small functions (CasADi refuses
     one that depends on the placeholders): ``(f, grad f)``, ``g_x``, the Hessian of the
     Lagrangian in ``x``, ``g_O`` and the outputs' multipliers ``g_O' lambda``."""
-    sigma, lam = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g_x.size1())
+    symbol = type(x)
+    sigma, lam = symbol.sym("lam_f"), symbol.sym("lam_g", g_x.size1())
     f_x = ca.gradient(f, x)
-    # The Hessian as the Jacobian of the Lagrangian's gradient made of g_x (CasADi's own
-    # hessian would differentiate all of g again: 0.059 s against 0.038 s, measured).
-    hessian = ca.triu(ca.jacobian(sigma * f_x + ca.mtimes(g_x.T, lam), x))
+    if symbol is ca.SX:
+        # The Hessian as the Jacobian of the Lagrangian's gradient made of g_x (CasADi's
+        # own hessian would differentiate all of g again: 0.059 s against 0.038 s).
+        hessian = ca.triu(ca.jacobian(sigma * f_x + ca.mtimes(g_x.T, lam), x))
+    else:
+        # MX: by forward over adjoint, the second derivatives compiled functions have;
+        # g is linear in the placeholders, so they do not enter its Hessian.
+        explicit_g = ca.substitute(g, O, ca.MX.zeros(O.sparsity()))
+        hessian = ca.triu(ca.hessian(sigma * f + ca.dot(lam, explicit_g), x)[0])
     return (
         ca.Function(f"{name}_grad_explicit", [x, p], [f, f_x]),
         ca.Function(f"{name}_jac_explicit", [x, p], [g_x]),
@@ -212,9 +259,9 @@ def pointwise_nlp(x, p, f, g, functions: list[PointFunction], name: str) -> Poin
 
     Parameters
     ----------
-    x, p : casadi.SX
+    x, p : casadi.SX or casadi.MX
         Decision and parameter vectors (columns of symbols).
-    f, g : casadi.SX
+    f, g : casadi.SX or casadi.MX
         Objective, in ``x`` and ``p``; constraints, in ``x``, ``p`` and the functions'
         placeholders, linear in the placeholders with coefficients that depend on ``p``
         only.
@@ -236,8 +283,11 @@ def pointwise_nlp(x, p, f, g, functions: list[PointFunction], name: str) -> Poin
     g_x, g_O = g_xO[:, : x.numel()], g_xO[:, x.numel() :]
     if ca.depends_on(f, O) or ca.depends_on(g_O, ca.vertcat(x, O)):
         raise ValueError(f"{name}: f uses the pointwise outputs, or g is not linear in them")
+    if isinstance(x, ca.MX):  # an MX derivative's graph still names the symbols it is free of
+        xO = ca.vertcat(x, O)
+        g_O = ca.substitute(g_O, xO, ca.MX.zeros(xO.sparsity()))
     gradient_part, jacobian_part, hessian_part, linear_part, multipliers = _explicit_parts(
-        x, p, f, g_x, g_O, name
+        x, p, f, g, O, g_x, g_O, name
     )
     with_placeholders = ca.Function(f"{name}_placeholders", [x, O, p], [g])
     points = [_Points(fn, p) for fn in functions]
@@ -252,13 +302,13 @@ def pointwise_nlp(x, p, f, g, functions: list[PointFunction], name: str) -> Poin
     offset = 0
     for pt in points:
         n = pt.fn.points
-        W = _gathered(xm, pt.fn)
-        values.append(ca.vec(pt.value.map(n)(W, pm)))
-        both = pt.with_jacobian.map(n)(W, pm)
+        W, c = _gathered(xm, pt.fn), pt.fn.second_value(pm)
+        values.append(ca.vec(pt.value.map(n)(W, c)))
+        both = pt.with_jacobian.map(n)(W, c)
         values_with_jac.append(ca.vec(both[: pt.n_o, :]))
         jac_values.append(ca.vec(both[pt.n_o :, :]))
         Mu = ca.reshape(mu[offset : offset + pt.n_o * n], pt.n_o, n)
-        hess_values.append(ca.vec(pt.hessian.map(n)(W, pm, Mu)))
+        hess_values.append(ca.vec(pt.hessian.map(n)(W, c, Mu)))
         jac_entries.append(pt.jacobian_entries(offset))
         offset += pt.n_o * n
     # O_x: each point's Jacobian put in place (an entry twice in a point's w: summed); the
