@@ -322,9 +322,8 @@ def integration_error(nlp: ShootingNLP, w: np.ndarray) -> float:
     by 0.96 mm rms against 0.51 mm at the truth; at 8 steps the fit reached the noise).
     """
     q = w[: nlp.n_q]
-    steps = {ph: nlp.dynamics.step(ph, FINE_SUBSTEPS) for ph in ("prejump", "flight")}
     full = nlp.dynamics.full_height
-    worst = 0.0
+    starts, ends, spans = ({"prejump": [], "flight": []} for _ in range(3))
     for block, trial in zip(nlp.blocks, nlp.trials, strict=True):
         t, r, a = trial.times, trial.rest, trial.liftoff
         nodes = w[block["nodes"]].reshape(-1, 2)
@@ -332,11 +331,20 @@ def integration_error(nlp: ShootingNLP, w: np.ndarray) -> float:
             if k == a:
                 continue  # the lift-off interval changes phase inside it
             phase = "prejump" if k < a else "flight"
-            # Nodes are (theta_M, height rate); the steps in time take (height, rate).
-            start, end = nodes[k - r - 1], nodes[k - r]
-            x = np.array([full * math.sin(start[0]), start[1]])
-            reached = np.asarray(steps[phase](x, q, t[k + 1] - t[k])).ravel()
-            if not np.all(np.isfinite(reached)):
-                return math.inf
-            worst = max(worst, abs(reached[0] - full * math.sin(end[0])))
+            starts[phase].append(nodes[k - r - 1])
+            ends[phase].append(nodes[k - r, 0])
+            spans[phase].append(t[k + 1] - t[k])
+    worst = 0.0
+    for phase, begun in starts.items():
+        if not begun:
+            continue
+        # Nodes are (theta_M, height rate); the steps in time take (height, rate). Every
+        # interval of the phase in one mapped call.
+        begun = np.array(begun).T
+        x = np.vstack([full * np.sin(begun[0]), begun[1]])
+        step = nlp.dynamics.step(phase, FINE_SUBSTEPS).map(x.shape[1])
+        reached = np.asarray(step(x, q, np.array(spans[phase])[None, :]))
+        if not np.all(np.isfinite(reached)):
+            return math.inf
+        worst = max(worst, float(np.abs(reached[0] - full * np.sin(ends[phase])).max()))
     return worst

@@ -14,6 +14,8 @@ stay in the NLP's own graph.
 
 from __future__ import annotations
 
+import functools
+
 import casadi as ca
 import numpy as np
 
@@ -63,22 +65,32 @@ class PhaseIntervals:
         if len(self._columns) != self.placeholder.size2():
             raise ValueError(f"{self.phase}: {len(self._columns)} intervals added, "
                              f"{self.placeholder.size2()} declared")  # fmt: skip
-        n_q = len(self.dynamics.layout)
-        w, unit = ca.MX.sym("w", 3 + n_q), ca.MX.sym("frame")
-        start, q, length = ca.vertcat(w[0], w[1], 0), w[2 : 2 + n_q], w[2 + n_q] * unit
-        substep, state = self.dynamics.substep_tau(self.phase), start
-        for _ in range(self.substeps):
-            state = substep(state, q, length / self.substeps)
-        # The outputs are evaluated by the model's compiled step (the same substeps).
-        compiled = self.dynamics.step_tau(self.phase, self.substeps)
-        name = f"shooting_{self.phase}_{self.substeps}"
+        w, unit, state, value = _template(self.dynamics, self.phase, self.substeps)
         return PointFunction(
-            name,
+            f"shooting_{self.phase}_{self.substeps}",
             w,
             state,
-            np.column_stack(self._columns) if self._columns else np.zeros((3 + n_q, 0), int),
+            np.column_stack(self._columns) if self._columns else np.zeros((w.numel(), 0), int),
             self.placeholder,
-            value=ca.Function(f"{name}_value", [w, unit], [compiled(start, q, length)]),
+            value=value,
             constants=unit,
             constant_values=np.array([frame]),
         )
+
+
+@functools.lru_cache(maxsize=32)
+def _template(dynamics, phase: str, substeps: int):
+    """``(w, frame, outputs, value)``: an interval's inputs ``(theta_M, v, q, L)``, the
+    frame-interval symbol, its end state by the chained SX substeps and the same by the
+    model's compiled step (what the outputs are evaluated with). Built once per model,
+    phase and substeps, so that every NLP of the model reuses one set of compiled
+    derivatives (:mod:`tmpopt.numerics.pointwise` keeps them by these symbols)."""
+    n_q = len(dynamics.layout)
+    w, unit = ca.MX.sym("w", 3 + n_q), ca.MX.sym("frame")
+    start, q, length = ca.vertcat(w[0], w[1], 0), w[2 : 2 + n_q], w[2 + n_q] * unit
+    substep, state = dynamics.substep_tau(phase), start
+    for _ in range(substeps):
+        state = substep(state, q, length / substeps)
+    compiled = dynamics.step_tau(phase, substeps)
+    name = f"shooting_{phase}_{substeps}_value"
+    return w, unit, state, ca.Function(name, [w, unit], [compiled(start, q, length)])

@@ -37,6 +37,7 @@ grid took 4.6 ms instead of 0.45 ms, measured).
 from __future__ import annotations
 
 import functools
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import casadi as ca
@@ -172,8 +173,9 @@ def _gathered(x, fn: PointFunction):
     return ca.reshape(x[fn.index.ravel(order="F").tolist()], fn.inputs.numel(), fn.points)
 
 
-class _Points:
-    """One pointwise function's three SX functions, compiled, and where their nonzeros go.
+class _Compiled:
+    """A point function's three functions, compiled, and the local patterns of its
+    Jacobian and Hessian: everything but where its points are.
 
     ``value`` is ``phi``; ``with_jacobian`` is ``phi`` with the nonzeros of its Jacobian
     below it (the constraints and their Jacobian in one pass over the points);
@@ -182,8 +184,10 @@ class _Points:
 
     def __init__(self, fn: PointFunction, p):
         w, phi = fn.inputs, fn.outputs
+        # Held so that the ids in a reuse key stay this function's (_compiled).
+        self.template = (w, phi, fn.constants, fn.value)
         mu = type(phi).sym("mu", phi.numel())
-        self.fn, self.n_o = fn, phi.numel()
+        self.n_o = phi.numel()
         self.j_rows, self.j_cols, j_nz = _local_pattern(ca.jacobian(phi, w))
         self.h_rows, self.h_cols, h_nz = _local_pattern(ca.hessian(ca.dot(mu, phi), w)[0])
         if fn.constants is not None and ca.depends_on(phi, p):
@@ -193,8 +197,10 @@ class _Points:
         self.value = fn.value or ca.Function(f"{fn.name}_value", [w, c], [phi])
         self.with_jacobian = ca.Function(f"{fn.name}_jacobian", [w, c], [ca.vertcat(phi, j_nz)])
         self.hessian = ca.Function(f"{fn.name}_hessian", [w, c, mu], [h_nz])
+        self.uncompiled_value = self.value  # SX (or the given one): for written-out NLPs
+        self._compile(isinstance(phi, ca.MX))
 
-    def compile(self) -> None:
+    def _compile(self, chain: bool) -> None:
         """Compile the functions (from the cache when they are there). The value gets its
         derivatives too: nlpsol derives the Lagrangian's gradient from the oracle once,
         for the bounds' and parameters' multipliers at the solution. A chain of calls
@@ -203,10 +209,43 @@ class _Points:
         (measured)."""
         if not self.given_value:
             (self.value,) = native_all([self.value], derivatives=True)
-        flags = CFLAGS_DERIVATIVES if isinstance(self.fn.outputs, ca.MX) else None
         self.with_jacobian, self.hessian = native_all(
-            [self.with_jacobian, self.hessian], flags=flags
+            [self.with_jacobian, self.hessian], flags=CFLAGS_DERIVATIVES if chain else None
         )
+
+
+#: Compiled point functions free of the NLP's ``p`` (those with constants), kept for the
+#: NLPs built after from the same template symbols: the trajectory fit builds one NLP per
+#: event placement, with the same intervals' functions (deriving and hashing them again
+#: took 150 ms a build, measured).
+_REUSED: OrderedDict = OrderedDict()
+_REUSED_SIZE = 32
+
+
+def _compiled(fn: PointFunction, p) -> _Compiled:
+    """The compiled functions of ``fn``: reused when built before from the same symbols."""
+    if fn.constants is None:
+        return _Compiled(fn, p)
+    key = (fn.name, id(fn.inputs), id(fn.outputs), id(fn.constants), id(fn.value))
+    if key not in _REUSED:
+        _REUSED[key] = _Compiled(fn, p)
+        while len(_REUSED) > _REUSED_SIZE:
+            _REUSED.popitem(last=False)
+    _REUSED.move_to_end(key)
+    return _REUSED[key]
+
+
+class _Points:
+    """One point function's compiled functions (:class:`_Compiled`) and where their
+    nonzeros go."""
+
+    def __init__(self, fn: PointFunction, p):
+        self.fn, compiled = fn, _compiled(fn, p)
+        self.n_o, self.value = compiled.n_o, compiled.value
+        self.uncompiled_value = compiled.uncompiled_value
+        self.with_jacobian, self.hessian = compiled.with_jacobian, compiled.hessian
+        self.j_rows, self.j_cols = compiled.j_rows, compiled.j_cols
+        self.h_rows, self.h_cols = compiled.h_rows, compiled.h_cols
 
     def jacobian_entries(self, offset: int) -> tuple[np.ndarray, np.ndarray]:
         """Rows (in the stacked outputs, from ``offset``) and columns (in ``x``) of the
@@ -291,9 +330,7 @@ def pointwise_nlp(x, p, f, g, functions: list[PointFunction], name: str) -> Poin
     )
     with_placeholders = ca.Function(f"{name}_placeholders", [x, O, p], [g])
     points = [_Points(fn, p) for fn in functions]
-    value_functions = [(pt.value, pt.fn) for pt in points]  # before compiling: SX
-    for pt in points:
-        pt.compile()
+    value_functions = [(pt.uncompiled_value, pt.fn) for pt in points]
 
     xm, pm = ca.MX.sym("x", x.sparsity()), ca.MX.sym("p", p.sparsity())
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.numel())
