@@ -54,14 +54,14 @@ class PointFunction:
     ----------
     name : str
         A C identifier (the compiled functions are named after it).
-    inputs : casadi.SX
+    inputs : casadi.SX or casadi.MX
         The template point's variables ``w`` (distinct symbols, a column).
-    outputs : casadi.SX
+    outputs : casadi.SX or casadi.MX
         ``phi(w, p)``, a column of the point's outputs; ``p`` is the NLP's parameter vector.
     index : numpy.ndarray
         ``len(w) x points``: where each point's ``w`` sits in the NLP's decision vector
         (an entry may appear twice in a column: its derivatives are summed).
-    placeholder : casadi.SX
+    placeholder : casadi.SX or casadi.MX
         ``len(phi) x points`` symbols standing for the outputs in the NLP's expressions.
     value : casadi.Function, optional
         ``(w, p) -> phi`` (``(w, constants)`` with ``constants``), already compiled, to
@@ -72,8 +72,9 @@ class PointFunction:
         serves every value (a video's frame interval), and ``phi`` must not use ``p``.
     constant_values : numpy.ndarray, optional
 
-    The symbols are all SX, or all MX (then ``phi`` is a graph of calls of SX functions,
-    which the generated C includes).
+    ``inputs``, ``outputs`` and ``constants`` are all SX, or all MX (then ``phi`` is a
+    graph of calls of SX functions, which the generated C includes); ``placeholder`` is of
+    the NLP's kind.
     """
 
     name: str
@@ -115,25 +116,26 @@ class PointwiseNLP:
         self._x, self._p, self._f, self._g, self._O = symbols
         self.oracle, self.derivatives = oracle, derivatives
         self._point_values = point_values  # (xm, pm, the compiled values of O)
-        self._value_functions = value_functions  # (SX function, PointFunction) pairs
+        self._value_functions = value_functions  # (uncompiled value, PointFunction) pairs
 
     @functools.cached_property
     def _written_out(self):
-        """The pointwise outputs as SX expressions of ``x`` and ``p`` (every point's
-        function written out: built on first use, 40 ms on the design NLP's grid)."""
+        """The pointwise outputs as expressions of ``x`` and ``p`` (every point's function
+        written out: built on first use, 40 ms on the design NLP's grid)."""
         return ca.vertcat(*(ca.vec(value.map(fn.points)(_gathered(self._x, fn),
                                                         fn.second_value(self._p)))
                             for value, fn in self._value_functions))  # fmt: skip
 
     @functools.cached_property
     def problem(self) -> dict:
-        """``{"x", "p", "f", "g"}`` as SX with the pointwise outputs written out (what
-        other NLPs can be built from)."""
+        """``{"x", "p", "f", "g"}`` with the pointwise outputs written out, in the NLP's
+        symbols (what other NLPs can be built from)."""
         (g,) = self.substitute([self._g])
         return {"x": self._x, "p": self._p, "f": self._f, "g": g}
 
     def substitute(self, expressions: list) -> list:
-        """Expressions of ``x``, ``p`` and the placeholders as SX of ``x`` and ``p``."""
+        """Expressions of ``x``, ``p`` and the placeholders as expressions of ``x`` and
+        ``p``."""
         expand = ca.Function("expand", [self._x, self._O, self._p], expressions)
         return expand.call([self._x, self._written_out, self._p])
 
@@ -162,8 +164,8 @@ def _assembly(n_rows: int, n_cols: int, rows: np.ndarray, cols: np.ndarray, keep
     return sparsity, summation
 
 
-def _local_pattern(expr: ca.SX) -> tuple[np.ndarray, np.ndarray, ca.SX]:
-    """Rows, columns and nonzeros (a column) of a sparse SX matrix."""
+def _local_pattern(expr):
+    """Rows, columns and nonzeros (a column) of a sparse SX or MX matrix."""
     rows, cols = expr.sparsity().get_triplet()
     return np.array(rows, dtype=int), np.array(cols, dtype=int), ca.vertcat(*expr.nonzeros())
 
