@@ -202,18 +202,30 @@ def test_the_assembled_fit_derivatives_equal_casadis_of_the_nlp_with_the_steps_w
     Lagrangian, gradient and constraints equal CasADi's derivatives of the same NLP with
     every frame interval's steps written into its MX graph, to rounding; and the assembled
     sparsity holds every nonzero of CasADi's."""
-    import casadi as ca
-
+    from tmpopt.calibration import shooting_points
     from tmpopt.calibration.effects import LIBRARY
     from tmpopt.calibration.jump_dynamics import JumpDynamics
     from tmpopt.calibration.shooting import ShootingNLP, TrialFrames
 
     dynamics = JumpDynamics(wide, [LIBRARY["viscous_damping"], LIBRARY["distributed_mass"]])
-    trials = [
+    two_trials = [
         TrialFrames(np.arange(40) / 240.0, rest=5, liftoff=16),
         TrialFrames(0.7 + np.arange(31) / 240.0, rest=2, liftoff=9),
     ]
-    nlp = ShootingNLP(dynamics, trials, NOISE_M, substeps=4)
+    # The second NLP reuses the first's compiled interval functions (other frames, another
+    # frame interval, other events): its derivatives must be its own.
+    one_trial = [TrialFrames(np.arange(28) / 300.0, rest=3, liftoff=7)]
+    for trials in (two_trials, one_trial):
+        hits = shooting_points._template.cache_info().hits
+        nlp = ShootingNLP(dynamics, trials, NOISE_M, substeps=4)
+        if trials is one_trial:
+            assert shooting_points._template.cache_info().hits == hits + 2
+        _check_assembled_derivatives(nlp, dynamics, trials)
+
+
+def _check_assembled_derivatives(nlp, dynamics, trials):
+    import casadi as ca
+
     rng = np.random.default_rng(5)
     x0 = np.zeros(nlp.n_w)
     x0[: nlp.n_q] = dynamics.layout.start * (1 + 0.1 * rng.standard_normal(nlp.n_q))
