@@ -360,3 +360,31 @@ def test_a_second_pass_never_repeats_a_start_already_solved(monkeypatch):
     assert passes([1.0, 0.3]) == [[1.0, 0.0], [1.0, 0.3]]
     # a reflection that lands elsewhere is solved: kM_scale at 1.2 reflects to 0.8
     assert passes([1.2, 0.3]) == [[1.0, 0.0], [1.2, 0.3], [0.8, 0.0]]
+
+
+def test_an_event_ipopt_left_a_tolerance_short_of_its_frame_is_moved(nonlinear):
+    """IPOPT stops short of an active bound by about its tolerance: a release 1.4e-8 of
+    its frame interval before the next frame (6e-11 s at 240 frames/s, what a wide bellow's
+    video fit ended at) is on the edge and moves one frame on, as the report calls it on
+    its bound; a release a thousandth of the interval inside stays; a lift-off on the
+    start of its interval moves one frame back."""
+    from tmpopt.calibration.effects import LIBRARY
+    from tmpopt.calibration.jump_dynamics import JumpDynamics
+    from tmpopt.calibration.shooting import ShootingNLP, TrialFrames
+    from tmpopt.numerics.estimation import BOUND_TOLERANCE
+
+    dynamics = JumpDynamics(nonlinear, [LIBRARY["viscous_damping"]])
+    times = 22.4 + np.arange(40) / 240.0
+    nlp = ShootingNLP(dynamics, [TrialFrames(times, rest=15, liftoff=24)], NOISE_M)
+    block, span = nlp.blocks[0], 1 / 240.0
+    assert 1.4e-8 > BOUND_TOLERANCE / 10  # the case sits within the report's tolerance
+    w = np.zeros(nlp.n_w)
+    w[block["liftoff"]] = times[24] + 0.5 * span
+    for inside, moved_to in ((1.4e-8, 16), (1e-3, None)):
+        w[block["release"]] = times[16] - inside * span
+        moved = nlp.moved_events(w)
+        assert (moved[0].rest if moved else None) == moved_to
+    w[block["release"]] = times[15] + 0.5 * span
+    w[block["liftoff"]] = times[24] + 1e-8 * span
+    (moved,) = nlp.moved_events(w)
+    assert (moved.rest, moved.liftoff) == (15, 23)

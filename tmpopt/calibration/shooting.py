@@ -36,6 +36,7 @@ import numpy as np
 from tmpopt.calibration.shooting_points import PhaseIntervals
 from tmpopt.calibration.video_trials import FINE_SUBSTEPS
 from tmpopt.numerics import ipopt
+from tmpopt.numerics.estimation import BOUND_TOLERANCE
 from tmpopt.numerics.pointwise import pointwise_nlp
 
 #: Classical Runge-Kutta substeps per frame interval, in transformed time (at 240
@@ -282,19 +283,25 @@ class ShootingNLP:
 
     def moved_events(self, w: np.ndarray) -> list[TrialFrames] | None:
         """The trials with the release or lift-off moved one frame where the optimum put
-        it on the edge of its interval; None when every event is inside its interval."""
+        it on the edge of its interval; None when every event is inside its interval.
+
+        On the edge means what the report calls on a bound
+        (:data:`tmpopt.numerics.estimation.BOUND_TOLERANCE` of the frame interval): IPOPT
+        stops short of an active bound by about its tolerance (measured: a release 6e-11 s
+        inside the end of its 1/240 s interval, 1.4e-8 of it, which a test at 1e-9 kept,
+        and the fit ended 0.63 mm rms from the truth's 0.51 mm, reported on its bound)."""
         moved, changed = [], False
         for block, trial in zip(self.blocks, self.trials, strict=True):
             t, r, a = trial.times, trial.rest, trial.liftoff
             T_rel, T_lo = w[block["release"]], w[block["liftoff"]]
-            span = float(np.min(np.diff(t)))
-            new_r = r - 1 if (r > 0 and T_rel <= t[r] + 1e-9 * span) else r
-            if T_rel >= t[r + 1] - 1e-9 * span and r + 2 < a:
+            edge = BOUND_TOLERANCE * float(np.min(np.diff(t)))
+            new_r = r - 1 if (r > 0 and T_rel <= t[r] + edge) else r
+            if T_rel >= t[r + 1] - edge and r + 2 < a:
                 new_r = r + 1
             new_a = a
-            if T_lo <= t[a] + 1e-9 * span and a - 1 > new_r:
+            if T_lo <= t[a] + edge and a - 1 > new_r:
                 new_a = a - 1
-            elif T_lo >= t[a + 1] - 1e-9 * span and a + 2 < t.size:
+            elif T_lo >= t[a + 1] - edge and a + 2 < t.size:
                 new_a = a + 1
             changed |= (new_r, new_a) != (r, a)
             moved.append(TrialFrames(t, new_r, new_a))
