@@ -2,7 +2,7 @@
 
 Run from the repository root:
 
-    python benchmarks/bench_calibrate_matrix.py            # every case (~22 min here)
+    python benchmarks/bench_calibrate_matrix.py            # every case (~20 min here)
     python benchmarks/bench_calibrate_matrix.py --kinds cycles --seeds 1
 
 Every case is a data file made by ``tests/independent/bench.py`` (the Appendix A force law
