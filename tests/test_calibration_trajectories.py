@@ -17,6 +17,7 @@ from tmpopt.calibration.shooting import SUBSTEPS
 
 from .calibration_checks import assert_recovered, assert_selected, video_truth
 from .conftest import PROBLEMS
+from .derivative_checks import assert_assembled_equal_casadis
 from .independent import bench
 from .independent.bench import NONLINEAR, WIDE, Effects
 
@@ -224,8 +225,6 @@ def test_the_assembled_fit_derivatives_equal_casadis_of_the_nlp_with_the_steps_w
 
 
 def _check_assembled_derivatives(nlp, dynamics, trials):
-    import casadi as ca
-
     rng = np.random.default_rng(5)
     x0 = np.zeros(nlp.n_w)
     x0[: nlp.n_q] = dynamics.layout.start * (1 + 0.1 * rng.standard_normal(nlp.n_q))
@@ -242,20 +241,7 @@ def _check_assembled_derivatives(nlp, dynamics, trials):
     p0 = rng.uniform(0.0, 0.1, nlp.n_p)
     lam_g = rng.standard_normal(nlp.n_equalities + nlp.n_inequalities)
 
-    written = nlp.problem
-    x, p = written["x"], written["p"]
-    sigma, lam = ca.MX.sym("sigma"), ca.MX.sym("lam", lam_g.size)
-    lagrangian = sigma * written["f"] + ca.dot(lam, written["g"])
-    reference_jacobian = ca.Function("J", [x, p], [ca.jacobian(written["g"], x)])(x0, p0)
-    reference_hessian = ca.Function(
-        "H", [x, p, sigma, lam], [ca.triu(ca.hessian(lagrangian, x)[0])]
-    )(x0, p0, 0.7, lam_g)
-    reference_gradient = ca.Function("df", [x, p], [ca.gradient(written["f"], x)])(x0, p0)
-    reference_g = ca.Function("g", [x, p], [written["g"]])(x0, p0)
-
-    def relative(a, b) -> float:
-        difference = float(ca.norm_inf(ca.densify(ca.DM(a) - ca.DM(b))))
-        return difference / float(ca.norm_inf(ca.densify(ca.DM(b))))
+    reference_g = assert_assembled_equal_casadis(nlp.pointwise, nlp.problem, x0, p0, lam_g)
 
     # The constraints as the docstring of tmpopt.calibration.shooting states them, step by
     # step from the model's own compiled steps: the check that every interval's point
@@ -287,18 +273,6 @@ def _check_assembled_derivatives(nlp, dynamics, trials):
                          for k in range(r + 1, a + 1)]  # fmt: skip
     stated = np.concatenate(equalities + inequalities)
     assert np.abs(np.asarray(reference_g).ravel() - stated).max() <= 1e-13 * np.abs(stated).max()
-
-    derivatives = nlp.pointwise.derivatives
-    g_value, jacobian = derivatives["jac_g"](x0, p0)
-    hessian = derivatives["hess_lag"](x0, p0, 0.7, lam_g)
-    assert relative(jacobian, reference_jacobian) < 1e-13
-    assert relative(hessian, reference_hessian) < 1e-13
-    assert relative(derivatives["grad_f"](x0, p0)[1], reference_gradient) < 1e-13
-    assert relative(g_value, reference_g) < 1e-13
-    assert relative(nlp.pointwise.oracle(x0, p0)[1], reference_g) < 1e-13
-    for mine, theirs in ((jacobian, reference_jacobian), (hessian, reference_hessian)):
-        union = ca.DM(mine).sparsity() + ca.DM(theirs).sparsity()
-        assert union.nnz() == ca.DM(mine).nnz()
 
 
 @pytest.mark.parametrize(

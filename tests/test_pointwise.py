@@ -15,11 +15,7 @@ from tmpopt.numerics.pointwise import PointFunction, pointwise_nlp
 from tmpopt.numerics.simulate import JumpModel, simulate_model
 
 from .conftest import PROBLEMS
-
-
-def _relative(a, b) -> float:
-    difference = float(ca.norm_inf(ca.densify(ca.DM(a) - ca.DM(b))))
-    return difference / float(ca.norm_inf(ca.densify(ca.DM(b))))
+from .derivative_checks import assert_assembled_equal_casadis
 
 
 @pytest.mark.parametrize(
@@ -49,28 +45,7 @@ def test_jump_nlp_derivatives_equal_casadis_of_the_written_out_nlp(
     p0[nlp.parameters.index("ground_margin")] = 0.004
     lam_g = rng.standard_normal(nlp.constraints.size)
 
-    written = nlp.problem
-    x, p = written["x"], written["p"]
-    sigma, lam = ca.SX.sym("sigma"), ca.SX.sym("lam", nlp.constraints.size)
-    lagrangian = sigma * written["f"] + ca.dot(lam, written["g"])
-    reference_jacobian = ca.Function("J", [x, p], [ca.jacobian(written["g"], x)])(x0, p0)
-    reference_hessian = ca.Function(
-        "H", [x, p, sigma, lam], [ca.triu(ca.hessian(lagrangian, x)[0])]
-    )(x0, p0, 0.7, lam_g)
-    reference_gradient = ca.Function("df", [x, p], [ca.gradient(written["f"], x)])(x0, p0)
-    reference_g = ca.Function("g", [x, p], [written["g"]])(x0, p0)
-
-    derivatives = nlp.pointwise.derivatives
-    g_value, jacobian = derivatives["jac_g"](x0, p0)
-    hessian = derivatives["hess_lag"](x0, p0, 0.7, lam_g)
-    assert _relative(jacobian, reference_jacobian) < 1e-13
-    assert _relative(hessian, reference_hessian) < 1e-13
-    assert _relative(derivatives["grad_f"](x0, p0)[1], reference_gradient) < 1e-13
-    assert _relative(g_value, reference_g) < 1e-13
-    assert _relative(nlp.pointwise.oracle(x0, p0)[1], reference_g) < 1e-13
-    for mine, theirs in ((jacobian, reference_jacobian), (hessian, reference_hessian)):
-        union = ca.DM(mine).sparsity() + ca.DM(theirs).sparsity()
-        assert union.nnz() == ca.DM(mine).nnz()
+    assert_assembled_equal_casadis(nlp.pointwise, nlp.problem, x0, p0, lam_g)
 
 
 def test_pointwise_assembly_of_a_hand_differentiated_nlp():
