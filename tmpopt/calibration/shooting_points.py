@@ -60,17 +60,17 @@ class PhaseIntervals:
         return [ca.vertcat(z[:2, :] - ends, z[2, :] - ca.DM(spans).T)]
 
     def point_function(self, frame: float) -> PointFunction:
-        """The point function of the intervals added, with tau-lengths in units of
-        ``frame`` [s] (a constant input: one compiled function for every video)."""
-        if len(self._columns) != self.placeholder.size2():
+        """The point function of the intervals added (at least one), with tau-lengths in
+        units of ``frame`` [s] (a constant input: one compiled function for every video)."""
+        if not self._columns or len(self._columns) != self.count:
             raise ValueError(f"{self.phase}: {len(self._columns)} intervals added, "
-                             f"{self.placeholder.size2()} declared")  # fmt: skip
+                             f"{self.count} declared")  # fmt: skip
         w, unit, state, value = _template(self.dynamics, self.phase, self.substeps)
         return PointFunction(
             f"shooting_{self.phase}_{self.substeps}",
             w,
             state,
-            np.column_stack(self._columns) if self._columns else np.zeros((w.numel(), 0), int),
+            np.column_stack(self._columns),
             self.placeholder,
             value=value,
             constants=unit,

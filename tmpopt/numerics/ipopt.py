@@ -89,26 +89,3 @@ def status_message(status: str, max_wall_time_s: float = WALL_TIME_GUARD_S) -> s
             "that the iteration limit did not; this result depends on the machine's speed"
         )
     return f"IPOPT: {status}"
-
-
-#: ``nlpsol`` options that take a derivative function, and the name of the function an
-#: IPOPT ``nlpsol`` made for each.
-DERIVATIVE_OPTIONS = {"grad_f": "nlp_grad_f", "jac_g": "nlp_jac_g", "hess_lag": "nlp_hess_l"}
-
-
-def shared_derivatives(solver) -> dict:
-    """``nlpsol`` options that hand a solver's derivative functions to a second solver of
-    the same NLP (one with other IPOPT options), which would otherwise derive them again.
-
-    Parameters
-    ----------
-    solver : casadi.Function
-        An IPOPT ``nlpsol`` of the NLP.
-
-    Returns
-    -------
-    dict
-        ``{"grad_f": ..., "jac_g": ..., "hess_lag": ...}`` to add to the second solver's
-        options.
-    """
-    return {option: solver.get_function(name) for option, name in DERIVATIVE_OPTIONS.items()}

@@ -238,28 +238,24 @@ def _compiled(fn: PointFunction, p) -> _Compiled:
 
 
 class _Points:
-    """One point function's compiled functions (:class:`_Compiled`) and where their
-    nonzeros go."""
+    """One point function's compiled functions (:class:`_Compiled`, ``compiled``) and
+    where their nonzeros go."""
 
     def __init__(self, fn: PointFunction, p):
-        self.fn, compiled = fn, _compiled(fn, p)
-        self.n_o, self.value = compiled.n_o, compiled.value
-        self.uncompiled_value = compiled.uncompiled_value
-        self.with_jacobian, self.hessian = compiled.with_jacobian, compiled.hessian
-        self.j_rows, self.j_cols = compiled.j_rows, compiled.j_cols
-        self.h_rows, self.h_cols = compiled.h_rows, compiled.h_cols
+        self.fn, self.compiled = fn, _compiled(fn, p)
 
     def jacobian_entries(self, offset: int) -> tuple[np.ndarray, np.ndarray]:
         """Rows (in the stacked outputs, from ``offset``) and columns (in ``x``) of the
         Jacobian's nonzeros of every point, in the order of the mapped call's output."""
+        c = self.compiled
         points = np.arange(self.fn.points)[:, None]
-        rows = offset + points * self.n_o + self.j_rows[None, :]
-        return rows.ravel(), self.fn.index[self.j_cols, :].T.ravel()
+        rows = offset + points * c.n_o + c.j_rows[None, :]
+        return rows.ravel(), self.fn.index[c.j_cols, :].T.ravel()
 
     def hessian_entries(self) -> tuple[np.ndarray, np.ndarray]:
         """Rows and columns (in ``x``) of the Hessian's nonzeros of every point."""
         index = self.fn.index
-        return index[self.h_rows, :].T.ravel(), index[self.h_cols, :].T.ravel()
+        return index[self.compiled.h_rows, :].T.ravel(), index[self.compiled.h_cols, :].T.ravel()
 
 
 def _explicit_parts(x, p, f, g, O, g_x, g_O, name):
@@ -332,7 +328,7 @@ def pointwise_nlp(x, p, f, g, functions: list[PointFunction], name: str) -> Poin
     )
     with_placeholders = ca.Function(f"{name}_placeholders", [x, O, p], [g])
     points = [_Points(fn, p) for fn in functions]
-    value_functions = [(pt.uncompiled_value, pt.fn) for pt in points]
+    value_functions = [(pt.compiled.uncompiled_value, pt.fn) for pt in points]
 
     xm, pm = ca.MX.sym("x", x.sparsity()), ca.MX.sym("p", p.sparsity())
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.numel())
@@ -340,16 +336,16 @@ def pointwise_nlp(x, p, f, g, functions: list[PointFunction], name: str) -> Poin
     values, values_with_jac, jac_values, hess_values, jac_entries = [], [], [], [], []
     offset = 0
     for pt in points:
-        n = pt.fn.points
+        n, made, n_o = pt.fn.points, pt.compiled, pt.compiled.n_o
         W, c = _gathered(xm, pt.fn), pt.fn.second_value(pm)
-        values.append(ca.vec(pt.value.map(n)(W, c)))
-        both = pt.with_jacobian.map(n)(W, c)
-        values_with_jac.append(ca.vec(both[: pt.n_o, :]))
-        jac_values.append(ca.vec(both[pt.n_o :, :]))
-        Mu = ca.reshape(mu[offset : offset + pt.n_o * n], pt.n_o, n)
-        hess_values.append(ca.vec(pt.hessian.map(n)(W, c, Mu)))
+        values.append(ca.vec(made.value.map(n)(W, c)))
+        both = made.with_jacobian.map(n)(W, c)
+        values_with_jac.append(ca.vec(both[:n_o, :]))
+        jac_values.append(ca.vec(both[n_o:, :]))
+        Mu = ca.reshape(mu[offset : offset + n_o * n], n_o, n)
+        hess_values.append(ca.vec(made.hessian.map(n)(W, c, Mu)))
         jac_entries.append(pt.jacobian_entries(offset))
-        offset += pt.n_o * n
+        offset += n_o * n
     # O_x: each point's Jacobian put in place (an entry twice in a point's w: summed); the
     # points' Hessians in place, their upper triangle (the explicit part's is too).
     O_x = _placed(O.numel(), x.numel(), jac_entries, jac_values)
