@@ -128,3 +128,22 @@ def test_the_heavy_jumper_optimum_stays_within_the_extension_limit():
     assert problem.solver.max_fold_state - 1e-4 < peak <= problem.solver.max_fold_state + 1e-6
     gain, _, count = local_check(problem, 10, point.design, point.airtime_s, "airtime")
     assert count > 0 and (math.isnan(gain) or gain <= 2e-4)
+
+
+def test_the_latin_hypercube_is_scipys_to_the_bit():
+    """tmpopt's Latin hypercube (written out to spare forked workers scipy.stats) draws what
+    scipy.stats.qmc.LatinHypercube draws from the same seed, call after call, and the
+    feasible samples are the scaled rows of scipy's in order."""
+    from scipy.stats import qmc
+
+    from tmpopt.design.starts import latin_hypercube, sample_feasible
+
+    for seed in (0, 3, 7919):
+        reference, rng = qmc.LatinHypercube(d=5, seed=seed), np.random.default_rng(seed)
+        for n in (16, 1200, 37):
+            assert np.array_equal(latin_hypercube(rng, n, 5), reference.random(n))
+    problem = tmpopt.load_problem(PROBLEMS / "thesis_optimum.yaml")
+    lower, upper = bounds_arrays(problem)
+    rows = qmc.scale(qmc.LatinHypercube(d=5, seed=11).random(4 * 40), lower, upper)
+    expected = [d for d in (Design(*map(float, r)) for r in rows) if not d.violations()][:40]
+    assert sample_feasible(problem, 40, 11) == expected

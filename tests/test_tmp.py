@@ -240,3 +240,23 @@ def test_kink_fold_states_are_where_a_fold_angle_meets_a_limit():
         0.0186, 0.0946, math.radians(60), math.radians(38), math.radians(70), stiffening=False
     )
     assert compiled.kink_fold_states(geometry, unstiffened).size == 0
+
+
+def test_the_sub_fold_kink_is_the_root_of_eq_2_4_across_the_alpha_range():
+    """The closed-form sub-fold kink s = sin(L) / sqrt(1 - cos^2(L) sin^2(alpha)) against a
+    root search of theta_S(s) = L on Eq. 2.3/2.4 themselves, over alpha of Table 2.2 and
+    beyond and limits from 5 to 85 deg: the same state to 1e-14."""
+    from scipy.optimize import brentq
+
+    rng = np.random.default_rng(4)
+    for alpha, limit in zip(rng.uniform(0.35, 1.4, 60), rng.uniform(0.09, 1.48, 60), strict=True):
+
+        def gap(s, alpha=alpha, limit=limit):
+            return float(forcelaw.fold_angles(s, alpha).theta_S) - limit
+
+        root = brentq(gap, 1e-6, 1 - 1e-12, xtol=1e-15, rtol=1e-15)
+        geometry = forcelaw.Geometry(9, 0.0236, 0.0300, 0.0236, 0.020, float(alpha))
+        crease = forcelaw.Crease(0.0186, 0.0946, math.radians(60), float(limit), 1.5)
+        kinks = compiled.kink_fold_states(geometry, crease)
+        assert kinks.size == 4
+        assert np.min(np.abs(kinks - root)) < 1e-14

@@ -84,15 +84,29 @@ def check_bounds_feasible(problem: Problem) -> Design:
     return design
 
 
+def latin_hypercube(rng: np.random.Generator, n: int, d: int) -> np.ndarray:
+    """``n`` points of a scrambled Latin hypercube in [0, 1)^d, drawn from ``rng``.
+
+    The draws of ``scipy.stats.qmc.LatinHypercube(d, seed=seed).random(n)`` with ``rng =
+    numpy.random.default_rng(seed)``, operation for operation, so the samples are the same
+    to the bit (``tests/test_design.py`` checks it); written out because importing
+    scipy.stats cost each forked screening worker about 0.5 s.
+    """
+    samples = rng.uniform(size=(n, d))
+    strata = np.tile(np.arange(1, n + 1), (d, 1))
+    for i in range(d):
+        rng.shuffle(strata[i, :])
+    return (strata.T - samples) / n
+
+
 def sample_feasible(problem: Problem, count: int, seed: int) -> list[Design]:
     """``count`` designs of a seeded Latin hypercube over the bounds meeting 2.13/2.14."""
-    from scipy.stats import qmc
-
     lower, upper = bounds_arrays(problem)
-    sampler = qmc.LatinHypercube(d=5, seed=seed)
+    rng = np.random.default_rng(seed)
     designs: list[Design] = []
     for _ in range(50):
-        for row in qmc.scale(sampler.random(max(4 * count, 16)), lower, upper):
+        # scaled as scipy.stats.qmc.scale does (sample * (upper - lower) + lower)
+        for row in latin_hypercube(rng, max(4 * count, 16), 5) * (upper - lower) + lower:
             candidate = Design(*(float(v) for v in row))
             if not candidate.violations():
                 designs.append(candidate)

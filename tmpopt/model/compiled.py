@@ -14,7 +14,6 @@ import math
 import casadi as ca
 import numpy as np
 
-from tmpopt.model import forcelaw
 from tmpopt.model.forcelaw import Crease, ForceLaw, Geometry
 
 
@@ -39,16 +38,15 @@ def kink_fold_states(geometry: Geometry, crease: Crease) -> np.ndarray:
     for limit in (crease.theta_1, crease.theta_2):
         if 0.0 < limit < math.pi / 2:
             states.append(math.sin(limit))  # main fold: theta_M = asin(s)
-
-        def sub_fold_gap(s, limit=limit):
-            return float(forcelaw.fold_angles(s, geometry.alpha).theta_S) - limit
-
-        # theta_S rises monotonically from 0 (s = 0) to 90 deg (s = 1).
-        lo, hi = 1e-12, 1.0 - 1e-12
-        if sub_fold_gap(lo) < 0.0 < sub_fold_gap(hi):
-            from scipy.optimize import brentq  # here: scipy is slow to import
-
-            states.append(brentq(sub_fold_gap, lo, hi, xtol=1e-15, rtol=1e-15))
+            # Sub fold: Eq. 2.3/2.4 solved for s at theta_S = limit, in closed form
+            # (sin(theta_G / 2) = cos(limit) sin(alpha), tan(theta_G / 2) = tan(alpha)
+            # cos(theta_M)): s = sin(limit) / sqrt(1 - cos^2(limit) sin^2(alpha)). It
+            # replaces a root search, whose scipy import cost each forked worker 0.4-0.6 s.
+            s_sub = math.sin(limit) / math.sqrt(
+                1.0 - (math.cos(limit) * math.sin(geometry.alpha)) ** 2
+            )
+            if 0.0 < s_sub < 1.0:
+                states.append(s_sub)
     return np.array(sorted(states))
 
 
