@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -154,32 +155,28 @@ def main() -> None:
             "s",
         )
 
-    print("whole command: tmpopt solve problems/thesis_optimum.yaml (starts 1 and 3)")
-    for starts in (1, 3):
+    print("whole command: tmpopt solve problems/thesis_optimum.yaml (starts 1 and 3, then cold)")
+    # The warm runs use the user's compiled cache (filled by the runs above); the cold run
+    # an empty one, as a first run on a new machine (it compiles the NLP's pointwise
+    # functions and the simulator's steps).
+    for starts, label in ((1, "solve --starts 1"), (3, "solve --starts 3"), (3, "solve cold")):
         out = Path(tempfile.mkdtemp(prefix="tmpopt_bench_"))
+        env = dict(os.environ)
+        if label == "solve cold":
+            env["TMPOPT_CACHE_DIR"] = tempfile.mkdtemp(prefix="tmpopt_cold_cache_")
         began = time.perf_counter()
         subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "tmpopt",
-                "solve",
-                str(PROBLEM),
-                "--starts",
-                str(starts),
-                "--out",
-                str(out),
-            ],
-            check=True,
-            capture_output=True,
-        )
-        record("command", f"solve --starts {starts} wall time", time.perf_counter() - began, "s")
+            [sys.executable, "-m", "tmpopt", "solve", str(PROBLEM), "--starts", str(starts),
+             "--out", str(out)],
+            check=True, capture_output=True, env=env,
+        )  # fmt: skip
+        record("command", f"{label} wall time", time.perf_counter() - began, "s")
         stages = json.loads((out / "run.json").read_text()).get("stage_times_s", {})
         for stage, seconds in stages.items():
-            record("command", f"solve --starts {starts} stage {stage}", seconds, "s")
+            record("command", f"{label} stage {stage}", seconds, "s")
         frame = pd.read_csv(out / "design.csv")
         best_airtime = frame.loc[frame["selected"], "airtime_s"].iloc[0]
-        record("command", f"solve --starts {starts} best air-time", best_airtime, "s")
+        record("command", f"{label} best air-time", best_airtime, "s")
 
     print("in-process solve_design (no interpreter start-up, solver already built)")
     for starts in (1, 3):
@@ -221,6 +218,7 @@ def main() -> None:
     for name in (
         "solve --starts 1 wall time",
         "solve --starts 3 wall time",
+        "solve cold wall time",
         "solve_design starts=1 wall time",
     ):
         record("headline", f"NSGA-II time / {name}", nsga.wall_time_s / measured(name), "x")
