@@ -89,7 +89,7 @@ def latin_hypercube(rng: np.random.Generator, n: int, d: int) -> np.ndarray:
 
     The draws of ``scipy.stats.qmc.LatinHypercube(d, seed=seed).random(n)`` with ``rng =
     numpy.random.default_rng(seed)``, operation for operation, so the samples are the same
-    to the bit (``tests/test_design.py`` checks it); written out because importing
+    to the bit (``tests/test_design_search.py`` checks it); written out because importing
     scipy.stats cost each forked screening worker about 0.5 s.
     """
     samples = rng.uniform(size=(n, d))
