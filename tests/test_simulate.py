@@ -335,3 +335,32 @@ def test_interpolated_states_agree_with_the_step_dense_output(nonlinear_result):
     flight = result.dense[1]
     at_points = flight.interpolate(flight._times[:-1])
     np.testing.assert_allclose(at_points, flight._states[:-1].T, rtol=1e-14, atol=1e-14)
+
+
+def test_a_failed_compilation_leaves_the_function_as_it_is_and_nothing_in_the_cache(
+    tmp_path, monkeypatch
+):
+    """A compiler that writes part of its output and fails: the function comes back
+    uncompiled, computing the same numbers, and the cache holds no partial file."""
+    import casadi as ca
+
+    from tmpopt.numerics import compiled_cache
+
+    failing = tmp_path / "failing-cc"
+    failing.write_text(
+        '#!/bin/sh\nfor a; do [ "$p" = -o ] && echo partial > "$a"; p=$a; done\nexit 1\n'
+    )
+    failing.chmod(0o755)
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("TMPOPT_CACHE_DIR", str(cache))
+    monkeypatch.setenv("CC", str(failing))
+    compiled_cache.compiler.cache_clear()
+    try:
+        x = ca.SX.sym("x")
+        function = ca.Function("failing_compile_check", [x], [ca.sin(x) * x])
+        result = compiled_cache.native(function)
+    finally:
+        compiled_cache.compiler.cache_clear()
+    assert result is function
+    assert float(result(0.3)) == math.sin(0.3) * 0.3
+    assert list(cache.iterdir()) == []

@@ -140,7 +140,8 @@ def _start_compiling(cc: str, flags, source: Path, target: Path):
 
 
 def _finish_compiling(process, partial: Path, target: Path) -> None:
-    """Wait for ``process`` (at most 300 s) and move its library ``partial`` into place."""
+    """Wait for ``process`` (at most 300 s) and move its library ``partial`` into place;
+    a failed or stopped compilation leaves nothing behind in the cache."""
     if process is None:
         return
     try:
@@ -148,6 +149,9 @@ def _finish_compiling(process, partial: Path, target: Path) -> None:
             os.replace(partial, target)  # another process may race us: same file
     except (OSError, subprocess.SubprocessError):
         process.kill()
+        process.wait()
+    finally:
+        partial.unlink(missing_ok=True)  # a compiler's partial output, never loaded
 
 
 def _load(function: ca.Function, target: Path) -> ca.Function:
