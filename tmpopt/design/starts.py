@@ -15,14 +15,14 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from tmpopt.design.probes import Sample, distinct, simulate_samples
+from tmpopt.design.probes import SCREEN_SETTINGS, Sample, distinct, simulate_samples
 from tmpopt.errors import ProblemError
 from tmpopt.model import geometry as geo
 from tmpopt.model.design import Design, bounds_arrays
 from tmpopt.model.forcelaw import Geometry
 from tmpopt.model.problem import Problem
 from tmpopt.numerics.jump_nlp import MM
-from tmpopt.numerics.simulate import JumpModel, SimulationSettings, ballistic_scores
+from tmpopt.numerics.simulate import JumpModel, ballistic_scores
 
 
 def most_feasible_design(problem: Problem) -> tuple[Design, float]:
@@ -145,10 +145,9 @@ def screened_starts_by_objective(
     3 ms a design, giving both scores at once), and the best ones start the NLP. The
     YAML ``start:``, when given, is always the first.
     """
-    settings = SimulationSettings(rtol=1e-8, atol=1e-10, restart_at_kinks=False)
     scored = []
     for design in sample_feasible(problem, samples, seed):
-        scores = ballistic_scores(JumpModel.from_design(problem, N, design), settings)
+        scores = ballistic_scores(JumpModel.from_design(problem, N, design), SCREEN_SETTINGS)
         if scores[0] == scores[0]:
             scored.append((scores, design))
     given = [Design(**problem.start.model_dump())] if problem.start is not None else []
