@@ -127,6 +127,57 @@ def test_bounds_without_a_feasible_design_name_the_constraint(thesis_problem):
         solve_design(problem, N_values=[8], workers=1)
 
 
+def test_a_ctrl_c_inside_an_ipopt_solve_stops_the_program():
+    """CasADi catches the KeyboardInterrupt of a Ctrl-C between IPOPT's iterations and
+    returns the status NonIpopt_Exception_Thrown, as for a failed solve; ipopt.solve
+    raises it again. The Ctrl-C is a SIGINT this process sends itself from the objective,
+    at its third evaluation, under Python's own handler."""
+    import os
+    import signal
+
+    import casadi as ca
+
+    from tmpopt.numerics import ipopt
+
+    class Objective(ca.Callback):
+        def __init__(self):
+            ca.Callback.__init__(self)
+            self.calls, self.interrupt_at = 0, 3
+            self.construct("objective", {"enable_fd": True})
+
+        def get_n_in(self):
+            return 1
+
+        def get_n_out(self):
+            return 1
+
+        def eval(self, arg):
+            self.calls += 1
+            if self.calls == self.interrupt_at:
+                os.kill(os.getpid(), signal.SIGINT)
+            return [(arg[0] - 1) ** 2]
+
+    objective = Objective()
+    x = ca.MX.sym("x")
+    options = {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes",
+               "hessian_approximation": "limited-memory"}}  # fmt: skip
+    solver = ca.nlpsol("interrupted", "ipopt", {"x": x, "f": objective(x)}, options)
+    handler = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        solver(x0=5.0)  # the premise: the plain call swallows the interrupt
+        assert solver.stats()["return_status"] == "NonIpopt_Exception_Thrown"
+        objective.calls = 0
+        with pytest.raises(KeyboardInterrupt):
+            ipopt.solve(solver, x0=5.0)
+        objective.calls, objective.interrupt_at = 0, -1
+        solution, stats = ipopt.solve(solver, x0=5.0)
+        assert stats["return_status"] == "Solve_Succeeded"
+        assert float(solution["x"]) == pytest.approx(1.0, abs=1e-6)
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    finally:
+        signal.signal(signal.SIGINT, handler)
+
+
 def test_ipopt_failure_is_reported_not_written_as_a_result(tmp_path, capsys):
     code = main(
         [

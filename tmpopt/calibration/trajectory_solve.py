@@ -187,8 +187,8 @@ def _solve_once(nlp: ShootingNLP, w, p, bounds, warm):
     if warm is not None:
         solver = nlp.warm_solver
         args.update(lam_x0=warm["lam_x"], lam_g0=warm["lam_g"])
-    solution = solver(**args)
-    return solution, solver.stats()["return_status"]
+    solution, stats = ipopt.solve(solver, **args)
+    return solution, stats["return_status"]
 
 
 def _moved(problem, names, dynamics, noise, nlp, w, moved):

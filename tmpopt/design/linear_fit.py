@@ -37,6 +37,7 @@ from tmpopt.model import compiled, forcelaw
 from tmpopt.model import geometry as geo
 from tmpopt.model.design import Design
 from tmpopt.model.problem import Problem
+from tmpopt.numerics import ipopt
 from tmpopt.runtime.progress import silent
 
 MM = 1e3  # the NLP works in millimetres: the lengths are then O(10)
@@ -269,9 +270,9 @@ def solve_fit(problem: Problem, N: int, start: Design, ideal: IdealSpring, norm:
     lbx += [0.0] * n_slack
     ubx += [np.inf] * n_slack
     began = time.perf_counter()
-    sol = nlp.solver(x0=x0, p=_parameters(problem, N, ideal), lbx=lbx, ubx=ubx, lbg=0, ubg=np.inf)
+    sol, stats = ipopt.solve(nlp.solver, x0=x0, p=_parameters(problem, N, ideal), lbx=lbx,
+                             ubx=ubx, lbg=0, ubg=np.inf)  # fmt: skip
     elapsed = time.perf_counter() - began
-    stats = nlp.solver.stats()
     x = np.clip(np.asarray(sol["x"]).ravel()[:5], lbx[:5], ubx[:5])
     design = Design(*(x[:4] / MM), alpha_deg=math.degrees(x[4]))
     return FitPoint(

@@ -64,10 +64,9 @@ def solve_discarding(robust, grid, start, discard: int) -> DiscardingRun:
     while True:
         p = robust.parameters(start.columns, weights, start.price)
         began = time.perf_counter()
-        solution = robust.solver(x0=x, p=p, lbx=start.lbx, ubx=ubx, lbg=start.lbg,
-                                 ubg=start.ubg)  # fmt: skip
+        solution, stats = ipopt.solve(robust.solver, x0=x, p=p, lbx=start.lbx, ubx=ubx,
+                                      lbg=start.lbg, ubg=start.ubg)  # fmt: skip
         elapsed += time.perf_counter() - began
-        stats = robust.solver.stats()
         iterations += int(stats.get("iter_count", 0))
         x = np.asarray(solution["x"]).ravel()
         if len(discarded) == discard or not ipopt.converged(stats["return_status"]):

@@ -267,8 +267,8 @@ def _solve(nlp: JumpNLP, problem, N, objective, epsilon, x0, warm: WarmStart | N
         args.update(lam_x0=warm.lam_x, lam_g0=warm.lam_g)
     solver = nlp.solver if warm is None else nlp.warm_solver
     t0 = time.perf_counter()
-    solution = solver(**args)
-    return solution, solver.stats(), time.perf_counter() - t0
+    solution, stats = ipopt.solve(solver, **args)
+    return solution, stats, time.perf_counter() - t0
 
 
 def _failed_point(N, objective, start_index, epsilon, grid, design, message) -> DesignPoint:

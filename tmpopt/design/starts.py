@@ -21,6 +21,7 @@ from tmpopt.model import geometry as geo
 from tmpopt.model.design import Design, bounds_arrays
 from tmpopt.model.forcelaw import Geometry
 from tmpopt.model.problem import Problem
+from tmpopt.numerics import ipopt
 from tmpopt.numerics.jump_nlp import MM
 from tmpopt.numerics.simulate import JumpModel, ballistic_scores
 
@@ -50,7 +51,8 @@ def most_feasible_design(problem: Problem) -> tuple[Design, float]:
     )
     scale = np.array([MM, MM, MM, MM, 1.0])
     mid = 0.5 * (lower + upper) * scale
-    solution = solver(
+    solution, _ = ipopt.solve(
+        solver,
         x0=np.append(mid, 0.0),
         lbx=np.append(lower * scale, -1e3),
         ubx=np.append(upper * scale, 1e3),

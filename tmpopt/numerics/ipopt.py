@@ -2,7 +2,8 @@
 
 Every NLP of tmpopt (the design NLP, the calibration fits, the linear-TMP fit) asks
 IPOPT through :func:`options`, so that the printing, the limits and the warm-start
-settings are the same everywhere, and reads the outcome through :func:`converged`.
+settings are the same everywhere, calls it through :func:`solve`, and reads the outcome
+through :func:`converged`.
 
 Limits are counted in iterations, never in seconds: the same problem must give the
 same answer on a fast machine and on a busy one. A wall-time limit is set only as a
@@ -11,6 +12,9 @@ guard against a hang, far above any solve, and a solve it stops is reported as s
 """
 
 from __future__ import annotations
+
+import signal
+import threading
 
 #: IPOPT statuses whose point is a (local) optimum.
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -89,3 +93,47 @@ def status_message(status: str, max_wall_time_s: float = WALL_TIME_GUARD_S) -> s
             "that the iteration limit did not; this result depends on the machine's speed"
         )
     return f"IPOPT: {status}"
+
+
+def solve(solver, **arguments) -> tuple[dict, dict]:
+    """``solver(**arguments)`` and its ``stats()``, with Ctrl-C stopping the program.
+
+    CasADi checks for a Ctrl-C between IPOPT's iterations and, when Python's SIGINT
+    handler raises KeyboardInterrupt there, catches it and returns the status
+    ``NonIpopt_Exception_Thrown``: the command went on to its next solve, as if this one
+    had failed (measured: a robust solve interrupted this way, and the command ran on to
+    its end). A handler that notes the signal before Python's raises it is set for the
+    call, and the interrupt is raised again after it. (Where Python does not handle
+    SIGINT, in a thread other than the main one or a process that ignores it, the call is
+    made as it is.)
+
+    Parameters
+    ----------
+    solver : casadi.Function
+        An ``nlpsol``.
+    **arguments
+        Its inputs (``x0``, ``p``, ``lbx``, ...).
+
+    Returns
+    -------
+    solution, stats : dict
+    """
+    interrupted = []
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.getsignal(signal.SIGINT)
+    if not callable(previous):
+        return solver(**arguments), solver.stats()
+
+    def noted(signum, frame):
+        interrupted.append(signum)
+        previous(signum, frame)
+
+    signal.signal(signal.SIGINT, noted)
+    try:
+        solution = solver(**arguments)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if interrupted:
+        raise KeyboardInterrupt
+    return solution, solver.stats()
