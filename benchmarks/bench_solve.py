@@ -21,7 +21,10 @@ thesis start, December 2026; docs/solve.md has the tables):
   of 0.75-0.93 s; AMD 3.2 s, AMF 3.4 s, PORD 3.1 s, METIS 3.4 s), and the same iterates at
   1x; but one solve of ``benchmarks/design_problems/wide_clearance.yaml`` then ran for more
   than 8 minutes, inside MUMPS's factorisation when sampled, so the automatic choice
-  stays.
+  stays. That choice is QAMD at 1x and METIS at 8x (``mumps_print_level`` 2), whose
+  reordering took 0.71-0.85 s of the 8x analysis. Per-interval copies of the variables
+  the points share (no Jacobian column over 11 entries) were slower: 2.3x at 1x, 1.7x at
+  8x (docs/solve.md).
 * ``OMP_NUM_THREADS=1`` / ``OPENBLAS_NUM_THREADS=1`` cut the solve's system time (2.3 s of
   2.8 s at 8x: BLAS threads waiting) but not its wall time; nothing sets them.
 """
