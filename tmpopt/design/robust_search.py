@@ -41,7 +41,7 @@ from tmpopt.design.scatter import (
 )
 from tmpopt.errors import ProblemError, SolveError
 from tmpopt.numerics.simulate import simulate_design
-from tmpopt.runtime.progress import silent
+from tmpopt.runtime.parallel import default_workers, run_tasks
 
 #: Robust starts per N: its best nominal local optima.
 STARTS_PER_N = 2
@@ -117,14 +117,15 @@ def robust_design(problem, statistic="quantile", level=0.1, objective=None, work
         Lower tail share of ``quantile`` and ``cvar``.
     objective : {"airtime", "clearance"}, optional
     workers, scheduler : optional
-        Local processes for the nominal search and the Monte Carlo, or a Dask scheduler
-        address for the Monte Carlo.
+        Local processes for the nominal search, the robust solves and the Monte Carlo
+        (default: the available cores), or a Dask scheduler address for the Monte Carlo.
     progress : ProgressFactory, optional
     nominal : DesignResult, optional
         The nominal search, done before (else it is run here).
     """
     require_scatter(problem)
     objective = objective or problem.objective
+    workers = default_workers() if workers is None else workers
     times: dict[str, float] = {}
     clock = time.perf_counter()
     nominal = nominal or solve_design(problem, objective, workers=workers, progress=progress)
@@ -139,7 +140,6 @@ def robust_design(problem, statistic="quantile", level=0.1, objective=None, work
     other = solve_design(problem, other_objective, workers=workers, progress=progress).selected
     times["nominal"] = time.perf_counter() - clock
     clock = time.perf_counter()
-    points = []
     starts = _starts(nominal)
     # Always a start, however near a start of its N: its jumpers land on other branches.
     # From the thesis problem's clearance optimum (a twentieth of the ranges from the N = 10
@@ -147,22 +147,26 @@ def robust_design(problem, statistic="quantile", level=0.1, objective=None, work
     # from the air-time optimum (measured by tmpopt pareto --robust's robust front).
     if other is not None:
         starts.append((other.N, other.design))
-    bar = (progress or silent)(f"robust NLP solves ({problem.scatter.scenarios} scenarios)",
-                               len(starts))  # fmt: skip
-    for N, design in starts:
-        try:
-            points.append(solve_robust(problem, N, design, statistic, level, objective=objective))
-            bar.set_postfix_str(f"N={N}: {points[-1].status}, {points[-1].solve_time_s:.0f} s")
-        except ProblemError:
-            pass  # a start that does not jump within the limit is no start
-        bar.update()
-    bar.close()
+    # The solves are independent: one per worker process. The largest N first, since
+    # their solves take longest (measured on problems/thesis_optimum_scatter.yaml, 16
+    # scenarios, one after another: 5.8-8.2 s at N = 6 and 7, 20.7-20.9 s at N = 10), so
+    # that no long solve starts last; the points stay in the order of the starts.
+    order = sorted(range(len(starts)), key=lambda k: -starts[k][0])
+    solved = run_tasks(
+        _robust_task,
+        [(problem, *starts[k], statistic, level, objective) for k in order],
+        workers,
+        progress,
+        description=f"robust NLP solves ({problem.scatter.scenarios} scenarios)",
+    )
+    by_start = dict(zip(order, solved, strict=True))
+    points = [by_start[k] for k in range(len(starts)) if by_start[k] is not None]
     if not any(p.converged for p in points):
         raise SolveError(f"{problem.name}: no robust solve converged")
     times["robust"] = time.perf_counter() - clock
     clock = time.perf_counter()
     column = "airtime_s" if objective == "airtime" else "clearance_m"
-    run = {"workers": workers or 1, "scheduler": scheduler, "progress": progress}
+    run = {"workers": workers, "scheduler": scheduler, "progress": progress}
     candidates = [(f"robust NLP {k}", p if p.converged else None) for k, p in enumerate(points)]
     candidates.append((NOMINAL, nominal.selected))
     candidates.append((f"nominal {other_objective} optimum", other))
@@ -179,6 +183,17 @@ def robust_design(problem, statistic="quantile", level=0.1, objective=None, work
     times["monte_carlo"] = time.perf_counter() - clock
     return RobustResult(statistic, level, tuple(points), robust, nominal.selected, mcs, stats,
                         selection, label, times, column)  # fmt: skip
+
+
+def _robust_task(task) -> RobustPoint | None:
+    """One robust NLP solve, a task for the workers: ``(problem, N, start design,
+    statistic, level, objective)``; None for a start that does not jump within the
+    extension limit (no start)."""
+    problem, N, design, statistic, level, objective = task
+    try:
+        return solve_robust(problem, N, design, statistic, level, objective=objective)
+    except ProblemError:
+        return None
 
 
 def _selection(problem, candidates, statistic, level, column, run) -> pd.DataFrame:
