@@ -123,6 +123,13 @@ def _candidate_task(task):
         return None, math.nan, str(exc)
 
 
+def _parameter_count(task) -> int:
+    """A candidate task's effect parameters, the stand-in for how long its fit takes
+    (measured on a 150-frame video: the fold limit's two took 5.0 s, the round's other
+    fits 1.3-2.8 s; handed out first, it no longer starts last)."""
+    return sum(len(LIBRARY[name].parameters) for name in task[2])
+
+
 class _CandidateBar:
     """A run_tasks progress bar that advances the selection's one bar."""
 
@@ -187,6 +194,7 @@ def _backward(problem, data, chosen, current, current_cv, workers, bar, tried, n
             [(problem, data, names, start) for names in reduced],
             workers=workers,
             progress=_CandidateBar(bar, round_, len(reduced)),
+            longest_first=_parameter_count,
         )
         best = None
         for dropped, (fit, cv, _) in zip(chosen, outcomes, strict=True):
@@ -245,7 +253,11 @@ def _round(problem, data, pool, chosen, current, current_cv, round_, workers, ba
     )
     tasks = [(problem, data, tuple(e.name for e in (*chosen, effect)), start) for effect in todo]
     outcomes = run_tasks(
-        _candidate_task, tasks, workers=workers, progress=_CandidateBar(bar, round_, len(todo))
+        _candidate_task,
+        tasks,
+        workers=workers,
+        progress=_CandidateBar(bar, round_, len(todo)),
+        longest_first=_parameter_count,
     )
     for effect, (fit, cv, error) in zip(todo, outcomes, strict=True):
         if fit is None:

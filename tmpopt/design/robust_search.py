@@ -147,20 +147,18 @@ def robust_design(problem, statistic="quantile", level=0.1, objective=None, work
     # from the air-time optimum (measured by tmpopt pareto --robust's robust front).
     if other is not None:
         starts.append((other.N, other.design))
-    # The solves are independent: one per worker process. The largest N first, since
+    # The solves are independent: one per worker process, the largest N first, since
     # their solves take longest (measured on problems/thesis_optimum_scatter.yaml, 16
-    # scenarios, one after another: 5.8-8.2 s at N = 6 and 7, 20.7-20.9 s at N = 10), so
-    # that no long solve starts last; the points stay in the order of the starts.
-    order = sorted(range(len(starts)), key=lambda k: -starts[k][0])
+    # scenarios, one after another: 5.8-8.2 s at N = 6 and 7, 20.7-20.9 s at N = 10).
     solved = run_tasks(
         _robust_task,
-        [(problem, *starts[k], statistic, level, objective) for k in order],
+        [(problem, N, design, statistic, level, objective) for N, design in starts],
         workers,
         progress,
         description=f"robust NLP solves ({problem.scatter.scenarios} scenarios)",
+        longest_first=lambda task: task[1],
     )
-    by_start = dict(zip(order, solved, strict=True))
-    points = [by_start[k] for k in range(len(starts)) if by_start[k] is not None]
+    points = [point for point in solved if point is not None]
     if not any(p.converged for p in points):
         raise SolveError(f"{problem.name}: no robust solve converged")
     times["robust"] = time.perf_counter() - clock

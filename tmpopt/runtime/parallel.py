@@ -34,6 +34,7 @@ def run_tasks(
     stage: str = "tasks",
     description: str | None = None,
     meanwhile: Callable[[], object] | None = None,
+    longest_first: Callable[[object], float] | None = None,
 ) -> list:
     """``[function(t) for t in tasks]``, possibly in parallel, in task order.
 
@@ -61,6 +62,10 @@ def run_tasks(
         Work for this process while the workers run the tasks: called once the tasks are
         handed to them (so forked workers do not inherit what it builds), or first when
         the tasks run here.
+    longest_first : callable, optional
+        ``longest_first(task)``: an estimate of how long a task takes (any unit). The
+        tasks are handed out longest first, so that a long one does not start last while
+        the other workers stand idle; the results stay in task order.
 
     Returns
     -------
@@ -68,21 +73,15 @@ def run_tasks(
         The results, in the order of ``tasks``.
     """
     tasks = list(tasks)
-    results: list = [None] * len(tasks)
-    keys = [journal.key(stage, task) for task in tasks] if journal is not None else []
-    todo = []
-    for i in range(len(tasks)):
-        found, result = journal.get(keys[i]) if journal is not None else (False, None)
-        if found:
-            results[i] = result
-        else:
-            todo.append(i)
+    results, keys, todo = _journalled(tasks, journal, stage)
 
     def finished(i, result):
         results[i] = result
         if journal is not None:
             journal.put(keys[i], result)
 
+    if longest_first is not None:
+        todo.sort(key=lambda i: -longest_first(tasks[i]))  # stable: ties keep their order
     meanwhile = meanwhile or (lambda: None)
     if not todo:
         meanwhile()
@@ -102,6 +101,21 @@ def run_tasks(
     finally:
         bar.close()
     return results
+
+
+def _journalled(tasks: list, journal, stage: str) -> tuple[list, list, list]:
+    """``(results, keys, todo)``: the results the journal holds (None for the others), the
+    tasks' journal keys (none without a journal) and the indices of the tasks to run."""
+    results: list = [None] * len(tasks)
+    keys = [journal.key(stage, task) for task in tasks] if journal is not None else []
+    todo = []
+    for i in range(len(tasks)):
+        found, result = journal.get(keys[i]) if journal is not None else (False, None)
+        if found:
+            results[i] = result
+        else:
+            todo.append(i)
+    return results, keys, todo
 
 
 def _completions_in_processes(function, tasks, todo, workers, meanwhile):

@@ -1,0 +1,34 @@
+"""tmpopt.runtime.parallel: the results in task order, however the tasks are handed out."""
+
+from __future__ import annotations
+
+import os
+
+from tmpopt.runtime.parallel import run_tasks
+
+TASKS = [(1, "a"), (5, "b"), (2, "c"), (5, "d"), (3, "e")]
+
+
+def _square_in_a_process(task):
+    return task[0] ** 2, os.getpid()
+
+
+def test_the_longest_tasks_are_handed_out_first_and_the_results_keep_the_task_order():
+    started = []
+
+    def square(task):
+        started.append(task[1])
+        return task[0] ** 2
+
+    results = run_tasks(square, TASKS, workers=1, longest_first=lambda task: task[0])
+    assert results == [1, 25, 4, 25, 9]
+    # Longest first; the two of equal length in task order.
+    assert started == ["b", "d", "e", "c", "a"]
+    assert run_tasks(square, TASKS, workers=1) == results
+    assert started[5:] == ["a", "b", "c", "d", "e"]  # without it, in task order
+
+    in_processes = run_tasks(
+        _square_in_a_process, TASKS, workers=2, longest_first=lambda task: task[0]
+    )
+    assert [value for value, _ in in_processes] == results
+    assert os.getpid() not in {pid for _, pid in in_processes}
