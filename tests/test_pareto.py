@@ -178,6 +178,8 @@ def test_unreachable_scheduler_is_a_clear_input_error(tmp_path, capsys):
     code = main([*args, "--scheduler", "tcp://127.0.0.1:1"])
     assert code == 2
     assert "cannot reach the Dask scheduler" in capsys.readouterr().err
+    assert main([*args, "--scheduler", "tcp://127.0.0.1:port"]) == 2
+    assert "not a scheduler address" in capsys.readouterr().err
 
 
 @pytest.mark.slow

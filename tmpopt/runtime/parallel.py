@@ -165,7 +165,32 @@ def connect(address: str):
         raise ProblemError(
             "--scheduler needs dask.distributed: pip install 'tmpopt[cluster]'"
         ) from exc
+    _check_reachable(address)
     try:
         return Client(address, timeout=CONNECT_TIMEOUT_S)
+    except OSError as exc:
+        raise ProblemError(f"cannot reach the Dask scheduler at {address}: {exc}") from exc
+
+
+def _check_reachable(address: str) -> None:
+    """A ProblemError at once when nothing listens at a ``tcp://host:port`` address, or
+    when its port is not a number.
+
+    Dask's client retries a refused connection until its timeout, so a mistyped port
+    took :data:`CONNECT_TIMEOUT_S` to report; one socket connection says it at once (the
+    same timeout where the host does not answer). Other addresses are left to Dask.
+    """
+    import socket
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(address)
+    try:
+        host, port = parts.hostname, parts.port
+    except ValueError as exc:  # Dask's client raised it too, an internal error
+        raise ProblemError(f"not a scheduler address (tcp://host:port): {address}") from exc
+    if parts.scheme != "tcp" or host is None or port is None:
+        return
+    try:
+        socket.create_connection((host, port), timeout=CONNECT_TIMEOUT_S).close()
     except OSError as exc:
         raise ProblemError(f"cannot reach the Dask scheduler at {address}: {exc}") from exc
