@@ -38,6 +38,7 @@ from tmpopt.design.pareto_robust import monte_carlo_statistics
 from tmpopt.design.robust import solve_robust
 from tmpopt.design.scatter import require_scatter
 from tmpopt.errors import ProblemError
+from tmpopt.runtime.parallel import run_tasks
 from tmpopt.runtime.progress import silent
 
 #: A point counts as beyond the chord of its pair when its priced objective exceeds the
@@ -90,7 +91,7 @@ def robust_nlp_front(problem, result, points: int = 6, statistic: str = "mean",
                                "scenarios)", len(ends) * (2 * points + 1))  # fmt: skip
     solved = []
     for N, (most_airtime, most_clearance) in ends.items():
-        solved += _trace_N(problem, N, most_airtime, most_clearance, points, bar)
+        solved += _trace_N(problem, N, most_airtime, most_clearance, points, bar, workers)
     bar.close()
     rows = [_row(problem, point, statistic, level, workers, scheduler, progress)
             for point in solved]  # fmt: skip
@@ -113,23 +114,35 @@ def _ends_per_N(result) -> dict:
     }
 
 
-def _trace_N(problem, N, most_airtime, most_clearance, points, bar) -> list:
+def _robust_or_none(task):
+    """``(problem, N, start, objective, price)``'s mean robust solve, or None for a start
+    that does not jump within the extension limit (a task for the workers)."""
+    problem, N, start, objective, price = task
+    try:
+        return solve_robust(problem, N, start, "mean", objective=objective, price=price)
+    except ProblemError:
+        return None
+
+
+def _trace_N(problem, N, most_airtime, most_clearance, points, bar, workers=1) -> list:
     """The robust ends of one N and the priced solves between them (see the module),
-    in order of mean clearance."""
+    in order of mean clearance; the two first solves, one for each end, on ``workers``
+    processes at once."""
     solves = []
 
-    def solve(start, objective, price=None):
-        try:
-            point = solve_robust(problem, N, start, "mean", objective=objective, price=price)
-        except ProblemError:  # a start that does not jump within the extension limit
-            point = None
+    def noted(point):
         status = point.status if point else "no start"
         bar.set_postfix_str(f"N={N}: {status}" + (f", {point.solve_time_s:.0f} s" if point else ""))
         bar.update()
         solves.append(point)
         return point
 
-    airtime_end, clearance_end = solve(most_airtime, "airtime"), solve(most_clearance, "clearance")
+    def solve(start, objective, price=None):
+        return noted(_robust_or_none((problem, N, start, objective, price)))
+
+    first = [(problem, N, most_airtime, "airtime", None), (problem, N, most_clearance,
+             "clearance", None)]  # fmt: skip
+    airtime_end, clearance_end = (noted(p) for p in run_tasks(_robust_or_none, first, workers))
     # Each end NLP stays on the landing branches of its start: when the other end's design
     # is better in an end's own objective, that end starts again from it (measured on
     # problems/thesis_optimum_scatter.yaml: the clearance end's scenario mean air-time was
