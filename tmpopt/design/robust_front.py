@@ -73,7 +73,9 @@ def robust_nlp_front(problem, result, points: int = 6, statistic: str = "mean",
     level : float
         Lower tail share of ``quantile`` and ``cvar``.
     workers, scheduler, progress : optional
-        As for :func:`tmpopt.design.scatter.monte_carlo`; ``progress`` also counts solves.
+        As for :func:`tmpopt.design.scatter.monte_carlo`; ``workers`` also solve each N's
+        two ends at once (local processes, whatever the scheduler), and ``progress``
+        counts the solves.
 
     Returns
     -------
