@@ -14,6 +14,7 @@ def register(sub) -> None:
     p.add_argument(
         "--norm", choices=("l1", "l2", "linf"), help="fit norm (default: linear_fit.norm, l1)"
     )
+    options.workers(p, None, "the fits")
     p.set_defaults(func=run)
 
 
@@ -25,7 +26,7 @@ def run(args) -> int:
 
     problem = load_problem(args)
     out = output_folder(problem, args.out)
-    result = fit_linear(problem, args.norm, progress=progress_bar)
+    result = fit_linear(problem, args.norm, progress=progress_bar, workers=args.workers)
     ideal = result.ideal
     print(
         f"{problem.name}: linear TMP fitted to the ideal spring F = {ideal.final_force_N:.4f} N "

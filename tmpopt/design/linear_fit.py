@@ -38,7 +38,7 @@ from tmpopt.model import geometry as geo
 from tmpopt.model.design import Design
 from tmpopt.model.problem import Problem
 from tmpopt.numerics import ipopt
-from tmpopt.runtime.progress import silent
+from tmpopt.runtime.parallel import default_workers, run_tasks
 
 MM = 1e3  # the NLP works in millimetres: the lengths are then O(10)
 NORMS = ("l1", "l2", "linf")
@@ -334,7 +334,8 @@ class LinearFitResult:
         return pd.DataFrame(rows)
 
 
-def fit_linear(problem: Problem, norm: str | None = None, progress=None) -> LinearFitResult:
+def fit_linear(problem: Problem, norm: str | None = None, progress=None, workers=None
+               ) -> LinearFitResult:  # fmt: skip
     """Fit the linear TMP for every N within ``design.N`` (Section 2.5).
 
     Each N starts from the middle of the bounds and from both Table 2.5 designs;
@@ -348,6 +349,8 @@ def fit_linear(problem: Problem, norm: str | None = None, progress=None) -> Line
         Defaults to ``linear_fit.norm``.
     progress : tmpopt.runtime.progress.ProgressFactory, optional
         Shows the fits as they finish.
+    workers : int, optional
+        Processes over the fits (default: the available cores); the same fits either way.
 
     Returns
     -------
@@ -369,18 +372,16 @@ def fit_linear(problem: Problem, norm: str | None = None, progress=None) -> Line
     )
     starts = [middle] + [design for _, design, _ in THESIS_DESIGNS.values()]
     N_values = range(b.N[0], b.N[1] + 1)
-    tasks = [(N, s) for N in N_values for s in starts]
-    bar = (progress or silent)("fits", len(tasks))
+    tasks = [(problem, N, s, ideal, norm) for N in N_values for s in starts]
+    workers = default_workers() if workers is None else workers
     by_N: dict[int, FitPoint] = {}
-    for N, start in tasks:
-        point = solve_fit(problem, N, start, ideal, norm)
-        bar.update()
+    points = run_tasks(_fit_task, tasks, workers, progress, description="fits")
+    for (_, N, *_), point in zip(tasks, points, strict=True):
         if not (point.converged and point.evaluation.feasible):
             continue
         value = point.evaluation.objective(norm)
         if N not in by_N or value < by_N[N].evaluation.objective(norm):
             by_N[N] = point
-    bar.close()
     if not by_N:
         raise SolveError(f"{problem.name}: no linear-TMP fit converged for any N")
     thesis = tuple(
@@ -394,3 +395,8 @@ def fit_linear(problem: Problem, norm: str | None = None, progress=None) -> Line
         thesis=thesis,
         wall_time_s=time.perf_counter() - began,
     )
+
+
+def _fit_task(task) -> FitPoint:
+    """:func:`solve_fit` of ``(problem, N, start, ideal, norm)``, a task for the workers."""
+    return solve_fit(*task)
