@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 
-from tmpopt.runtime.parallel import run_tasks
+from tmpopt.runtime.parallel import default_workers, run_tasks
 
 TASKS = [(1, "a"), (5, "b"), (2, "c"), (5, "d"), (3, "e")]
 
@@ -32,3 +32,10 @@ def test_the_longest_tasks_are_handed_out_first_and_the_results_keep_the_task_or
     )
     assert [value for value, _ in in_processes] == results
     assert os.getpid() not in {pid for _, pid in in_processes}
+
+
+def test_no_worker_count_means_the_available_cores():
+    by_default = run_tasks(_square_in_a_process, TASKS, workers=None)
+    assert [value for value, _ in by_default] == [1, 25, 4, 25, 9]
+    in_parent = {pid for _, pid in by_default} == {os.getpid()}
+    assert in_parent == (default_workers() == 1)

@@ -163,10 +163,9 @@ def _write_robust_front(out, problem, result, args) -> None:
     from tmpopt.design.robust_front import robust_nlp_front
     from tmpopt.report import plot
     from tmpopt.runtime import files
-    from tmpopt.runtime.parallel import default_workers
 
-    workers = default_workers() if args.workers is None else args.workers  # the help's default
-    run = {"workers": workers, "scheduler": args.scheduler, "progress": progress_bar}
+    # None, --workers not given: the available cores, as its help says (run_tasks).
+    run = {"workers": args.workers, "scheduler": args.scheduler, "progress": progress_bar}
     table = robust_front(problem, result, args.statistic, args.level, **run)
     files.write_csv(out / "robust_front.csv", table)
     traced, written = None, "robust_front.csv"

@@ -38,7 +38,7 @@ from tmpopt.model import geometry as geo
 from tmpopt.model.design import Design
 from tmpopt.model.problem import Problem
 from tmpopt.numerics import ipopt
-from tmpopt.runtime.parallel import default_workers, run_tasks
+from tmpopt.runtime.parallel import run_tasks
 
 MM = 1e3  # the NLP works in millimetres: the lengths are then O(10)
 NORMS = ("l1", "l2", "linf")
@@ -373,7 +373,6 @@ def fit_linear(problem: Problem, norm: str | None = None, progress=None, workers
     starts = [middle] + [design for _, design, _ in THESIS_DESIGNS.values()]
     N_values = range(b.N[0], b.N[1] + 1)
     tasks = [(problem, N, s, ideal, norm) for N in N_values for s in starts]
-    workers = default_workers() if workers is None else workers
     by_N: dict[int, FitPoint] = {}
     points = run_tasks(_fit_task, tasks, workers, progress, description="fits")
     for (_, N, *_), point in zip(tasks, points, strict=True):

@@ -41,7 +41,7 @@ from tmpopt.design.scatter import (
 )
 from tmpopt.errors import ProblemError, SolveError
 from tmpopt.numerics.simulate import simulate_design
-from tmpopt.runtime.parallel import default_workers, run_tasks
+from tmpopt.runtime.parallel import run_tasks
 
 #: Robust starts per N: its best nominal local optima.
 STARTS_PER_N = 2
@@ -125,7 +125,6 @@ def robust_design(problem, statistic="quantile", level=0.1, objective=None, work
     """
     require_scatter(problem)
     objective = objective or problem.objective
-    workers = default_workers() if workers is None else workers
     times: dict[str, float] = {}
     clock = time.perf_counter()
     nominal = nominal or solve_design(problem, objective, workers=workers, progress=progress)

@@ -27,7 +27,7 @@ def default_workers() -> int:
 def run_tasks(
     function: Callable,
     tasks: Sequence,
-    workers: int = 1,
+    workers: int | None = 1,
     progress=None,
     scheduler: str | None = None,
     journal=None,
@@ -43,9 +43,10 @@ def run_tasks(
     function : callable
         A module-level function (it is pickled for other processes).
     tasks : sequence
-    workers : int
-        Local worker processes; 1 runs in this process. Forked workers inherit
-        the solvers the parent has already built.
+    workers : int or None
+        Local worker processes; 1 runs in this process, None uses the available cores
+        (:func:`default_workers`). Forked workers inherit the solvers the parent has
+        already built.
     progress : tmpopt.runtime.progress.ProgressFactory, optional
         Shows the tasks still to run as their results arrive.
     scheduler : str, optional
@@ -73,6 +74,7 @@ def run_tasks(
         The results, in the order of ``tasks``.
     """
     tasks = list(tasks)
+    workers = default_workers() if workers is None else workers
     results, keys, todo = _journalled(tasks, journal, stage)
 
     def finished(i, result):
