@@ -417,7 +417,7 @@ def test_the_robust_front_restarts_an_end_from_the_other_ends_design(monkeypatch
     points the tracing stops, the points in order of clearance."""
     from types import SimpleNamespace
 
-    from tmpopt.design import robust_front
+    from tmpopt.design import robust, robust_front
     from tmpopt.errors import ProblemError
     from tmpopt.runtime.progress import silent
 
@@ -439,7 +439,7 @@ def test_the_robust_front_restarts_an_end_from_the_other_ends_design(monkeypatch
             return point("B2", 0.63, 0.500, objective)
         return point("M", 0.62, 0.515, objective, price)
 
-    monkeypatch.setattr(robust_front, "solve_robust", solve)
+    monkeypatch.setattr(robust, "solve_robust", solve)
     traced = robust_front._trace_N(None, 10, "A", "B", 3, silent("solves", 7))
     assert [p.design for p in traced] == ["B2", "M", "B"]
     assert calls[:3] == [("A", "airtime", None), ("B", "clearance", None), ("B", "airtime", None)]

@@ -426,3 +426,13 @@ def _guess(nlp, problem, N, design, strict=True):
     if not result.success or (strict and not within_extension_limit(problem, result)):
         return None, peak
     return guess_from_simulation(nlp, result, N, design), peak
+
+
+def solve_robust_task(task) -> RobustPoint | None:
+    """:func:`solve_robust` of a task ``(arguments, keywords)``, for the workers; None for
+    a start that does not jump within the extension limit (its ProblemError): no start."""
+    arguments, keywords = task
+    try:
+        return solve_robust(*arguments, **keywords)
+    except ProblemError:
+        return None

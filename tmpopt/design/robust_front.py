@@ -35,7 +35,7 @@ import pandas as pd
 
 from tmpopt.design.epsilon import non_dominated
 from tmpopt.design.pareto_robust import monte_carlo_statistics
-from tmpopt.design.robust import solve_robust
+from tmpopt.design.robust import solve_robust_task
 from tmpopt.design.scatter import require_scatter
 from tmpopt.errors import ProblemError
 from tmpopt.runtime.parallel import run_tasks
@@ -116,16 +116,6 @@ def _ends_per_N(result) -> dict:
     }
 
 
-def _robust_or_none(task):
-    """``(problem, N, start, objective, price)``'s mean robust solve, or None for a start
-    that does not jump within the extension limit (a task for the workers)."""
-    problem, N, start, objective, price = task
-    try:
-        return solve_robust(problem, N, start, "mean", objective=objective, price=price)
-    except ProblemError:
-        return None
-
-
 def _trace_N(problem, N, most_airtime, most_clearance, points, bar, workers=1) -> list:
     """The robust ends of one N and the priced solves between them (see the module),
     in order of mean clearance; the two first solves, one for each end, on ``workers``
@@ -140,11 +130,11 @@ def _trace_N(problem, N, most_airtime, most_clearance, points, bar, workers=1) -
         return point
 
     def solve(start, objective, price=None):
-        return noted(_robust_or_none((problem, N, start, objective, price)))
+        return noted(solve_robust_task(_mean_task(problem, N, start, objective, price)))
 
-    first = [(problem, N, most_airtime, "airtime", None), (problem, N, most_clearance,
-             "clearance", None)]  # fmt: skip
-    airtime_end, clearance_end = (noted(p) for p in run_tasks(_robust_or_none, first, workers))
+    first = [_mean_task(problem, N, most_airtime, "airtime"),
+             _mean_task(problem, N, most_clearance, "clearance")]  # fmt: skip
+    airtime_end, clearance_end = (noted(p) for p in run_tasks(solve_robust_task, first, workers))
     # Each end NLP stays on the landing branches of its start: when the other end's design
     # is better in an end's own objective, that end starts again from it (measured on
     # problems/thesis_optimum_scatter.yaml: the clearance end's scenario mean air-time was
@@ -173,6 +163,11 @@ def _trace_N(problem, N, most_airtime, most_clearance, points, bar, workers=1) -
             pairs += [(a, len(traced) - 1), (len(traced) - 1, b)]
     bar.update(2 * points + 1 - len(solves))
     return sorted(traced, key=lambda p: p.mean("clearance"))
+
+
+def _mean_task(problem, N, start, objective, price=None):
+    """The :func:`tmpopt.design.robust.solve_robust_task` of a mean robust solve."""
+    return (problem, N, start, "mean"), {"objective": objective, "price": price}
 
 
 def _better(a, b, objective: str) -> bool:

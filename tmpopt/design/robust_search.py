@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 
 from tmpopt.design.optimum import solve_design
-from tmpopt.design.robust import RobustPoint, solve_robust
+from tmpopt.design.robust import RobustPoint, solve_robust_task
 from tmpopt.design.scatter import (
     MonteCarlo,
     monte_carlo,
@@ -39,7 +39,7 @@ from tmpopt.design.scatter import (
     sample_statistic,
     statistics,
 )
-from tmpopt.errors import ProblemError, SolveError
+from tmpopt.errors import SolveError
 from tmpopt.numerics.simulate import simulate_design
 from tmpopt.runtime.parallel import run_tasks
 
@@ -150,12 +150,15 @@ def robust_design(problem, statistic="quantile", level=0.1, objective=None, work
     # their solves take longest (measured on problems/thesis_optimum_scatter.yaml, 16
     # scenarios, one after another: 5.8-8.2 s at N = 6 and 7, 20.7-20.9 s at N = 10).
     solved = run_tasks(
-        _robust_task,
-        [(problem, N, design, statistic, level, objective) for N, design in starts],
+        solve_robust_task,
+        [
+            ((problem, N, design, statistic, level), {"objective": objective})
+            for N, design in starts
+        ],
         workers,
         progress,
         description=f"robust NLP solves ({problem.scatter.scenarios} scenarios)",
-        longest_first=lambda task: task[1],
+        longest_first=lambda task: task[0][1],  # N
     )
     points = [point for point in solved if point is not None]
     if not any(p.converged for p in points):
@@ -180,17 +183,6 @@ def robust_design(problem, statistic="quantile", level=0.1, objective=None, work
     times["monte_carlo"] = time.perf_counter() - clock
     return RobustResult(statistic, level, tuple(points), robust, nominal.selected, mcs, stats,
                         selection, label, times, column)  # fmt: skip
-
-
-def _robust_task(task) -> RobustPoint | None:
-    """One robust NLP solve, a task for the workers: ``(problem, N, start design,
-    statistic, level, objective)``; None for a start that does not jump within the
-    extension limit (no start)."""
-    problem, N, design, statistic, level, objective = task
-    try:
-        return solve_robust(problem, N, design, statistic, level, objective=objective)
-    except ProblemError:
-        return None
 
 
 def _selection(problem, candidates, statistic, level, column, run) -> pd.DataFrame:
