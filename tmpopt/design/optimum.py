@@ -47,7 +47,7 @@ from tmpopt.model.design import N_values as N_values_of
 from tmpopt.model.problem import Problem
 from tmpopt.numerics.jump_nlp import Grid, problem_jump_nlp
 from tmpopt.numerics.simulate import prepare as prepare_simulator
-from tmpopt.runtime.parallel import default_workers, run_tasks
+from tmpopt.runtime.parallel import run_tasks
 
 #: Reserve starts per N of the quick search (replacing starts that do not jump).
 QUICK_RESERVES = 6
@@ -146,7 +146,6 @@ def solve_design(
     N_list = N_values_of(problem) if N_values is None else list(N_values)
     check_bounds_feasible(problem)
     times: dict[str, float] = {}
-    workers = default_workers() if workers is None else workers
     run = _Stages(workers, progress, scheduler, journal, objective, times)
     build = functools.partial(_build, problem, times)
     per_N, reserves, samples = _starts(problem, objective, N_list, starts, screen, seed,
