@@ -140,13 +140,14 @@ def _print_search(problem, objective, result, quick) -> None:
     """The search's stages, the best design of each N and every solve that failed."""
     times = result.stage_times_s
     # The NLP is built inside the screen stage (tmpopt.design.optimum): while its workers
-    # run, or before its tasks when they run in this process. Its time is in the screen's.
+    # run, or before its tasks when they run in this process. Its time is in the screen's;
+    # the screen, solve and hop stages overlap across N (each time is first task to last).
     within = " (within the screen)" if any(k.startswith("screen") for k in times) else ""
     stages = ", ".join(f"{k} {v:.2f} s{within if k == 'build' else ''}" for k, v in times.items())
     print(
         f"{problem.name}: maximise {objective} by collocation + IPOPT "
         f"({'quick, one branch per start; ' if quick else ''}{len(result.points)} "
-        f"solves, {result.wall_time_s:.2f} s wall: {stages})"
+        f"solves, {result.wall_time_s:.2f} s wall; stages, which overlap: {stages})"
     )
     for N, point in sorted(result.best_per_N().items()):
         mark = "*" if point is result.selected else " "

@@ -2,7 +2,8 @@
 
 N is enumerated (five values in Table 2.2); each N's screening, each (N, start) solve
 and each N's branch hopping are independent tasks, run in parallel and journalled for
-``--resume``.
+``--resume``. The stages overlap across N (:func:`tmpopt.runtime.pipeline.run_stages`):
+an N's solves start when its own screening is done, while other N are still screened.
 
 The search, per N (each step a set of parallel, journalled tasks):
 
@@ -29,7 +30,7 @@ import time
 from collections.abc import Iterable, Sequence
 from dataclasses import replace
 
-from tmpopt.design.branches import HopOutcome, hop_task
+from tmpopt.design.branches import hop_task
 from tmpopt.design.certificate import certify
 from tmpopt.design.points import EXTRA, SCREENED, SIMULATED, DesignPoint, DesignResult
 from tmpopt.design.solve import NOT_SOLVED, solve_point
@@ -47,7 +48,7 @@ from tmpopt.model.design import N_values as N_values_of
 from tmpopt.model.problem import Problem
 from tmpopt.numerics.jump_nlp import Grid, problem_jump_nlp
 from tmpopt.numerics.simulate import prepare as prepare_simulator
-from tmpopt.runtime.parallel import run_tasks
+from tmpopt.runtime.pipeline import Stage, run_stages
 
 #: Reserve starts per N of the quick search (replacing starts that do not jump).
 QUICK_RESERVES = 6
@@ -138,7 +139,8 @@ def solve_design(
     DesignResult
         Every local optimum; ``selected`` is the best verified design (None if none
         verified), ``certificate`` its evidence, ``stage_times_s`` the wall time of
-        each stage.
+        each stage, from its first task to its last result (the stages overlap, so
+        the times add up to more than the whole).
     """
     began = time.perf_counter()
     objective = objective or problem.objective
@@ -146,15 +148,16 @@ def solve_design(
     N_list = N_values_of(problem) if N_values is None else list(N_values)
     check_bounds_feasible(problem)
     times: dict[str, float] = {}
-    run = _Stages(workers, progress, scheduler, journal, objective, times)
     build = functools.partial(_build, problem, times)
-    per_N, reserves, samples = _starts(problem, objective, N_list, starts, screen, seed,
-                                       evolution, quick, starts_per_N, screenings, run,
-                                       build)  # fmt: skip
-    tasks = _solve_tasks(problem, objective, N_list, per_N, reserves, extra_starts or {})
-    points = run.stage("solve", _solve_task, tasks, f"{objective} solves")
+    search = _Search(problem, objective, starts, screen, seed, evolution, extra_starts or {})
+    stages = search.stages(quick, starts_per_N, screenings, build, times)
+    # The NLP is built while the screening's workers run (the solves fork after it).
+    meanwhile = build if search.screened else None
+    results = run_stages(stages, N_list, workers, progress, scheduler, journal, meanwhile, times)
+    points = [p for N in N_list for p in results["solve"][N]]
+    samples = [x for N in N_list for x in search.samples_of(N, results)]
     if not quick:
-        hopped = _hop(problem, objective, points, samples, run)
+        hopped = [o for N in N_list for o in results["hop"][N]]
         points += [p for outcome in hopped for p in outcome.points]
         samples += [s for outcome in hopped for s in outcome.samples]
     selected, certificate, extra = _certify(problem, objective, points, samples, times)
@@ -181,21 +184,6 @@ def _check_options(objective: str, starts: int) -> None:
         raise ProblemError(f"--starts must be at least 1, got {starts}")
 
 
-def _solve_tasks(problem, objective, N_list, per_N, reserves, extra_starts) -> list[tuple]:
-    """The solve tasks: each N's screened starts (each with its share of the reserves,
-    which replace a start the NLP cannot solve), then its extra starts."""
-    tasks = []
-    for N, designs in zip(N_list, per_N, strict=True):
-        spare = reserves.get(N, [])
-        for k, design in enumerate(designs):
-            tasks.append(
-                (problem, N, objective, k, design, tuple(spare[k :: len(designs)]), SCREENED)
-            )
-        for k, design in enumerate(extra_starts.get(N, ()), start=len(designs)):
-            tasks.append((problem, N, objective, k, design, (), EXTRA))
-    return tasks
-
-
 def _certify(problem, objective, points, samples, times):
     """Certify the best verified optimum against the simulated designs (no selection
     when none verified). Returns the selection, its certificate and the points the
@@ -212,79 +200,98 @@ def _certify(problem, objective, points, samples, times):
     return selected, certificate, extra
 
 
-def _starts(
-    problem, objective, N_list, starts, screen, seed, evolution, quick, starts_per_N,
-    screenings, run, build,
-):  # fmt: skip
-    """The start designs of each N, their reserves, and the screening's simulated designs;
-    ``build()`` is called on the way, while the screening's workers run if there is one."""
-    screen_tasks = [(problem, N, objective, starts, screen, seed) for N in N_list]
-    if starts_per_N is not None:
-        build()
-        return [list(starts_per_N.get(N, ())) for N in N_list], {}, []
-    if screenings is None and screen > 0 and not quick:
-        clock = time.perf_counter()
-        prepare_simulator(problem)  # compiled once here, not in each forked worker
-        run.times["compile"] = time.perf_counter() - clock
-        screenings = run.stage(
-            "screen", _screen_task, [(*task, evolution) for task in screen_tasks],
-            meanwhile=build,
-        )  # fmt: skip
-    elif screenings is not None or screen <= 0:
-        build()
-    if screenings is not None:
-        by_N = {s.N: s for s in screenings}
-        return (
-            [by_N[N].starts[objective] for N in N_list],
-            {N: by_N[N].reserves[objective] for N in N_list},
-            [x for N in N_list for x in by_N[N].samples],
-        )
-    if screen > 0:
-        ranked = run.stage("screen-ballistic", _ballistic_task, screen_tasks, meanwhile=build)
-        reserves = {N: spare for N, (_, spare) in zip(N_list, ranked, strict=True)}
-        return [starts_of_N for starts_of_N, _ in ranked], reserves, []
-    return [start_designs(problem, starts, seed)] * len(N_list), {}, []
+class _Search:
+    """The stages of one search (:func:`solve_design`): each N's screening, its solves
+    from the starts the screening (or the caller) gave, and its branch hops."""
 
+    def __init__(self, problem, objective, starts, screen, seed, evolution, extra_starts):
+        self.problem, self.objective, self.starts = problem, objective, starts
+        self.screen, self.seed, self.evolution = screen, seed, evolution
+        self.extra_starts = extra_starts
+        self.screened = ""  # the screening stage's name; "" when the starts are given
+        self.starts_per_N, self.screenings = None, {}
 
-def _hop(problem, objective, points, samples, run) -> list[HopOutcome]:
-    """Branch hopping from each N's best verified optimum (a task per N), with the N's
-    screening samples as further branches to hop to."""
-    best: dict[int, DesignPoint] = {}
-    for point in points:
-        if point.success and (point.N not in best or point.value() > best[point.N].value()):
-            best[point.N] = point
-    # The task carries the optimum without its arrays (the journal keys hash the task).
-    tasks = [
-        (
-            problem,
-            objective,
-            replace(p, warm=None, simulation=None),
-            tuple(s for s in samples if s.N == p.N),
-        )
-        for p in best.values()
-    ]
-    return run.stage("hop", hop_task, tasks, f"{objective} branch hops")
+    def stages(self, quick: bool, starts_per_N, screenings, build, times: dict) -> list[Stage]:
+        """The search's stages: the screening (unless the starts are given: then the NLP
+        is built now), the solves and (unless ``quick``) the branch hops."""
+        if starts_per_N is None and screenings is None and self.screen > 0:
+            if not quick:
+                clock = time.perf_counter()
+                prepare_simulator(self.problem)  # compiled once here, not in each worker
+                times["compile"] = time.perf_counter() - clock
+            stages = [self._screen_stage(quick)]
+        else:  # the starts are given: starts_per_N, the screenings made before, or neither
+            build()
+            self.starts_per_N = starts_per_N
+            self.screenings = {s.N: s for s in screenings or ()}
+            stages = []
+        return [*stages, self._solve_stage(), *([] if quick else [self._hop_stage()])]
 
+    def _stage(self, name, function, tasks, description=None, remote=True) -> Stage:
+        return Stage(name, function, tasks, description, remote, f"{name}-{self.objective}")
 
-class _Stages:
-    """Runs each stage's tasks with the search's workers and journal, and times it."""
+    def _screen_stage(self, quick: bool) -> Stage:
+        """The screening of each N: simulated (``quick``: by the ballistic stand-in)."""
+        problem, objective = self.problem, self.objective
+        if quick:
+            self.screened = "screen-ballistic"
+            return self._stage(self.screened, _ballistic_task, lambda N, done: [
+                (problem, N, objective, self.starts, self.screen, self.seed)
+            ], remote=False)  # fmt: skip
+        self.screened = "screen"
+        return self._stage(self.screened, _screen_task, lambda N, done: [
+            (problem, N, objective, self.starts, self.screen, self.seed, self.evolution)
+        ], remote=False)  # fmt: skip
 
-    def __init__(self, workers, progress, scheduler, journal, objective, times):
-        self.workers, self.progress, self.scheduler = workers, progress, scheduler
-        self.journal, self.objective, self.times = journal, objective, times
+    def starts_of(self, N: int, done: dict) -> tuple[list, list, list]:
+        """``(starts, reserves, samples)`` of one N: from its screening (``done``), or the
+        given starts, or the screenings made before, or (none of them) the middle of the
+        bounds and a plain Latin hypercube."""
+        objective = self.objective
+        if self.screened == "screen":
+            screening = done["screen"][0]
+            return screening.starts[objective], screening.reserves[objective], screening.samples
+        if self.screened == "screen-ballistic":
+            ranked, spare = done["screen-ballistic"][0]
+            return ranked, spare, []
+        if self.starts_per_N is not None:
+            return list(self.starts_per_N.get(N, ())), [], []
+        if self.screenings:
+            s = self.screenings[N]
+            return s.starts[objective], s.reserves[objective], list(s.samples)
+        return start_designs(self.problem, self.starts, self.seed), [], []
 
-    def stage(self, name, function, tasks, description=None, meanwhile=None) -> list:
-        clock = time.perf_counter()
-        results = run_tasks(
-            function,
-            tasks,
-            self.workers,
-            self.progress if description else None,
-            self.scheduler if name in ("solve", "hop") else None,
-            journal=self.journal,
-            stage=f"{name}-{self.objective}",
-            description=description,
-            meanwhile=meanwhile,
-        )
-        self.times[name] = self.times.get(name, 0.0) + time.perf_counter() - clock
-        return results
+    def samples_of(self, N: int, results: dict) -> list:
+        """The simulated designs of N's screening."""
+        done = {name: results[name][N] for name in results if name == self.screened}
+        return self.starts_of(N, done)[2]
+
+    def _solve_stage(self) -> Stage:
+        """Each N's solves: its starts (each with its share of the reserves, which replace
+        a start the NLP cannot solve), then its extra starts."""
+        return self._stage("solve", _solve_task, self._solve_tasks, f"{self.objective} solves")
+
+    def _solve_tasks(self, N: int, done: dict) -> list[tuple]:
+        problem, objective = self.problem, self.objective
+        designs, spare, _ = self.starts_of(N, done)
+        tasks = [
+            (problem, N, objective, k, design, tuple(spare[k :: len(designs)]), SCREENED)
+            for k, design in enumerate(designs)
+        ]
+        for k, design in enumerate(self.extra_starts.get(N, ()), start=len(designs)):
+            tasks.append((problem, N, objective, k, design, (), EXTRA))
+        return tasks
+
+    def _hop_stage(self) -> Stage:
+        """Branch hopping from each N's best verified optimum, with the N's screening
+        samples as further branches to hop to."""
+        return self._stage("hop", hop_task, self._hop_tasks, f"{self.objective} branch hops")
+
+    def _hop_tasks(self, N: int, done: dict) -> list[tuple]:
+        verified = [p for p in done["solve"] if p.success]
+        if not verified:
+            return []
+        best = max(verified, key=lambda p: p.value())  # the first of equal ones
+        # The task carries the optimum without its arrays (the journal keys hash the task).
+        samples = tuple(s for s in self.starts_of(N, done)[2] if s.N == N)
+        return [(self.problem, self.objective, replace(best, warm=None, simulation=None), samples)]

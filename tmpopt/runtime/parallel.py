@@ -131,13 +131,17 @@ def _completions_in_processes(function, tasks, todo, workers, meanwhile):
         for future in as_completed(futures):
             yield futures[future], future.result()
     except BaseException:
-        # Ctrl-C or a failed task: drop what has not started, stop the workers now
-        # (the results already yielded are kept by the caller's journal).
-        pool.shutdown(wait=False, cancel_futures=True)
-        for process in list((getattr(pool, "_processes", None) or {}).values()):
-            process.terminate()
+        stop_pool(pool)
         raise
     pool.shutdown(wait=True)
+
+
+def stop_pool(pool: ProcessPoolExecutor) -> None:
+    """After Ctrl-C or a failed task: drop the tasks that have not started and stop the
+    workers now (the results already received are kept by the caller's journal)."""
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        process.terminate()
 
 
 def _completions_on_dask(function, tasks, todo, address, meanwhile):
