@@ -4,14 +4,14 @@ Run from the repository root:
 
     python benchmarks/bench_calibrate.py
 
-Times the whole command (a fresh process, imports included) on the two sizes the issue
-names, both written by the independent bench of ``tests/independent/bench.py`` (SciPy's
+Times the whole command (a fresh process, imports included) on the three sizes the issue
+names, all written by the independent bench of ``tests/independent/bench.py`` (SciPy's
 LSODA on the Appendix A force law, nothing from tmpopt): a 2000-row tester log (four
 cycles at four rates on the tester's own clock, a 5 % loss factor, an untared load cell,
-0.01 N of noise) and a 150-frame video of the nonlinear jumper from 0.110 m
-(C = 0.0657 N s/m, camera clock, frames at rest, marker offsets, dropped frames, 0.5 mm
-of noise). Prints a table and writes results/benchmarks/calibrate.csv (section, name,
-value, unit). Nothing here is a test.
+0.01 N of noise), the same log at 93.4 Hz (7009 rows), and a 150-frame video of the
+nonlinear jumper from 0.110 m (C = 0.0657 N s/m, camera clock, frames at rest, marker
+offsets, dropped frames, 0.5 mm of noise). Prints a table and writes
+results/benchmarks/calibrate.csv (section, name, value, unit). Nothing here is a test.
 """
 
 from __future__ import annotations
@@ -35,6 +35,8 @@ from tests.independent.bench import NONLINEAR, Effects  # noqa: E402
 
 #: The tester's sampling rate that gives the issue's 2000 rows over four cycles [Hz].
 TESTER_HZ = 2000 / 75.0
+#: The rate of the issue's 7000-row four-rate file (7009 rows; as bench_calibrate_matrix).
+LONG_TESTER_HZ = 93.4
 VIDEO_FRAMES = 150
 
 rows: list[dict] = []
@@ -45,8 +47,8 @@ def record(section: str, name: str, value, unit: str) -> None:
     print(f"  {section:<12} {name:<34} {value!s:>14} {unit}")
 
 
-def tester_file(path: Path) -> None:
-    bench.tester_cycles(NONLINEAR, path, effects=Effects(eta=0.05), sample_hz=TESTER_HZ,
+def tester_file(path: Path, sample_hz: float = TESTER_HZ) -> None:
+    bench.tester_cycles(NONLINEAR, path, effects=Effects(eta=0.05), sample_hz=sample_hz,
                         force_offset_N=0.02, seed=11)  # fmt: skip
 
 
@@ -97,10 +99,14 @@ def run(section: str, problem: Path, data: Path, out: Path) -> None:
 def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         folder = Path(folder)
-        print("tmpopt calibrate, whole command (target < 30 s for the tester, 10 s the video)")
+        print("tmpopt calibrate, whole command (targets: 5 s the tester, 15 s the 7009-row "
+              "tester, 10 s the video)")  # fmt: skip
         tester_file(folder / "cycles.csv")
         run("tester", ROOT / "problems" / "nonlinear_jumper.yaml", folder / "cycles.csv",
             folder / "tester")  # fmt: skip
+        tester_file(folder / "cycles_7000.csv", LONG_TESTER_HZ)
+        run("tester_7000", ROOT / "problems" / "nonlinear_jumper.yaml",
+            folder / "cycles_7000.csv", folder / "tester_7000")  # fmt: skip
         trajectory_file(folder / "trajectory.csv")
         run("trajectory", ROOT / "problems" / "nonlinear_jumper_110mm.yaml",
             folder / "trajectory.csv", folder / "trajectory")  # fmt: skip
