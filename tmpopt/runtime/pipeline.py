@@ -202,8 +202,13 @@ class _Pipeline:
                 self.meanwhile = None
             stage = self.stages[s]
             if s not in self.pools:
+                # A forked pool starts all its processes at once: no more than the stage is
+                # likely to use (the most tasks a key has had so far, for every key).
+                per_key = max(len(t) for (stage_index, _), t in self.tasks.items()
+                              if stage_index == s)  # fmt: skip
+                size = min(self.workers, per_key * len(self.keys))
                 context = multiprocessing.get_context("fork")
-                self.pools[s] = ProcessPoolExecutor(self.workers, mp_context=context)
+                self.pools[s] = ProcessPoolExecutor(size, mp_context=context)
                 self.began[s] = time.perf_counter()
                 if stage.description:
                     self.bars[s] = self.progress(stage.description, None)
