@@ -114,3 +114,22 @@ def test_a_failed_task_stops_the_run():
 
     with pytest.raises(TypeError):
         run_stages([Stage("square", _square, boom)], [1, 2], workers=2)
+
+
+def _children(pid: int) -> set[str]:
+    """The child processes of ``pid`` (Linux's /proc)."""
+    return set(Path(f"/proc/{pid}/task/{pid}/children").read_text().split())
+
+
+def _children_of_parent(task):
+    return _children(os.getppid())
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs Linux's /proc")
+def test_a_stage_forks_no_more_workers_than_it_has_tasks():
+    # A forked pool starts all its processes at once: two tasks, eight workers allowed.
+    before = _children(os.getpid())  # processes other tests may have left running
+    stage = Stage("count", _children_of_parent, lambda key, done: [key])
+    results = run_stages([stage], ["a", "b"], workers=8)
+    for (children,) in results["count"].values():
+        assert 1 <= len(children - before) <= 2
