@@ -93,6 +93,50 @@ def test_a_key_moves_on_while_another_is_still_in_its_first_stage(tmp_path):
     assert results["second"] == {"slow": [], "fast": ["wrote the flag"]}
 
 
+class _Recorder:
+    """A progress factory that keeps every bar's description, total, updates and close."""
+
+    def __init__(self):
+        self.bars = []
+
+    def __call__(self, description, total):
+        bar = {"description": description, "total": total, "done": 0, "closed": False}
+        self.bars.append(bar)
+
+        class Bar:
+            def update(self, n=1):
+                bar["done"] += n
+
+            def set_postfix_str(self, text):
+                pass
+
+            def close(self):
+                bar["closed"] = True
+
+        return Bar()
+
+
+def test_each_stage_shows_one_bar_of_its_tasks_to_run(tmp_path):
+    stages = [
+        Stage(stage.name, stage.function, stage.tasks, f"{stage.name}s")
+        for stage in _squares_then_sum()
+    ]
+    for workers in (1, 2):
+        progress = _Recorder()
+        run_stages(stages, [3, 0, 2], workers=workers, progress=progress)
+        # 3 + 0 + 2 squares, one sum per key; every bar full and closed.
+        assert progress.bars == [
+            {"description": "squares", "total": 5, "done": 5, "closed": True},
+            {"description": "sums", "total": 3, "done": 3, "closed": True},
+        ]
+    journal = Journal(tmp_path / "partial")
+    run_stages(stages[:1], [3], workers=2, journal=journal)  # key 3's squares, journalled
+    progress = _Recorder()
+    run_stages(stages, [3, 2], workers=2, progress=progress, journal=journal)
+    # Only what is left to run is shown: key 2's two squares and both sums.
+    assert [(b["total"], b["done"]) for b in progress.bars] == [(2, 2), (2, 2)]
+
+
 def _refuse(task):
     raise AssertionError(f"ran {task}, which the journal holds")
 

@@ -152,6 +152,9 @@ class _Pipeline:
         self.running: dict = {}  # future -> (stage index, key index, task index)
         self.bars: dict[int, Any] = {}
         self.began: dict[int, float] = {}
+        # Per stage: keys whose tasks are known, tasks to run (not in the journal), and
+        # those finished; a stage's bar appears once its count is known.
+        self.opened, self.to_run, self.ran = ([0] * len(self.stages) for _ in range(3))
 
     def run(self) -> dict[str, dict]:
         try:
@@ -193,6 +196,12 @@ class _Pipeline:
                 self._finish(s, k, i, result, store=False)
             else:
                 heapq.heappush(self.ready, (s, k, i))
+                self.to_run[s] += 1
+        self.opened[s] += 1
+        if self.opened[s] == len(self.keys) and stage.description and self.to_run[s]:
+            self.bars[s] = self.progress(stage.description, self.to_run[s])
+            if self.ran[s]:
+                self.bars[s].update(self.ran[s])
 
     def _hand_out(self) -> None:
         while self.ready and len(self.running) < self.workers:
@@ -210,8 +219,6 @@ class _Pipeline:
                 context = multiprocessing.get_context("fork")
                 self.pools[s] = ProcessPoolExecutor(size, mp_context=context)
                 self.began[s] = time.perf_counter()
-                if stage.description:
-                    self.bars[s] = self.progress(stage.description, None)
             future = self.pools[s].submit(stage.function, self.tasks[(s, k)][i])
             self.running[future] = (s, k, i)
 
@@ -220,8 +227,10 @@ class _Pipeline:
         self.results[stage.name][key][i] = result
         if store and self.journal is not None:
             self.journal.put(self.journal.key(stage.journal_stage, self.tasks[(s, k)][i]), result)
-        if s in self.bars:
-            self.bars[s].update()
+        if store:
+            self.ran[s] += 1
+            if s in self.bars:
+                self.bars[s].update()
         if s in self.began:
             self.times[stage.name] = time.perf_counter() - self.began[s]
         self.outstanding[(s, k)] -= 1
