@@ -94,6 +94,36 @@ def test_non_dominated_filter():
     assert eps_method.non_dominated(values).tolist() == [True, True, True, False, False, False]
 
 
+def _non_dominated_by_definition(values, keep_duplicates):
+    """Each row against every other: dominated when another is at least as good in both
+    values and better in one; duplicates after the first left out unless kept."""
+    keep = []
+    for i, v in enumerate(values):
+        others = [w for j, w in enumerate(values) if j != i and not np.isnan(w).any()]
+        dominated = any((w >= v).all() and (w > v).any() for w in others)
+        duplicate_before = any((w == v).all() for w in values[:i])
+        keep.append(not np.isnan(v).any() and not dominated
+                    and (keep_duplicates or not duplicate_before))  # fmt: skip
+    return keep
+
+
+def test_non_dominated_filter_agrees_with_its_definition():
+    rng = np.random.default_rng(5)
+    for trial in range(40):
+        n = int(rng.integers(1, 60))
+        # Few distinct values, so that ties in one value and exact duplicates are common.
+        values = rng.integers(0, 6, size=(n, 2)).astype(float)
+        values[rng.random((n, 2)) < 0.05] = np.nan
+        values[rng.random((n, 2)) < 0.05] = -0.0
+        values[rng.random((n, 2)) < 0.03] = np.inf
+        values[rng.random((n, 2)) < 0.03] = -np.inf
+        for keep_duplicates in (False, True):
+            expected = _non_dominated_by_definition(values, keep_duplicates)
+            got = eps_method.non_dominated(values, keep_duplicates=keep_duplicates)
+            assert got.tolist() == expected, (trial, values.tolist(), keep_duplicates)
+    assert eps_method.non_dominated(np.empty((0, 2))).tolist() == []
+
+
 def test_hypervolume_is_exact_and_agrees_with_pymoo():
     from pymoo.indicators.hv import HV
 

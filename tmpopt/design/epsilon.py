@@ -180,17 +180,33 @@ def non_dominated(values: np.ndarray, keep_duplicates: bool = False) -> np.ndarr
     Exact duplicates keep their first occurrence only, or all of them with
     ``keep_duplicates`` (designs ranked, not a front merged); NaN rows are never on the
     front.
+
+    A row is dominated when another has a larger first value and a second value at least
+    as large, or the same first value and a larger second one: one sort by the first
+    value and a running maximum of the second, O(n log n). (Comparing each row with all
+    the others took 7.0 s of ``tmpopt pareto``'s 24.9 s on the thesis problem, over its
+    8000 screened and NSGA-II designs.)
     """
     values = np.asarray(values, dtype=float).reshape(-1, 2)
     keep = np.zeros(len(values), dtype=bool)
-    for i, v in enumerate(values):
-        if np.isnan(v).any():
-            continue
-        others = np.delete(values, i, axis=0)
-        others = others[~np.isnan(others).any(axis=1)]
-        dominated = np.any(np.all(others >= v, axis=1) & np.any(others > v, axis=1))
-        duplicate_before = np.any(np.all(values[:i] == v, axis=1))
-        keep[i] = not dominated and (keep_duplicates or not duplicate_before)
+    rows = np.flatnonzero(~np.isnan(values).any(axis=1))
+    if not len(rows):
+        return keep
+    order = rows[np.argsort(-values[rows, 0], kind="stable")]
+    first, second = values[order, 0], values[order, 1]
+    starts = np.flatnonzero(np.r_[True, first[1:] != first[:-1]])  # groups of equal first
+    group = np.cumsum(np.r_[True, first[1:] != first[:-1]]) - 1
+    group_best = np.maximum.reduceat(second, starts)
+    # The best second value of the groups with a larger first value (NaN: none).
+    ahead = np.r_[np.nan, np.maximum.accumulate(group_best)[:-1]]
+    dominated = (ahead[group] >= second) | (second < group_best[group])
+    keep[order[~dominated]] = True
+    if not keep_duplicates:
+        seen = set()
+        for i in np.flatnonzero(keep):  # a duplicate of a kept row is kept too: in order
+            key = (float(values[i, 0]), float(values[i, 1]))
+            keep[i] = key not in seen
+            seen.add(key)
     return keep
 
 
