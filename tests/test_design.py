@@ -294,3 +294,28 @@ def test_solve_design_resumes_from_its_journal_without_solving_again(
     again = solve_design(problem, starts=1, screen=20, workers=1, journal=journal)
     assert again.selected.airtime_s == first.selected.airtime_s
     assert again.selected.design == first.selected.design
+
+
+def test_a_search_screened_for_both_objectives_starts_the_other_objectives_search(
+    thesis_problem, monkeypatch
+):
+    # As tmpopt pareto's ends: the air-time search screens for both objectives, and the
+    # clearance search starts from its screenings instead of screening again.
+    from tmpopt.design import optimum as design_module
+
+    problem = thesis_problem.with_updates({"design.N": [10, 10]})
+    options = dict(starts=1, screen=20, evolution=30, workers=1)
+    both = ("airtime", "clearance")
+    airtime = solve_design(problem, "airtime", screen_objectives=both, **options)
+    (screening,) = airtime.screenings
+    assert screening.N == 10 and set(screening.starts) == set(both)
+    screened_itself = solve_design(problem, "clearance", screen_objectives=both, **options)
+
+    def must_not_run(*args, **kwargs):
+        raise AssertionError("the clearance search screened again")
+
+    monkeypatch.setattr(design_module, "screen_by_simulation", must_not_run)
+    given = solve_design(problem, "clearance", screenings=airtime.screenings, **options)
+    assert given.screenings == airtime.screenings
+    assert given.selected.design == screened_itself.selected.design
+    assert given.selected.clearance_m == screened_itself.selected.clearance_m

@@ -39,7 +39,6 @@ from tmpopt.design.starts import (
     check_bounds_feasible,
     screen_by_simulation,
     screened_starts,
-    screened_starts_by_objective,
     start_designs,
 )
 from tmpopt.errors import ProblemError
@@ -69,8 +68,8 @@ def _solve_task(task) -> DesignPoint:
 
 
 def _screen_task(task) -> Screening:
-    problem, N, objective, count, samples, seed, evolution = task
-    return screen_by_simulation(problem, N, (objective,), count, samples, seed, evolution)
+    problem, N, objectives, count, samples, seed, evolution = task
+    return screen_by_simulation(problem, N, objectives, count, samples, seed, evolution)
 
 
 def _ballistic_task(task) -> tuple[list[Design], list[Design]]:
@@ -78,12 +77,6 @@ def _ballistic_task(task) -> tuple[list[Design], list[Design]]:
     problem, N, objective, count, samples, seed = task
     ranked = screened_starts(problem, N, objective, count + QUICK_RESERVES, samples, seed)
     return ranked[:count], ranked[count:]
-
-
-def screen_task_both(task) -> dict[str, list[Design]]:
-    """:func:`screened_starts_by_objective` for both objectives, as a task."""
-    problem, N, count, samples, seed = task
-    return screened_starts_by_objective(problem, N, ("airtime", "clearance"), count, samples, seed)
 
 
 def solve_design(
@@ -103,6 +96,7 @@ def solve_design(
     quick: bool = False,
     evolution: int = 300,
     screenings: Sequence[Screening] | None = None,
+    screen_objectives: Sequence[str] | None = None,
 ) -> DesignResult:
     """Maximise air-time or clearance over the design bounds, N by enumeration.
 
@@ -133,6 +127,9 @@ def solve_design(
         The one-branch search.
     screenings : sequence of Screening, optional
         The screenings of every N made before (e.g. once for both objectives of a front).
+    screen_objectives : sequence of str, optional
+        The objectives the screening chooses starts for (default: ``objective`` alone);
+        the result's ``screenings`` can then start another objective's search.
 
     Returns
     -------
@@ -149,22 +146,19 @@ def solve_design(
     check_bounds_feasible(problem)
     times: dict[str, float] = {}
     build = functools.partial(_build, problem, times)
-    search = _Search(problem, objective, starts, screen, seed, evolution, extra_starts or {})
+    search = _Search(problem, objective, starts, screen, seed, evolution, extra_starts or {},
+                     tuple(screen_objectives or (objective,)))  # fmt: skip
     stages = search.stages(quick, starts_per_N, screenings, build, times)
     # The NLP is built while the screening's workers run (the solves fork after it).
     meanwhile = build if search.screened else None
     results = run_stages(stages, N_list, workers, progress, scheduler, journal, meanwhile, times)
-    points = [p for N in N_list for p in results["solve"][N]]
-    samples = [x for N in N_list for x in search.samples_of(N, results)]
-    if not quick:
-        hopped = [o for N in N_list for o in results["hop"][N]]
-        points += [p for outcome in hopped for p in outcome.points]
-        samples += [s for outcome in hopped for s in outcome.samples]
+    points, samples = search.collected(N_list, results)
     selected, certificate, extra = _certify(problem, objective, points, samples, times)
     points += extra
     wall = time.perf_counter() - began
     return DesignResult(objective, tuple(points), selected, wall, certificate=certificate,
-                        stage_times_s=times, samples=tuple(samples))  # fmt: skip
+                        stage_times_s=times, samples=tuple(samples),
+                        screenings=search.screenings_of(N_list, results))  # fmt: skip
 
 
 def _build(problem, times: dict) -> None:
@@ -204,10 +198,11 @@ class _Search:
     """The stages of one search (:func:`solve_design`): each N's screening, its solves
     from the starts the screening (or the caller) gave, and its branch hops."""
 
-    def __init__(self, problem, objective, starts, screen, seed, evolution, extra_starts):
+    def __init__(self, problem, objective, starts, screen, seed, evolution, extra_starts,
+                 screen_objectives):  # fmt: skip
         self.problem, self.objective, self.starts = problem, objective, starts
         self.screen, self.seed, self.evolution = screen, seed, evolution
-        self.extra_starts = extra_starts
+        self.extra_starts, self.screen_objectives = extra_starts, screen_objectives
         self.screened = ""  # the screening stage's name; "" when the starts are given
         self.starts_per_N, self.screenings = None, {}
 
@@ -240,7 +235,8 @@ class _Search:
             ], remote=False)  # fmt: skip
         self.screened = "screen"
         return self._stage(self.screened, _screen_task, lambda N, done: [
-            (problem, N, objective, self.starts, self.screen, self.seed, self.evolution)
+            (problem, N, self.screen_objectives, self.starts, self.screen, self.seed,
+             self.evolution)
         ], remote=False)  # fmt: skip
 
     def starts_of(self, N: int, done: dict) -> tuple[list, list, list]:
@@ -261,7 +257,23 @@ class _Search:
             return s.starts[objective], s.reserves[objective], list(s.samples)
         return start_designs(self.problem, self.starts, self.seed), [], []
 
-    def samples_of(self, N: int, results: dict) -> list:
+    def screenings_of(self, N_list, results: dict) -> tuple[Screening, ...]:
+        """Each N's screening, simulated here or given (none for the other searches)."""
+        if self.screened == "screen":
+            return tuple(results["screen"][N][0] for N in N_list)
+        return tuple(self.screenings[N] for N in N_list if N in self.screenings)
+
+    def collected(self, N_list, results: dict) -> tuple[list, list]:
+        """Every solve's point, then every hop's, in N order; and every simulated design,
+        the screenings' then the hops' probes."""
+        points = [p for N in N_list for p in results["solve"][N]]
+        samples = [x for N in N_list for x in self._samples_of(N, results)]
+        hopped = [o for N in N_list for o in results.get("hop", {}).get(N, [])]
+        points += [p for outcome in hopped for p in outcome.points]
+        samples += [s for outcome in hopped for s in outcome.samples]
+        return points, samples
+
+    def _samples_of(self, N: int, results: dict) -> list:
         """The simulated designs of N's screening."""
         done = {name: results[name][N] for name in results if name == self.screened}
         return self.starts_of(N, done)[2]

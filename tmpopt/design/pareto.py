@@ -33,7 +33,6 @@ from tmpopt.design.epsilon_solve import chain_task, outcome_of
 from tmpopt.design.nsga2 import SEEDING_SETTINGS, NSGA2Result, run_nsga2
 from tmpopt.design.optimum import solve_design
 from tmpopt.design.pareto_result import ParetoResult, SeedFront, SweepEntry
-from tmpopt.design.starts import Screening, screen_by_simulation
 from tmpopt.errors import ProblemError, SolveError
 from tmpopt.model.problem import Problem
 from tmpopt.numerics.jump_nlp import Grid, problem_jump_nlp
@@ -43,12 +42,6 @@ from tmpopt.runtime.parallel import connect, default_workers, run_tasks
 
 __all__ = ["ParetoResult", "SeedFront", "SweepEntry", "hypervolume_reference", "seed_front",
            "trace_front"]  # fmt: skip
-
-
-def _screen_both_task(task) -> Screening:
-    problem, N, count, samples, seed, evolution = task
-    objectives = ("airtime", "clearance")
-    return screen_by_simulation(problem, N, objectives, count, samples, seed, evolution)
 
 
 def seed_front(problem: Problem, nsga2: NSGA2Result) -> tuple[SeedFront, ...]:
@@ -247,14 +240,9 @@ def _seeding(problem, N_list, population, generations, seed, run) -> NSGA2Result
 
 
 def _ends(problem, N_list, nsga2, starts, screen, evolution, seed, run) -> dict:
-    """Both single-objective optima by the global search, from one screening per N."""
-    problem_jump_nlp(problem, Grid.from_problem(problem))  # built once, before any fork
-    screenings = run.tasks(
-        _screen_both_task,
-        [(problem, N, starts, screen, seed, evolution) for N in N_list],
-        "screen-both",
-        remote=False,
-    )
+    """Both single-objective optima by the global search, from one screening per N: the
+    air-time search screens for both objectives (its solves start as each N's screening
+    ends), and the clearance search starts from those screenings."""
     ends = {}
     for objective in ("airtime", "clearance"):
         extra = {}
@@ -263,10 +251,12 @@ def _ends(problem, N_list, nsga2, starts, screen, evolution, seed, run) -> dict:
             extra[N] = [s.design for s in seeds if s is not None]
             if objective == "clearance":  # the air-time ends start the clearance ones too
                 extra[N] += [p.design for p in ends["airtime"].points if p.N == N and p.success][:1]
+        screenings = ends["airtime"].screenings if objective == "clearance" else None
         ends[objective] = solve_design(
-            problem, objective, starts=starts, workers=run.workers, N_values=N_list,
-            progress=run.progress, scheduler=run.scheduler, journal=run.journal,
-            extra_starts=extra, screenings=screenings,
+            problem, objective, starts=starts, screen=screen, seed=seed, workers=run.workers,
+            N_values=N_list, progress=run.progress, scheduler=run.scheduler,
+            journal=run.journal, extra_starts=extra, evolution=evolution,
+            screenings=screenings, screen_objectives=("airtime", "clearance"),
         )  # fmt: skip
     return ends
 

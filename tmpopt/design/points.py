@@ -134,6 +134,8 @@ class DesignResult:
     #: Every completed jump the search simulated outside the NLP
     #: (:class:`tmpopt.design.probes.Sample`).
     samples: tuple = field(default=(), repr=False, compare=False)
+    #: Each N's screening (:class:`tmpopt.design.starts.Screening`), when there was one.
+    screenings: tuple = field(default=(), repr=False, compare=False)
 
     @property
     def success(self) -> bool:
