@@ -274,8 +274,9 @@ def test_interrupted_sweep_keeps_finished_points_and_resumes_to_the_same_front(
         "2",
     ]
     # The run sends itself a real SIGINT right after its fifth stored task (the seeding,
-    # the two screenings, two of the air-time solves), whatever the machine's speed; the
-    # other worker's solve is then under way and is lost.
+    # then the two screenings and the air-time solves as they finish: an N's solves start
+    # when its own screening ends), whatever the machine's speed; the task still running
+    # on the other worker is lost.
     interrupted = subprocess.run(
         args,
         capture_output=True,
