@@ -204,7 +204,7 @@ class _Search:
         self.screen, self.seed, self.evolution = screen, seed, evolution
         self.extra_starts, self.screen_objectives = extra_starts, screen_objectives
         self.screened = ""  # the screening stage's name; "" when the starts are given
-        self.starts_per_N, self.screenings = None, {}
+        self.starts_per_N, self.screenings, self.plain = None, {}, None
 
     def stages(self, quick: bool, starts_per_N, screenings, build, times: dict) -> list[Stage]:
         """The search's stages: the screening (unless the starts are given: then the NLP
@@ -255,7 +255,9 @@ class _Search:
         if self.screenings:
             s = self.screenings[N]
             return s.starts[objective], s.reserves[objective], list(s.samples)
-        return start_designs(self.problem, self.starts, self.seed), [], []
+        if self.plain is None:  # the same for every N, and it solves a small NLP: once
+            self.plain = start_designs(self.problem, self.starts, self.seed)
+        return self.plain, [], []
 
     def screenings_of(self, N_list, results: dict) -> tuple[Screening, ...]:
         """Each N's screening, simulated here or given (none for the other searches)."""
