@@ -146,6 +146,7 @@ class _Pipeline:
         self.meanwhile = meanwhile
         self.results: dict[str, dict] = {stage.name: {} for stage in stages}
         self.tasks: dict[tuple, list] = {}  # (stage index, key index) -> tasks
+        self.journal_keys: dict[tuple, list] = {}  # the same -> their keys (with a journal)
         self.outstanding: dict[tuple, int] = {}  # (stage index, key index) -> not done
         self.ready: list[tuple] = []  # heap of (stage index, key index, task index)
         self.pools: dict[int, ProcessPoolExecutor] = {}
@@ -190,8 +191,13 @@ class _Pipeline:
         self.outstanding[(s, k)] = len(tasks)
         if not tasks:
             self._stage_done_for_key(s, k)
-        for i, task in enumerate(tasks):
-            found, result = self._journalled(stage, task)
+        # A key pickles and hashes the task (problem and samples included): made once.
+        keys = [] if self.journal is None else [
+            self.journal.key(stage.journal_stage, task) for task in tasks
+        ]  # fmt: skip
+        self.journal_keys[(s, k)] = keys
+        for i in range(len(tasks)):
+            found, result = (False, None) if not keys else self.journal.get(keys[i])
             if found:
                 self._finish(s, k, i, result, store=False)
             else:
@@ -225,9 +231,9 @@ class _Pipeline:
     def _finish(self, s: int, k: int, i: int, result, store: bool = True) -> None:
         stage, key = self.stages[s], self.keys[k]
         self.results[stage.name][key][i] = result
-        if store and self.journal is not None:
-            self.journal.put(self.journal.key(stage.journal_stage, self.tasks[(s, k)][i]), result)
-        if store:
+        if store:  # a result just computed, not one read back from the journal
+            if self.journal is not None:
+                self.journal.put(self.journal_keys[(s, k)][i], result)
             self.ran[s] += 1
             if s in self.bars:
                 self.bars[s].update()
@@ -240,8 +246,3 @@ class _Pipeline:
     def _stage_done_for_key(self, s: int, k: int) -> None:
         if s + 1 < len(self.stages):
             self._open(s + 1, k)
-
-    def _journalled(self, stage: Stage, task) -> tuple[bool, Any]:
-        if self.journal is None:
-            return False, None
-        return self.journal.get(self.journal.key(stage.journal_stage, task))
