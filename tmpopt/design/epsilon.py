@@ -194,9 +194,9 @@ def non_dominated(values: np.ndarray, keep_duplicates: bool = False) -> np.ndarr
         return keep
     order = rows[np.argsort(-values[rows, 0], kind="stable")]
     first, second = values[order, 0], values[order, 1]
-    starts = np.flatnonzero(np.r_[True, first[1:] != first[:-1]])  # groups of equal first
-    group = np.cumsum(np.r_[True, first[1:] != first[:-1]]) - 1
-    group_best = np.maximum.reduceat(second, starts)
+    new_group = np.r_[True, first[1:] != first[:-1]]  # groups of equal first values
+    group = np.cumsum(new_group) - 1
+    group_best = np.maximum.reduceat(second, np.flatnonzero(new_group))
     # The best second value of the groups with a larger first value (NaN: none).
     ahead = np.r_[np.nan, np.maximum.accumulate(group_best)[:-1]]
     dominated = (ahead[group] >= second) | (second < group_best[group])
