@@ -277,7 +277,7 @@ class _Search:
 
     def _samples_of(self, N: int, results: dict) -> list:
         """The simulated designs of N's screening."""
-        done = {name: results[name][N] for name in results if name == self.screened}
+        done = {self.screened: results[self.screened][N]} if self.screened else {}
         return self.starts_of(N, done)[2]
 
     def _solve_stage(self) -> Stage:
@@ -306,6 +306,7 @@ class _Search:
         if not verified:
             return []
         best = max(verified, key=lambda p: p.value())  # the first of equal ones
-        # The task carries the optimum without its arrays (the journal keys hash the task).
-        samples = tuple(s for s in self.starts_of(N, done)[2] if s.N == N)
+        # The task carries the optimum without its arrays (the journal keys hash the task);
+        # the samples are the N's screening's, all at N.
+        samples = tuple(self.starts_of(N, done)[2])
         return [(self.problem, self.objective, replace(best, warm=None, simulation=None), samples)]
