@@ -82,24 +82,42 @@ def solve_point(
     settings = problem.solver
     seed: tuple[Design, JumpResult] | None = None
     point = None
+    spent = _Spent()
     for refinements in range(settings.max_refinements + 1):
         nlp = problem_jump_nlp(problem, grid)
         refinable = refinements < settings.max_refinements
         seed, point, outcome = _solve_on_grid(
-            problem, nlp, N, objective, start_index, epsilon, start, warm, seed, refinable
-        )
+            problem, nlp, N, objective, start_index, epsilon, start, warm, seed, refinable,
+            spent,
+        )  # fmt: skip
         if outcome == _NO_START:
-            return point
+            return spent.of(point)
         if outcome == _TOO_COARSE:
             grid, warm = grid.refined(), None  # the grid cannot follow this jump: refine
             continue
         if point.success or not point.converged or point.simulation is None:
-            return point
+            return spent.of(point)
         # Converged but not verified: re-solve on a grid with twice the intervals, from the
         # simulated jump of the design found (inside the model's domain by construction).
         grid, warm = grid.refined(), None
         seed = (point.design, point.simulation)
-    return point
+    return spent.of(point)
+
+
+class _Spent:
+    """IPOPT's iterations and time over every solve of one start: the point of the last
+    grid reports them all (a start refined after an unverified solve used to report the
+    last grid's only, and a 280 s first solve showed as 1.5 s in ``design.csv``)."""
+
+    def __init__(self):
+        self.iterations, self.seconds = 0, 0.0
+
+    def add(self, point: DesignPoint) -> None:
+        self.iterations += point.iterations
+        self.seconds += point.solve_time_s
+
+    def of(self, point: DesignPoint) -> DesignPoint:
+        return replace(point, iterations=self.iterations, solve_time_s=self.seconds)
 
 
 #: How a solve on one grid ended (:func:`_solve_on_grid`).
@@ -117,9 +135,12 @@ def _simulated_seed(problem, N, start):
     return (start, result) if result.success and within_extension_limit(problem, result) else None
 
 
-def _solve_on_grid(problem, nlp, N, objective, start_index, epsilon, start, warm, seed, refinable):
+def _solve_on_grid(
+    problem, nlp, N, objective, start_index, epsilon, start, warm, seed, refinable, spent
+):
     """One grid's solve: from the warm start when it is on this grid, else (or when IPOPT
-    fails from it) from the simulated jump of ``seed`` (simulated from ``start`` if None).
+    fails from it) from the simulated jump of ``seed`` (simulated from ``start`` if None);
+    each solve's iterations and time are added to ``spent``.
 
     Returns ``(seed, point, outcome)``: ``outcome`` is ``_NO_START`` (``point`` says why),
     ``_TOO_COARSE`` (the guess's collocation defect says refine first; only when
@@ -151,11 +172,10 @@ def _solve_on_grid(problem, nlp, N, objective, start_index, epsilon, start, warm
             problem, nlp, N, objective, start_index, epsilon, solution, stats, elapsed
         )
         if point.converged:
-            return (
-                seed,
-                _within_extension_limit(problem, nlp, N, objective, epsilon, point),
-                _SOLVED,
-            )
+            point = _within_extension_limit(problem, nlp, N, objective, epsilon, point)
+            spent.add(point)
+            return seed, point, _SOLVED
+        spent.add(point)
     return seed, point, _SOLVED
 
 
