@@ -16,8 +16,25 @@ from __future__ import annotations
 import signal
 import threading
 
+import casadi as ca
+import numpy as np
+
+#: The status of a solve that :class:`DivergenceGuard` stopped: its point is the last
+#: acceptable iterate before the iterates diverged.
+DIVERGED_STATUS = "Acceptable_Point_Before_Divergence"
 #: IPOPT statuses whose point is a (local) optimum.
-CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level", DIVERGED_STATUS)
+#: An iterate is acceptable when IPOPT's (scaled) primal and dual infeasibility and its
+#: barrier parameter are at most this: IPOPT's own ``acceptable_tol``.
+ACCEPTABLE = 1e-6
+#: After an acceptable iterate, a primal infeasibility above this is an iterate away from it.
+DIVERGED = 1e-2
+#: This many iterates away since the last acceptable one is divergence: the solve is
+#: stopped. Solves that wander off an acceptable point and come back to converge were
+#: measured with at most 19 such iterates (of 40 solves over the shipped and benchmark
+#: problems, one of them 136 iterations long), the one that never came back with 94 in
+#: its first 280 s.
+DIVERGED_ITERATIONS = 40
 #: The status of a solve the wall-time guard stopped.
 WALL_TIME_STATUS = "Maximum_WallTime_Exceeded"
 #: The default wall-time guard [s]: a hang, not a slow solve (they take seconds at most).
@@ -95,6 +112,83 @@ def status_message(status: str, max_wall_time_s: float = WALL_TIME_GUARD_S) -> s
     return f"IPOPT: {status}"
 
 
+class DivergenceGuard(ca.Callback):
+    """IPOPT's iteration callback: stop a solve whose iterates diverge after an acceptable
+    point, and keep that point.
+
+    Measured (``benchmarks/design_problems/stiff_main_light_airtime.yaml``, N = 9, one of
+    the screened starts with ``--seed 1 --screen 150 --evolution 150``): IPOPT reached a
+    primal infeasibility of 1.2e-7 and a dual one of 1.3e-8 at iteration 12, short of its
+    tolerance; its steps then grew threefold an iteration with shrinking Hessian
+    regularisation, the infeasibility rose to 114 at iteration 17 and never came back,
+    and MUMPS, asked for more and more memory for the wild iterates' factorisations,
+    made the solve last minutes instead of about 1 s. IPOPT's own acceptable-level stop
+    needs 15 acceptable iterations in a row (``acceptable_iter``), and a smaller number
+    would stop healthy solves early. Some solves do wander off an acceptable point and
+    come back to a better one, so the guard waits for :data:`DIVERGED_ITERATIONS`
+    iterates away from it. It changes nothing in a solve that does not diverge: it only
+    reads IPOPT's statistics and copies the acceptable iterates.
+    """
+
+    def __init__(self, n_x: int, n_g: int, n_p: int):
+        ca.Callback.__init__(self)
+        self._sizes = {"x": n_x, "f": 1, "g": n_g, "lam_x": n_x, "lam_g": n_g, "lam_p": n_p}
+        self.solver = None
+        self.reset()
+        self.construct("divergence_guard", {})
+
+    def reset(self) -> None:
+        """Forget the last solve."""
+        #: The last acceptable iterate, ``{name: array}`` (by :func:`casadi.nlpsol_out`).
+        self.acceptable: dict | None = None
+        self.acceptable_iteration = -1
+        self.away = 0  # iterates with a primal infeasibility above DIVERGED since then
+        self.stopped = False
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "stop"
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self._sizes[ca.nlpsol_out(i)], 1)
+
+    def eval(self, arg):
+        history = self.solver.stats().get("iterations", {})
+        if not history.get("inf_pr"):
+            return [0]
+        inf_pr, inf_du, mu = (history[k][-1] for k in ("inf_pr", "inf_du", "mu"))
+        if max(inf_pr, inf_du, mu) <= ACCEPTABLE:
+            names = [ca.nlpsol_out(i) for i in range(ca.nlpsol_n_out())]
+            self.acceptable = {n: np.array(a, float) for n, a in zip(names, arg, strict=True)}
+            self.acceptable_iteration = len(history["inf_pr"]) - 1
+            self.away = 0
+        elif self.acceptable is not None and inf_pr > DIVERGED:
+            self.away += 1
+            if self.away >= DIVERGED_ITERATIONS:
+                self.stopped = True
+                return [1]
+        return [0]
+
+
+def nlpsol(name: str, oracle: ca.Function, options: dict) -> ca.Function:
+    """``casadi.nlpsol(name, "ipopt", oracle, options)`` with a :class:`DivergenceGuard`
+    as its iteration callback (:func:`solve` returns the guard's point when it stops a
+    solve). ``oracle`` is ``(x, p) -> (f, g)``."""
+    guard = DivergenceGuard(oracle.nnz_in(0), oracle.nnz_out(1), oracle.nnz_in(1))
+    solver = ca.nlpsol(name, "ipopt", oracle, {**options, "iteration_callback": guard})
+    guard.solver = solver
+    solver.divergence_guard = guard  # the solver holds the callback, the guard its solver
+    return solver
+
+
 def solve(solver, **arguments) -> tuple[dict, dict]:
     """``solver(**arguments)`` and its ``stats()``, with Ctrl-C stopping the program.
 
@@ -107,6 +201,10 @@ def solve(solver, **arguments) -> tuple[dict, dict]:
     SIGINT, in a thread other than the main one or a process that ignores it, the call is
     made as it is.)
 
+    A solver made by :func:`nlpsol` that its :class:`DivergenceGuard` stopped returns the
+    guard's last acceptable iterate, with the status :data:`DIVERGED_STATUS` and the
+    iterate's number as ``stats["acceptable_iteration"]``.
+
     Parameters
     ----------
     solver : casadi.Function
@@ -118,6 +216,19 @@ def solve(solver, **arguments) -> tuple[dict, dict]:
     -------
     solution, stats : dict
     """
+    guard = getattr(solver, "divergence_guard", None)
+    if guard is not None:
+        guard.reset()
+    solution, stats = _interruptible(solver, arguments)
+    if guard is not None and guard.stopped:
+        solution = {name: ca.DM(value) for name, value in guard.acceptable.items()}
+        stats = {**stats, "return_status": DIVERGED_STATUS,
+                 "acceptable_iteration": guard.acceptable_iteration}  # fmt: skip
+    return solution, stats
+
+
+def _interruptible(solver, arguments: dict) -> tuple[dict, dict]:
+    """``solver(**arguments)`` and its ``stats()``, Ctrl-C raised after the call."""
     interrupted = []
     previous = None
     if threading.current_thread() is threading.main_thread():

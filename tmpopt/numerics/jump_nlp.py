@@ -200,8 +200,8 @@ class JumpNLP:
             options["ipopt"] = {**options["ipopt"], **ipopt.WARM_START}
             # The cold solver's assembled derivative functions (tmpopt.numerics.pointwise).
             options.update(self.pointwise.derivatives)
-            self._made["solver"] = ca.nlpsol(
-                "tmp_jump_design_warm", "ipopt", self.pointwise.oracle, options
+            self._made["solver"] = ipopt.nlpsol(
+                "tmp_jump_design_warm", self.pointwise.oracle, options
             )
         return self._made["solver"]
 
@@ -377,9 +377,7 @@ def build_jump_nlp(
         tol=tol, max_iter=max_iter, max_wall_time_s=max_wall_time_s, mu_strategy="adaptive",
         mu_oracle="probing",
     )  # fmt: skip
-    solver = ca.nlpsol(
-        "tmp_jump_design", "ipopt", pointwise.oracle, {**options, **pointwise.derivatives}
-    )
+    solver = ipopt.nlpsol("tmp_jump_design", pointwise.oracle, {**options, **pointwise.derivatives})
     defects = ca.vertcat(pre.defects, rise.defects, descent.defects)
     output_expressions = [airtime, clearance, y1, ca.mmax(ca.fabs(defects)), slack, apex_rate]
     return JumpNLP(

@@ -1,0 +1,113 @@
+"""The divergence guard of IPOPT's solves (tmpopt.numerics.ipopt.DivergenceGuard).
+
+Its decisions are checked on iterate histories recorded from real solves of the design
+NLP (the statistics IPOPT gave the guard, iteration by iteration); its plumbing on a small
+NLP; and the solve it was made for, end to end.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+import tmpopt
+from tmpopt.design.solve import solve_point
+from tmpopt.model.design import Design
+from tmpopt.numerics import ipopt
+
+ROOT = Path(__file__).resolve().parents[1]
+ACCEPTABLE_ITERATE = (1.2e-7, 1.3e-8, 1e-11)  # (inf_pr, inf_du, mu)
+#: After an acceptable iterate, the primal infeasibility of a solve that never came back
+#: (benchmarks/design_problems/stiff_main_light_airtime.yaml, the start of the last test)
+#: and of two that did: the thesis problem's N = 7, and a solve of the same stiff problem.
+NEVER_BACK = [7.09, 3.96, 2.55, 5.71, 2.43, 3.65, 4.94, 4.82, 4.82, 4.81, 4.81, 4.8] * 5
+CAME_BACK_THESIS = [0.0766, 0.0174, 0.004, 0.003, 2.08, 0.207, 0.005, 0.003, 0.895, 0.0487]
+CAME_BACK_STIFF = [12.3, 8.94, 7.55, 7.29, 6.4, 5.51, 4.49, 3.98, 9.84, 5.2, 0.688, 0.0224,
+                   4.32, 2.97, 0.803]  # fmt: skip
+
+
+class _Recorded:
+    """A stand-in for the solver: its ``stats()`` hold the history so far."""
+
+    def __init__(self):
+        self.history = {"inf_pr": [], "inf_du": [], "mu": []}
+
+    def stats(self):
+        return {"iterations": self.history}
+
+
+def _replay(iterates) -> tuple[ipopt.DivergenceGuard, list[int]]:
+    """Feed ``(inf_pr, inf_du, mu)`` iterates to a guard; returns it and its answers."""
+    guard = ipopt.DivergenceGuard(2, 1, 0)
+    guard.solver = _Recorded()
+    answers = []
+    for k, (inf_pr, inf_du, mu) in enumerate(iterates):
+        for name, value in zip(("inf_pr", "inf_du", "mu"), (inf_pr, inf_du, mu), strict=True):
+            guard.solver.history[name].append(value)
+        x = ca.DM([float(k), 0.0])
+        answers.append(guard.eval([x, ca.DM(0.0), ca.DM(0.0), x, ca.DM(0.0), ca.DM.zeros(0, 1)]))
+    return guard, [int(a[0]) for a in answers]
+
+
+def _away(values, inf_du=0.1, mu=1e-11):
+    return [(v, inf_du, mu) for v in values]
+
+
+def test_the_guard_stops_a_solve_that_stays_away_from_its_acceptable_point():
+    start = [(5.0, 1.0, 0.1), (1e-3, 1e-2, 1e-4), ACCEPTABLE_ITERATE]
+    guard, answers = _replay(start + _away(NEVER_BACK))
+    stop_at = len(start) + ipopt.DIVERGED_ITERATIONS - 1
+    assert answers.index(1) == stop_at  # the 40th iterate away from it, not before
+    assert guard.stopped and guard.acceptable_iteration == 2
+    assert guard.acceptable["x"].ravel().tolist() == [2.0, 0.0]  # the acceptable one's point
+
+
+def test_the_guard_lets_solves_that_come_back_converge():
+    for came_back in (CAME_BACK_THESIS, CAME_BACK_STIFF):
+        iterates = [ACCEPTABLE_ITERATE, *_away(came_back), (1e-12, 1e-10, 1e-11)]
+        guard, answers = _replay(iterates)
+        assert answers == [0] * len(iterates) and not guard.stopped
+        assert guard.acceptable_iteration == len(iterates) - 1  # the converged one
+    # Iterates far from feasible before any acceptable one are the solve's own business.
+    guard, answers = _replay(_away(NEVER_BACK, inf_du=1.0, mu=0.1))
+    assert not any(answers) and guard.acceptable is None
+
+
+def test_a_stopped_solve_returns_the_acceptable_iterate(monkeypatch):
+    x = ca.SX.sym("x", 2)
+    nlp = ca.Function("rosenbrock", [x, ca.SX.sym("p", 0)],
+                      [(x[0] - 1) ** 2 + 100 * (x[1] - x[0] ** 2) ** 2, x[0] + x[1]],
+                      ["x", "p"], ["f", "g"])  # fmt: skip
+    options = ipopt.options(tol=1e-10, max_iter=100)
+    free = ipopt.solve(ipopt.nlpsol("free", nlp, options), x0=[-1, 1], lbg=-10, ubg=10)[0]
+    # Thresholds under which the start (inf_du 2.7, mu 0.1) is the only acceptable iterate
+    # and every later one is away from it: the guard stops the second iterate after it.
+    monkeypatch.setattr(ipopt, "ACCEPTABLE", 3.0)
+    monkeypatch.setattr(ipopt, "DIVERGED", -1.0)
+    monkeypatch.setattr(ipopt, "DIVERGED_ITERATIONS", 2)
+    solver = ipopt.nlpsol("guarded", nlp, options)
+    solution, stats = ipopt.solve(solver, x0=[-1, 1], lbg=-10, ubg=10)
+    assert stats["return_status"] == ipopt.DIVERGED_STATUS
+    assert ipopt.converged(ipopt.DIVERGED_STATUS)
+    assert stats["acceptable_iteration"] == 0 and stats["iter_count"] == 2
+    assert np.array(solution["x"]).ravel().tolist() == [-1.0, 1.0]
+    assert float(solution["f"]) == 4.0  # the start's objective, worked out by hand
+    assert np.allclose(np.array(free["x"]).ravel(), [1.0, 1.0])  # unguarded, it converges
+    # The same solver, guard reset, runs as if unguarded once the thresholds are back.
+    monkeypatch.undo()
+    again = ipopt.solve(solver, x0=[-1, 1], lbg=-10, ubg=10)[0]
+    assert np.array(again["x"]).ravel().tolist() == np.array(free["x"]).ravel().tolist()
+
+
+def test_the_solve_that_never_came_back_ends_at_its_acceptable_point():
+    """The screened start (``--seed 1 --screen 150 --evolution 150``, N = 9) whose solve ran
+    for minutes inside MUMPS: here the guard stops it at its 55th iteration and the point
+    it keeps verifies in the simulator. Without the guard it is hundreds of iterations."""
+    problem = tmpopt.load_problem(ROOT / "benchmarks/design_problems/stiff_main_light_airtime.yaml")
+    start = Design(c=0.039740332275413, d=0.020030744544229057, l=0.03759821790128022,
+                   m=0.03996264441150916, alpha_deg=33.17845585999367)  # fmt: skip
+    point = solve_point(problem, 9, "airtime", start, start_index=1)
+    assert point.success and point.converged
+    assert point.iterations < 100
