@@ -19,11 +19,12 @@ from tmpopt.numerics import ipopt
 
 ROOT = Path(__file__).resolve().parents[1]
 ACCEPTABLE_ITERATE = (1.2e-7, 1.3e-8, 1e-11)  # (inf_pr, inf_du, mu)
-#: After an acceptable iterate, the primal infeasibility of a solve that never came back
-#: (benchmarks/design_problems/stiff_main_light_airtime.yaml, the start of the last test)
-#: and of two that did: the thesis problem's N = 7, and a solve of the same stiff problem.
+#: After an acceptable iterate, the primal infeasibilities above 1e-2 of a solve that never
+#: came back (benchmarks/design_problems/stiff_main_light_airtime.yaml, the start of the
+#: last test; its first twelve, repeated) and of two that did: the thesis problem's N = 7,
+#: and a solve of the same stiff problem (all of theirs), as IPOPT's statistics gave them.
 NEVER_BACK = [7.09, 3.96, 2.55, 5.71, 2.43, 3.65, 4.94, 4.82, 4.82, 4.81, 4.81, 4.8] * 5
-CAME_BACK_THESIS = [0.0766, 0.0174, 0.004, 0.003, 2.08, 0.207, 0.005, 0.003, 0.895, 0.0487]
+CAME_BACK_THESIS = [0.0766, 0.0174, 2.08, 0.207, 0.895, 0.0487]
 CAME_BACK_STIFF = [12.3, 8.94, 7.55, 7.29, 6.4, 5.51, 4.49, 3.98, 9.84, 5.2, 0.688, 0.0224,
                    4.32, 2.97, 0.803]  # fmt: skip
 

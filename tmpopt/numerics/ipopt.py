@@ -3,7 +3,8 @@
 Every NLP of tmpopt (the design NLP, the calibration fits, the linear-TMP fit) asks
 IPOPT through :func:`options`, so that the printing, the limits and the warm-start
 settings are the same everywhere, calls it through :func:`solve`, and reads the outcome
-through :func:`converged`.
+through :func:`converged`. The design NLP's solvers are made by :func:`nlpsol`, with a
+:class:`DivergenceGuard`.
 
 Limits are counted in iterations, never in seconds: the same problem must give the
 same answer on a fast machine and on a busy one. A wall-time limit is set only as a
@@ -24,16 +25,17 @@ import numpy as np
 DIVERGED_STATUS = "Acceptable_Point_Before_Divergence"
 #: IPOPT statuses whose point is a (local) optimum.
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level", DIVERGED_STATUS)
-#: An iterate is acceptable when IPOPT's (scaled) primal and dual infeasibility and its
-#: barrier parameter are at most this: IPOPT's own ``acceptable_tol``.
+#: An iterate is acceptable when IPOPT's primal and dual infeasibility (its statistics'
+#: ``inf_pr`` and ``inf_du``) and its barrier parameter are at most this: IPOPT's own
+#: ``acceptable_tol``.
 ACCEPTABLE = 1e-6
 #: After an acceptable iterate, a primal infeasibility above this is an iterate away from it.
 DIVERGED = 1e-2
 #: This many iterates away since the last acceptable one is divergence: the solve is
-#: stopped. Solves that wander off an acceptable point and come back to converge were
-#: measured with at most 19 such iterates (of 40 solves over the shipped and benchmark
-#: problems, one of them 136 iterations long), the one that never came back with 94 in
-#: its first 280 s.
+#: stopped. Logged over every solve of eight of the shipped and benchmark problems, the
+#: solves that wandered off an acceptable point and came back had at most 19 such iterates
+#: (one converged 136 iterations after its first acceptable point); the one that never came
+#: back (:class:`DivergenceGuard`) had 94.
 DIVERGED_ITERATIONS = 40
 #: The status of a solve the wall-time guard stopped.
 WALL_TIME_STATUS = "Maximum_WallTime_Exceeded"
