@@ -112,3 +112,67 @@ def test_the_solve_that_never_came_back_ends_at_its_acceptable_point():
     point = solve_point(problem, 9, "airtime", start, start_index=1)
     assert point.success and point.converged
     assert point.iterations < 100
+
+
+def _replay_points(iterates) -> tuple[ipopt.DivergenceGuard, list[int]]:
+    """Feed ``(inf_pr, inf_du, mu, x)`` iterates to a guard; returns it and its answers."""
+    guard = ipopt.DivergenceGuard(2, 1, 0)
+    guard.solver = _Recorded()
+    answers = []
+    for inf_pr, inf_du, mu, x in iterates:
+        for name, value in zip(("inf_pr", "inf_du", "mu"), (inf_pr, inf_du, mu), strict=True):
+            guard.solver.history[name].append(value)
+        x = ca.DM(x)
+        answers.append(int(guard.eval([x, ca.DM(0.0), ca.DM(0.0), x, ca.DM(0.0),
+                                       ca.DM.zeros(0, 1)])[0]))  # fmt: skip
+    return guard, answers
+
+
+#: A stalled trajectory fit's iterates (problems/nonlinear_jumper.yaml, the rest_angle
+#: candidate on benchmarks/bench_calibrate.py's video, after an event move): from its
+#: 20th iteration to its 500th, IPOPT's statistics were these, and the iterate never moved.
+STALLED = (9.38e14, 1.64e13, 6.2e8)
+
+
+def test_the_guard_stops_a_solve_whose_iterate_no_longer_moves():
+    moving = [(4.71e15, 101.0, 1.0, [0.0, 0.0]), (1e15, 1e3, 10.0, [0.5, 0.1])]
+    still = [(*STALLED, [0.7, 0.2])] * (ipopt.STALLED_ITERATIONS + 5)
+    guard, answers = _replay_points(moving + still)
+    # The first of the still iterates is a move; the STALLED_ITERATIONS-th after it stops.
+    assert answers.index(1) == len(moving) + ipopt.STALLED_ITERATIONS
+    assert guard.stalled and not guard.stopped
+
+
+def test_the_guard_lets_a_solve_that_pauses_go_on():
+    paused = [(*STALLED, [0.7, 0.2])] * ipopt.STALLED_ITERATIONS  # one short of a stop
+    moved_on = [(1.0, 1.0, 0.1, [0.7, 0.2 + 1e-16])]
+    guard, answers = _replay_points(paused + moved_on + paused)
+    assert not any(answers) and not guard.stalled
+    # The barrier parameter changing is progress too, with the iterate where it was.
+    mus = [(*STALLED[:2], 10.0**-k, [0.7, 0.2]) for k in range(2 * ipopt.STALLED_ITERATIONS)]
+    assert not any(_replay_points(mus)[1])
+    # After an acceptable iterate, the divergence rule decides, not this one.
+    acceptable = [(*ACCEPTABLE_ITERATE, [0.7, 0.2])]
+    close = [(1e-3, 1e-3, 1e-11, [0.7, 0.2])] * (3 * ipopt.STALLED_ITERATIONS)
+    guard, answers = _replay_points(acceptable + close)
+    assert not any(answers) and not guard.stalled
+
+
+def test_a_stalled_solve_returns_its_iterate_as_not_converged(monkeypatch):
+    x = ca.SX.sym("x", 2)
+    nlp = ca.Function("rosenbrock", [x, ca.SX.sym("p", 0)],
+                      [(x[0] - 1) ** 2 + 100 * (x[1] - x[0] ** 2) ** 2, x[0] + x[1]],
+                      ["x", "p"], ["f", "g"])  # fmt: skip
+    options = ipopt.options(tol=1e-10, max_iter=3)
+    limited = ipopt.solve(ca.nlpsol("limited", "ipopt", nlp, options), x0=[-1, 1], lbg=-10,
+                          ubg=10)  # fmt: skip
+    # A stand-in for a stall: every iterate counts as unchanged, so with a limit of three
+    # the guard stops the solve at its third iteration, where IPOPT's limit would stop it.
+    monkeypatch.setattr(ipopt, "STALLED_ITERATIONS", 3)
+    monkeypatch.setattr(np, "array_equal", lambda a, b: True)
+    solver = ipopt.nlpsol("stalled", nlp, options)
+    solution, stats = ipopt.solve(solver, x0=[-1, 1], lbg=-10, ubg=10)
+    assert stats["return_status"] == ipopt.STALLED_STATUS
+    assert not ipopt.converged(ipopt.STALLED_STATUS)
+    assert stats["iter_count"] == limited[1]["iter_count"] == 3
+    assert np.array(solution["x"]).ravel().tolist() == np.array(limited[0]["x"]).ravel().tolist()

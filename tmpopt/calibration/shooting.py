@@ -213,10 +213,11 @@ class ShootingNLP:
         )
         # The parameters are data: their multipliers are never wanted.
         self.options["calc_lam_p"] = False
-        self.solver = ca.nlpsol(
-            "trajectory_fit", "ipopt", self.pointwise.oracle,
-            {**self.options, **self.pointwise.derivatives},
-        )  # fmt: skip
+        # With a guard: a start after an event move can stall at IPOPT's regularisation
+        # ceiling for hundreds of iterations (tmpopt.numerics.ipopt.DivergenceGuard).
+        self.solver = ipopt.nlpsol(
+            "trajectory_fit", self.pointwise.oracle, {**self.options, **self.pointwise.derivatives}
+        )
         self._warm = None
         self.residual_fn = ca.Function(
             "residual", [w_all, p_all], [residual, ca.jacobian(residual, w_all)]
@@ -238,7 +239,7 @@ class ShootingNLP:
             options["ipopt"] = {**options["ipopt"], **ipopt.WARM_START}
             # The cold solver's assembled derivative functions, not a second derivation.
             options.update(self.pointwise.derivatives)
-            self._warm = ca.nlpsol("trajectory_fit_warm", "ipopt", self.pointwise.oracle, options)
+            self._warm = ipopt.nlpsol("trajectory_fit_warm", self.pointwise.oracle, options)
         return self._warm
 
     def bounds(self, layout_lower, layout_upper, held_out: list[bool], heights: list):

@@ -37,6 +37,13 @@ DIVERGED = 1e-2
 #: (one converged 136 iterations after its first acceptable point); the one that never came
 #: back (:class:`DivergenceGuard`) had 94.
 DIVERGED_ITERATIONS = 40
+#: The status of a solve that :class:`DivergenceGuard` stopped because its iterate had
+#: stopped moving: not an optimum, and the point IPOPT would have returned at its
+#: iteration limit.
+STALLED_STATUS = "Stalled_Iterate"
+#: This many iterations in a row that leave the iterate and the barrier parameter exactly
+#: as they were, with no acceptable iterate before them, is a stalled solve: it is stopped.
+STALLED_ITERATIONS = 20
 #: The status of a solve the wall-time guard stopped.
 WALL_TIME_STATUS = "Maximum_WallTime_Exceeded"
 #: The default wall-time guard [s]: a hang, not a slow solve (they take seconds at most).
@@ -131,6 +138,16 @@ class DivergenceGuard(ca.Callback):
     iterates away from it. It changes nothing in a solve that does not diverge: it only
     reads IPOPT's statistics and copies the acceptable iterates, which cost about 0.4 ms
     an iteration (7 ms, 3.7 %, of a 17-iteration solve at N = 10, measured).
+
+    It also stops a solve that has stalled: :data:`STALLED_ITERATIONS` iterations in a row
+    that leave the iterate and the barrier parameter bit for bit as they were, before any
+    acceptable iterate. Measured on a trajectory fit (``problems/nonlinear_jumper.yaml``
+    against the 150-frame video of ``benchmarks/bench_calibrate.py``, the ``rest_angle``
+    candidate): a start after an event move, at a primal infeasibility of 4.7e15, had
+    IPOPT's Hessian regularisation at its 1e20 ceiling and its step length at 0 from
+    iteration 20 to its limit of 500, every iterate the same, and two such solves took
+    20 s of the candidate's 100. Stopped, such a solve returns the point it would have
+    returned at its limit, as not converged (:data:`STALLED_STATUS`).
     """
 
     def __init__(self, n_x: int, n_g: int, n_p: int):
@@ -146,7 +163,10 @@ class DivergenceGuard(ca.Callback):
         self.acceptable: dict | None = None
         self.acceptable_iteration = -1
         self.away = 0  # iterates with a primal infeasibility above DIVERGED since then
+        self.still = 0  # iterations in a row that left the iterate and mu as they were
+        self._previous: tuple[np.ndarray, float] | None = None
         self.stopped = False
+        self.stalled = False
 
     def get_n_in(self):
         return ca.nlpsol_n_out()
@@ -170,6 +190,9 @@ class DivergenceGuard(ca.Callback):
         if len(history["inf_pr"]) == 1:
             self.reset()  # a new solve, whoever called it (not only :func:`solve`)
         inf_pr, inf_du, mu = (history[k][-1] for k in ("inf_pr", "inf_du", "mu"))
+        if self._stalls(np.array(arg[0], float), mu):
+            self.stalled = True
+            return [1]
         if max(inf_pr, inf_du, mu) <= ACCEPTABLE:
             names = [ca.nlpsol_out(i) for i in range(ca.nlpsol_n_out())]
             self.acceptable = {n: np.array(a, float) for n, a in zip(names, arg, strict=True)}
@@ -181,6 +204,15 @@ class DivergenceGuard(ca.Callback):
                 self.stopped = True
                 return [1]
         return [0]
+
+    def _stalls(self, x: np.ndarray, mu: float) -> bool:
+        """Whether this iterate ends :data:`STALLED_ITERATIONS` in a row that changed
+        nothing. After an acceptable iterate the divergence rule decides instead, so a
+        solve that has found an acceptable point is never stopped as stalled."""
+        previous, self._previous = self._previous, (x, mu)
+        unchanged = previous is not None and previous[1] == mu and np.array_equal(previous[0], x)
+        self.still = self.still + 1 if unchanged and self.acceptable is None else 0
+        return self.still >= STALLED_ITERATIONS
 
 
 def nlpsol(name: str, oracle: ca.Function, options: dict) -> ca.Function:
@@ -208,7 +240,8 @@ def solve(solver, **arguments) -> tuple[dict, dict]:
 
     A solver made by :func:`nlpsol` that its :class:`DivergenceGuard` stopped returns the
     guard's last acceptable iterate, with the status :data:`DIVERGED_STATUS` and the
-    iterate's number as ``stats["acceptable_iteration"]``.
+    iterate's number as ``stats["acceptable_iteration"]``; one it stopped as stalled
+    returns the stalled iterate, with the status :data:`STALLED_STATUS`.
 
     Parameters
     ----------
@@ -229,6 +262,8 @@ def solve(solver, **arguments) -> tuple[dict, dict]:
         solution = {name: ca.DM(value) for name, value in guard.acceptable.items()}
         stats = {**stats, "return_status": DIVERGED_STATUS,
                  "acceptable_iteration": guard.acceptable_iteration}  # fmt: skip
+    elif guard is not None and guard.stalled:
+        stats = {**stats, "return_status": STALLED_STATUS}  # IPOPT's point: the stalled one
     return solution, stats
 
 
