@@ -176,3 +176,4 @@ def test_a_stalled_solve_returns_its_iterate_as_not_converged(monkeypatch):
     assert not ipopt.converged(ipopt.STALLED_STATUS)
     assert stats["iter_count"] == limited[1]["iter_count"] == 3
     assert np.array(solution["x"]).ravel().tolist() == np.array(limited[0]["x"]).ravel().tolist()
+    assert "had not moved for 3 iterations" in ipopt.status_message(stats["return_status"])

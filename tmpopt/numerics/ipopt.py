@@ -118,6 +118,11 @@ def status_message(status: str, max_wall_time_s: float = WALL_TIME_GUARD_S) -> s
             f"IPOPT: {status}: the wall-time guard ({max_wall_time_s:g} s) stopped a solve "
             "that the iteration limit did not; this result depends on the machine's speed"
         )
+    if status == STALLED_STATUS:
+        return (
+            f"IPOPT: {status}: the iterate had not moved for {STALLED_ITERATIONS} iterations "
+            "before any acceptable one, and the solve was stopped"
+        )
     return f"IPOPT: {status}"
 
 
