@@ -40,16 +40,31 @@ class _Recorded:
 
 
 def _replay(iterates) -> tuple[ipopt.DivergenceGuard, list[int]]:
-    """Feed ``(inf_pr, inf_du, mu)`` iterates to a guard; returns it and its answers."""
+    """Feed ``(inf_pr, inf_du, mu)`` iterates to a guard, each at a point of its own;
+    returns it and its answers."""
+    return _replay_points([(*it, [float(k), 0.0]) for k, it in enumerate(iterates)])
+
+
+def _replay_points(iterates) -> tuple[ipopt.DivergenceGuard, list[int]]:
+    """Feed ``(inf_pr, inf_du, mu, x)`` iterates to a guard; returns it and its answers."""
     guard = ipopt.DivergenceGuard(2, 1, 0)
     guard.solver = _Recorded()
     answers = []
-    for k, (inf_pr, inf_du, mu) in enumerate(iterates):
+    for inf_pr, inf_du, mu, x in iterates:
         for name, value in zip(("inf_pr", "inf_du", "mu"), (inf_pr, inf_du, mu), strict=True):
             guard.solver.history[name].append(value)
-        x = ca.DM([float(k), 0.0])
-        answers.append(guard.eval([x, ca.DM(0.0), ca.DM(0.0), x, ca.DM(0.0), ca.DM.zeros(0, 1)]))
-    return guard, [int(a[0]) for a in answers]
+        x = ca.DM(x)
+        answers.append(int(guard.eval([x, ca.DM(0.0), ca.DM(0.0), x, ca.DM(0.0),
+                                       ca.DM.zeros(0, 1)])[0]))  # fmt: skip
+    return guard, answers
+
+
+def _rosenbrock() -> ca.Function:
+    """Rosenbrock's function with one linear constraint, as ``(x, p) -> (f, g)``."""
+    x = ca.SX.sym("x", 2)
+    return ca.Function("rosenbrock", [x, ca.SX.sym("p", 0)],
+                       [(x[0] - 1) ** 2 + 100 * (x[1] - x[0] ** 2) ** 2, x[0] + x[1]],
+                       ["x", "p"], ["f", "g"])  # fmt: skip
 
 
 def _away(values, inf_du=0.1, mu=1e-11):
@@ -77,10 +92,7 @@ def test_the_guard_lets_solves_that_come_back_converge():
 
 
 def test_a_stopped_solve_returns_the_acceptable_iterate(monkeypatch):
-    x = ca.SX.sym("x", 2)
-    nlp = ca.Function("rosenbrock", [x, ca.SX.sym("p", 0)],
-                      [(x[0] - 1) ** 2 + 100 * (x[1] - x[0] ** 2) ** 2, x[0] + x[1]],
-                      ["x", "p"], ["f", "g"])  # fmt: skip
+    nlp = _rosenbrock()
     options = ipopt.options(tol=1e-10, max_iter=100)
     free = ipopt.solve(ipopt.nlpsol("free", nlp, options), x0=[-1, 1], lbg=-10, ubg=10)[0]
     # Thresholds under which the start (inf_du 2.7, mu 0.1) is the only acceptable iterate
@@ -114,20 +126,6 @@ def test_the_solve_that_never_came_back_ends_at_its_acceptable_point():
     assert point.iterations < 100
 
 
-def _replay_points(iterates) -> tuple[ipopt.DivergenceGuard, list[int]]:
-    """Feed ``(inf_pr, inf_du, mu, x)`` iterates to a guard; returns it and its answers."""
-    guard = ipopt.DivergenceGuard(2, 1, 0)
-    guard.solver = _Recorded()
-    answers = []
-    for inf_pr, inf_du, mu, x in iterates:
-        for name, value in zip(("inf_pr", "inf_du", "mu"), (inf_pr, inf_du, mu), strict=True):
-            guard.solver.history[name].append(value)
-        x = ca.DM(x)
-        answers.append(int(guard.eval([x, ca.DM(0.0), ca.DM(0.0), x, ca.DM(0.0),
-                                       ca.DM.zeros(0, 1)])[0]))  # fmt: skip
-    return guard, answers
-
-
 #: A stalled trajectory fit's iterates (problems/nonlinear_jumper.yaml, the rest_angle
 #: candidate on benchmarks/bench_calibrate.py's video, after an event move): from its
 #: 20th iteration to its 500th, IPOPT's statistics were these, and the iterate never moved.
@@ -159,10 +157,7 @@ def test_the_guard_lets_a_solve_that_pauses_go_on():
 
 
 def test_a_stalled_solve_returns_its_iterate_as_not_converged(monkeypatch):
-    x = ca.SX.sym("x", 2)
-    nlp = ca.Function("rosenbrock", [x, ca.SX.sym("p", 0)],
-                      [(x[0] - 1) ** 2 + 100 * (x[1] - x[0] ** 2) ** 2, x[0] + x[1]],
-                      ["x", "p"], ["f", "g"])  # fmt: skip
+    nlp = _rosenbrock()
     options = ipopt.options(tol=1e-10, max_iter=3)
     limited = ipopt.solve(ca.nlpsol("limited", "ipopt", nlp, options), x0=[-1, 1], lbg=-10,
                           ubg=10)  # fmt: skip
