@@ -3,8 +3,8 @@
 Every NLP of tmpopt (the design NLP, the calibration fits, the linear-TMP fit) asks
 IPOPT through :func:`options`, so that the printing, the limits and the warm-start
 settings are the same everywhere, calls it through :func:`solve`, and reads the outcome
-through :func:`converged`. The design NLP's solvers are made by :func:`nlpsol`, with a
-:class:`DivergenceGuard`.
+through :func:`converged`. The design NLP's and the trajectory fit's solvers are made by
+:func:`nlpsol`, with a :class:`DivergenceGuard`.
 
 Limits are counted in iterations, never in seconds: the same problem must give the
 same answer on a fast machine and on a busy one. A wall-time limit is set only as a
@@ -222,8 +222,8 @@ class DivergenceGuard(ca.Callback):
 
 def nlpsol(name: str, oracle: ca.Function, options: dict) -> ca.Function:
     """``casadi.nlpsol(name, "ipopt", oracle, options)`` with a :class:`DivergenceGuard`
-    as its iteration callback (:func:`solve` returns the guard's point when it stops a
-    solve). ``oracle`` is ``(x, p) -> (f, g)``."""
+    as its iteration callback (:func:`solve` returns the guard's acceptable point when it
+    stops a diverging solve, and names a stalled one). ``oracle`` is ``(x, p) -> (f, g)``."""
     guard = DivergenceGuard(oracle.nnz_in(0), oracle.nnz_out(1), oracle.nnz_in(1))
     solver = ca.nlpsol(name, "ipopt", oracle, {**options, "iteration_callback": guard})
     guard.solver = solver
