@@ -1,6 +1,10 @@
 """Measured data: the three CSV kinds of Chapter 3, read and checked before anything is fitted.
 
-The kind of a file is recognised from its columns (SI units, a header row):
+The kind of a file is recognised from its columns. tmpopt's own layout, below, is SI with
+a header row; a file as an instrument exports it (units in the headers, metadata lines,
+semicolons and decimal commas, a tension-positive load cell, a crosshead position, a
+tracker's column groups or one file per mass) is read by :mod:`tmpopt.calibration.reading`
+into that layout, at this boundary, and ``tmpopt check-data`` says how:
 
 * **tester cycles** (a compression tester's log, Section 3.1): ``time_s,
   displacement_m, force_N``, optional ``cycle``. Displacement is the compression from
@@ -21,29 +25,23 @@ force at zero compression. Only what noise cannot explain is refused: a height m
 :data:`BELOW_GROUND_LIMIT_M` below the ground, an upper marker that far below the lower one.
 Bad data (a missing column, NaN, text in a numeric column, time that does not increase,
 values that are obviously millimetres) raises :class:`DataError` naming the line and the
-column; nothing is ever fitted to it. Line numbers count the header as line 1, as a
-spreadsheet or editor shows them.
+column; nothing is ever fitted to it. Line numbers are the file's own, as a spreadsheet or
+editor shows them (a header on the first line makes the first row line 2).
 """
 
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from tmpopt.calibration.reading.export import Reading, read_export
 from tmpopt.errors import DataError
+from tmpopt.model.schema import DataSpec
 
-KINDS = {
-    "tester_cycles": (("time_s", "displacement_m", "force_N"), ("cycle",)),
-    "jump_trajectories": (("time_s", "y1_m", "y2_m"), ("trial",)),
-    "jump_summaries": (
-        ("airtime_s", "clearance_m"),
-        ("trial", "airtime_std_s", "clearance_std_m", "trials", "compression_m"),
-    ),
-}
 #: How far below the ground a tracked height may read before it cannot be noise [m]:
 #: centimetres, against a tracking noise of a millimetre.
 BELOW_GROUND_LIMIT_M = 0.03
@@ -69,14 +67,17 @@ class Measurements:
         ``tester_cycles``, ``jump_trajectories`` or ``jump_summaries``.
     path : Path
     frame : pandas.DataFrame
-        The numeric columns, and for tester cycles a ``phase`` column
+        The numeric columns in SI, and for tester cycles a ``phase`` column
         (``loading``/``unloading``/``hold``) and ``cycle`` (0 when not given); for
         trajectories ``trial`` (0 when not given).
+    reading : Reading, optional
+        How the file was read: its columns, units, signs and what was converted.
     """
 
     kind: str
     path: Path
     frame: pd.DataFrame
+    reading: Reading | None = field(default=None, compare=False, repr=False)
 
     @functools.cached_property
     def compression_rate_m_s(self) -> np.ndarray:
@@ -86,7 +87,13 @@ class Measurements:
     def summary_rows(self) -> list[tuple[str, str]]:
         """What ``tmpopt check-data`` prints: ``(name, value)`` lines."""
         frame = self.frame
-        rows = [("groups", ", ".join(f"{g:g}" for g in self.groups))]
+        rows = []
+        if self.reading is not None:
+            rows.append(("layout", self.reading.layout))
+            rows += [(f"metadata: {k}", v) for k, v in self.reading.metadata]
+            rows += [(f"read {c}", self.reading.describe(c)) for c in self.reading.sources]
+            rows += [("converted", note) for note in self.reading.notes]
+        rows.append(("groups", ", ".join(f"{g:g}" for g in self.groups)))
         if "time_s" in frame:
             rows.append(("time", f"{frame.time_s.min():g} to {frame.time_s.max():g} s"))
         for column in ("y1_m", "y2_m"):
@@ -127,120 +134,95 @@ class Measurements:
         return sorted(self.frame[column].unique().tolist())
 
 
-def recognise(columns, path) -> str:
-    """The kind of a file from its header, or a DataError saying what is missing."""
-    present = set(columns)
-    for kind, (required, _) in KINDS.items():
-        if set(required) <= present:
-            return kind
-    best = min(KINDS, key=lambda k: len(set(KINDS[k][0]) - present))
-    missing = [c for c in KINDS[best][0] if c not in present]
-    raise DataError(
-        f"{path}: not a measurement file tmpopt knows: closest is {best.replace('_', ' ')}, "
-        f"which is missing column(s) {', '.join(missing)} (columns found: "
-        f"{', '.join(map(str, columns)) or 'none'})"
-    )
+def read_measurements(path, data: DataSpec | None = None) -> Measurements:
+    """Read and check a measurement file of any of the three kinds, as an instrument
+    exported it or in tmpopt's own layout.
 
-
-def _line(index) -> int:
-    return int(index) + 2  # the header is line 1
-
-
-def _numeric(frame: pd.DataFrame, column: str, path) -> np.ndarray:
-    values = pd.to_numeric(frame[column], errors="coerce")
-    bad = values.isna() | ~np.isfinite(values.astype(float))
-    if bad.any():
-        index = bad.idxmax()
-        raw = frame[column].loc[index]
-        what = "is empty" if pd.isna(raw) or str(raw).strip() == "" else f"is {raw!r}"
-        raise DataError(
-            f"{path}, line {_line(index)}, column {column}: {what}; expected a finite number"
-        )
-    return values.to_numpy(dtype=float)
-
-
-def read_measurements(path: str | Path) -> Measurements:
-    """Read and check a measurement CSV of any of the three kinds.
+    Parameters
+    ----------
+    path : str, Path or list of them
+        The file; for a tracker that writes one file per mass, the two files.
+    data : DataSpec, optional
+        The problem file's ``data:`` section: which column is which quantity, in which
+        unit and sign, where the headers cannot say (:mod:`tmpopt.calibration.reading`).
 
     Raises
     ------
     DataError
         Naming the line and column of the first problem found.
     """
-    path = Path(path)
-    try:
-        raw = pd.read_csv(path, dtype=str, skipinitialspace=True)
-    except FileNotFoundError:
-        raise DataError(f"{path}: no such data file") from None
-    except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
-        raise DataError(f"{path}: cannot read it as CSV: {str(exc).strip()}") from None
-    raw.columns = [str(c).strip() for c in raw.columns]
-    kind = recognise(list(raw.columns), path)
-    required, optional = KINDS[kind]
-    if raw.empty:
+    reading = read_export(path, data)
+    path = Path(path[0] if isinstance(path, list | tuple) else path)
+    frame = reading.frame
+    if frame.empty:
         raise DataError(f"{path}: has a header but no rows")
-    frame = pd.DataFrame(index=raw.index)
-    for column in (*required, *(c for c in optional if c in raw.columns)):
-        frame[column] = _numeric(raw, column, path)
+    lines, sources = reading.lines, reading.sources
+
+    def where(column: str, index) -> str:
+        source = sources.get(column, column)
+        name = column if source == column else f"{source} ({column})"
+        return f"{path}, line {lines[index]}, column {name}"
+
     for column, limit in PLAUSIBLE_MAX_M.items():
         if column in frame and (np.abs(frame[column]) > limit).any():
             index = (np.abs(frame[column]) > limit).idxmax()
             value = frame[column].loc[index]
             raise DataError(
-                f"{path}, line {_line(index)}, column {column}: {value:g} m is implausible "
-                f"for a TMP jumper (millimetres? the column is in metres: {value / 1e3:g})"
+                f"{where(column, index)}: {value:g} m is implausible for a TMP jumper "
+                f"(millimetres? the column is read in metres: {value / 1e3:g})"
             )
     for column in ("y1_m", "y2_m"):
         if column in frame and (frame[column] < -BELOW_GROUND_LIMIT_M).any():
             index = (frame[column] < -BELOW_GROUND_LIMIT_M).idxmax()
             raise DataError(
-                f"{path}, line {_line(index)}, column {column}: {frame[column].loc[index]:g} m "
-                f"is more than {BELOW_GROUND_LIMIT_M * 100:g} cm below the ground, which "
-                "tracking noise cannot explain (is the height's zero the platform?)"
+                f"{where(column, index)}: {frame[column].loc[index]:g} m is more than "
+                f"{BELOW_GROUND_LIMIT_M * 100:g} cm below the ground, which tracking noise "
+                "cannot explain (is the height's zero the platform?)"
             )
     for column in ("airtime_s", "clearance_m", "airtime_std_s", "clearance_std_m"):
         if column in frame and (frame[column] < 0).any():
             index = (frame[column] < 0).idxmax()
             raise DataError(
-                f"{path}, line {_line(index)}, column {column}: {frame[column].loc[index]:g} is "
-                "negative; times, clearances and spreads cannot be"
+                f"{where(column, index)}: {frame[column].loc[index]:g} is negative; times, "
+                "clearances and spreads cannot be"
             )
     if "compression_m" in frame and (frame.compression_m <= 0).any():
         index = (frame.compression_m <= 0).idxmax()
         raise DataError(
-            f"{path}, line {_line(index)}, column compression_m: "
-            f"{frame.compression_m.loc[index]:g} is not a compression (a positive length)"
+            f"{where('compression_m', index)}: {frame.compression_m.loc[index]:g} is not a "
+            "compression (a positive length)"
         )
     if "trials" in frame and ((frame.trials < 1) | (frame.trials != np.round(frame.trials))).any():
         index = ((frame.trials < 1) | (frame.trials != np.round(frame.trials))).idxmax()
         raise DataError(
-            f"{path}, line {_line(index)}, column trials: {frame.trials.loc[index]:g} is not a "
-            "count of jumps (a whole number >= 1)"
+            f"{where('trials', index)}: {frame.trials.loc[index]:g} is not a count of jumps "
+            "(a whole number >= 1)"
         )
+    kind = reading.kind
     if kind == "jump_trajectories" and (frame.y2_m < frame.y1_m - BELOW_GROUND_LIMIT_M).any():
         index = (frame.y2_m < frame.y1_m - BELOW_GROUND_LIMIT_M).idxmax()
         raise DataError(
-            f"{path}, line {_line(index)}, columns y1_m/y2_m: the upper mass is far below the "
+            f"{path}, line {lines[index]}, columns y1_m/y2_m: the upper mass is far below the "
             "lower one (y2_m < y1_m); are the columns swapped?"
         )
     group = {"tester_cycles": "cycle", "jump_trajectories": "trial"}.get(kind)
     if group is not None:
         if group not in frame:
             frame[group] = 0.0
-        _check_time(frame, group, path)
+        _check_time(frame, group, where)
     if kind == "tester_cycles":
         frame["phase"] = _phases(frame)
-    return Measurements(kind, path, frame)
+    return Measurements(kind, path, frame, reading)
 
 
-def _check_time(frame: pd.DataFrame, group: str, path) -> None:
+def _check_time(frame: pd.DataFrame, group: str, where) -> None:
     for _, part in frame.groupby(group, sort=False):
         steps = np.diff(part["time_s"].to_numpy())
         if (steps <= 0).any():
             i = int(np.argmax(steps <= 0)) + 1
             index = part.index[i]
             raise DataError(
-                f"{path}, line {_line(index)}, column time_s: {part.time_s.iloc[i]:g} s does not "
+                f"{where('time_s', index)}: {part.time_s.iloc[i]:g} s does not "
                 f"come after {part.time_s.iloc[i - 1]:g} s (time must increase within each "
                 f"{group}; shuffled or duplicated rows?)"
             )

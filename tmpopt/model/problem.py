@@ -26,6 +26,7 @@ from tmpopt.model.schema import (
     CalibrateSpec,
     CompressionSpec,
     CreaseSpec,
+    DataSpec,
     DesignBounds,
     JumperSpec,
     LinearFitSpec,
@@ -58,6 +59,7 @@ class Problem(Spec):
     linear_fit: LinearFitSpec = LinearFitSpec()
     calibrate: CalibrateSpec = CalibrateSpec()
     scatter: ScatterSpec = ScatterSpec()
+    data: DataSpec = DataSpec()
 
     # --- model objects ---------------------------------------------------------------------
 
@@ -281,3 +283,19 @@ def load_problem(path: str | Path, overrides: Mapping[str, Any] | None = None) -
         for key, value in (overrides or {}).items():
             _set_dotted(raw, key, value)
     return problem_from_dict(raw, source=str(path))
+
+
+def data_spec_from_dict(raw: Any, source: str) -> DataSpec:
+    """Validate a ``data:`` mapping given apart from a problem file (the command line's
+    ``--column``/``--unit``/``--sign`` options), with the same messages as the section.
+
+    Raises
+    ------
+    ProblemError
+        With every invalid key path, under ``source``.
+    """
+    try:
+        return DataSpec.model_validate(copy.deepcopy(dict(raw)))
+    except ValidationError as exc:
+        messages = [_format_error(e) for e in exc.errors()]
+        raise ProblemError(f"{source}: " + "; ".join(messages)) from None

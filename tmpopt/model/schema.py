@@ -27,6 +27,7 @@ from tmpopt.model.fields import (
     strictly_increasing_limits,
     unit_interval,
 )
+from tmpopt.model.units import canonical_unit, dimension, symbols
 
 
 class TMPSpec(Spec):
@@ -263,3 +264,113 @@ class ScatterSpec(Spec):
                 f"cannot scatter {', '.join(unknown)}: choose from {', '.join(SCATTERABLE)}"
             )
         return self
+
+
+# --- data: how a measurement file's columns map to the tool's quantities -----------------
+
+
+def _unit_of(dim: str):
+    """A validator of a unit symbol of one dimension (:data:`tmpopt.model.units.UNITS`)."""
+
+    def check(value):
+        symbol = canonical_unit(value) if isinstance(value, str) else None
+        if symbol is None or dimension(symbol) != dim:
+            raise ValueError(f"must be a unit of {dim} ({', '.join(symbols(dim))}), got {value!r}")
+        return symbol
+
+    return Annotated[str, BeforeValidator(check)]
+
+
+LengthUnit = _unit_of("length")
+TimeUnit = _unit_of("time")
+ForceUnit = _unit_of("force")
+Sign = Literal[1, -1]
+Column = Annotated[str, AfterValidator(lambda v: v.strip())]
+
+
+class TesterUnits(Spec):
+    """Units of a tester export's columns, where its header does not give them."""
+
+    time: TimeUnit | None = None
+    displacement: LengthUnit | None = None
+    force: ForceUnit | None = None
+
+
+class TesterColumns(Spec):
+    """A tester export: which column is which quantity, its unit and its sign.
+
+    Columns are named as in the file's header, with or without the unit in it
+    (``Standard force`` names ``Standard force (N)``). ``force_sign: -1`` says the load
+    cell reads compression negative. ``displacement_sign: -1`` says the column decreases
+    as the bellow is compressed (a crosshead position, or an extension that reads
+    compression negative); ``displacement_zero`` is the column's reading, in its unit, at
+    zero compression (default: 0 for a displacement, the first sample for a position).
+    Each sign not given is detected, and ``check-data`` says what it found.
+    """
+
+    time: Column | None = None
+    displacement: Column | None = None
+    force: Column | None = None
+    cycle: Column | None = None
+    units: TesterUnits = TesterUnits()
+    force_sign: Sign | None = None
+    displacement_sign: Sign | None = None
+    displacement_zero: float | None = None
+
+
+class TrajectoryUnits(Spec):
+    """Units of a tracker export's time and heights."""
+
+    time: TimeUnit | None = None
+    height: LengthUnit | None = None
+
+
+class TrajectoryColumns(Spec):
+    """A tracker export: the time, the lower and upper masses' height columns, the trial.
+
+    ``height_sign: -1`` says the tracker's vertical axis points down (image rows);
+    ``frame_rate_hz`` gives the time from a frame-number column (``frame``) where the file
+    has no time.
+    """
+
+    time: Column | None = None
+    frame: Column | None = None
+    lower: Column | None = None
+    upper: Column | None = None
+    trial: Column | None = None
+    units: TrajectoryUnits = TrajectoryUnits()
+    height_sign: Sign | None = None
+    frame_rate_hz: Positive | None = None
+
+
+class SummaryUnits(Spec):
+    """Units of a summary sheet's columns."""
+
+    airtime: TimeUnit | None = None
+    clearance: LengthUnit | None = None
+    airtime_std: TimeUnit | None = None
+    clearance_std: LengthUnit | None = None
+    compression: LengthUnit | None = None
+
+
+class SummaryColumns(Spec):
+    """A spreadsheet of jump summaries: which column is which quantity, and units."""
+
+    airtime: Column | None = None
+    clearance: Column | None = None
+    airtime_std: Column | None = None
+    clearance_std: Column | None = None
+    trials: Column | None = None
+    compression: Column | None = None
+    trial: Column | None = None
+    units: SummaryUnits = SummaryUnits()
+
+
+class DataSpec(Spec):
+    """How measurement files are read where their headers cannot say it
+    (:mod:`tmpopt.calibration.reading`): one entry per kind of file. Empty by default:
+    the headers and the values decide, and a file they cannot decide is refused."""
+
+    tester: TesterColumns = TesterColumns()
+    trajectories: TrajectoryColumns = TrajectoryColumns()
+    summaries: SummaryColumns = SummaryColumns()
