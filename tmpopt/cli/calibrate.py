@@ -5,7 +5,13 @@ from __future__ import annotations
 from pathlib import Path
 
 from tmpopt.cli import options
-from tmpopt.cli.common import load_problem, output_folder, progress_bar
+from tmpopt.cli.common import (
+    data_spec,
+    load_problem,
+    measurement_files,
+    output_folder,
+    progress_bar,
+)
 
 
 def register(sub) -> None:
@@ -19,8 +25,11 @@ def register(sub) -> None:
     )
     p.add_argument(
         "data",
-        help="measurement CSV: tester cycles (time_s, displacement_m, force_N), jump "
-        "trajectories (time_s, y1_m, y2_m) or jump summaries (airtime_s, clearance_m)",
+        nargs="+",
+        help="measurement file: a tester's export (time, displacement, force), a tracker's "
+        "(time and the two masses' heights; or two files, one per mass), a summary sheet "
+        "(air-time, clearance), as exported or in tmpopt's own CSV (tmpopt check-data shows "
+        "how it is read)",
     )
     p.add_argument(
         "--candidates",
@@ -39,6 +48,7 @@ def register(sub) -> None:
         help="write the problem with the fitted parameters, for tmpopt solve/pareto",
     )
     options.report(p)
+    options.data_mapping(p)
     p.set_defaults(func=run)
 
 
@@ -58,7 +68,7 @@ def run(args) -> int:
     from tmpopt.runtime import files
 
     problem = load_problem(args)
-    data = read_measurements(args.data)
+    data = read_measurements(measurement_files(args.data), data_spec(args, problem))
     candidates = parse_candidates(args.candidates)
     out = output_folder(problem, args.out, "calibration")
     free = ", ".join(problem.calibrate.free) or "nothing (calibrate.free: [])"
@@ -66,12 +76,14 @@ def run(args) -> int:
         f"{problem.name}: calibrating against {data.path} ({data.kind.replace('_', ' ')}, "
         f"{len(data.frame)} rows, {len(data.groups)} group(s)); declared parameters free: {free}"
     )
+    for note in data.reading.notes:
+        print(f"  read: {note}")
     selection = select_effects(
         problem, data, candidates=candidates, progress=progress_bar, workers=args.workers
     )
     final, baseline = selection.final, selection.baseline
     claimed = claimed_effects(selection)
-    extra = {}
+    extra = {"reading": _reading_record(data.reading)}
     if data.kind == "tester_cycles":
         cycles = efficiency(data, selection)
         extra["efficiency"] = cycles.to_dict(orient="records")
@@ -165,7 +177,8 @@ def _predict(args, problem, final, claimed) -> dict:
     from tmpopt.model.problem import load_problem as load
 
     other = load(args.predict[0])
-    prediction = predict_other(problem, final, other, read_measurements(args.predict[1]))
+    jumps = read_measurements(args.predict[1], other.data)
+    prediction = predict_other(problem, final, other, jumps)
     print(f"  out of sample: {other.name} predicted with {', '.join(claimed) or 'no effect'}")
     for label in ("declared_model", "corrected_model"):
         entry = prediction[label]
@@ -186,3 +199,13 @@ def _report(out) -> None:
     from tmpopt.cli.report import write_page
 
     print(f"wrote {write_page(out)}")
+
+
+def _reading_record(reading) -> dict:
+    """How the file was read, for calibration.json: layout, columns and conversions."""
+    return {
+        "kind": reading.kind,
+        "layout": reading.layout,
+        "columns": {column: reading.describe(column) for column in reading.sources},
+        "converted": list(reading.notes),
+    }

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from tmpopt.cli import options
-from tmpopt.cli.common import load_problem, print_rows
+from tmpopt.cli.common import data_spec, load_problem, measurement_files, print_rows
 
 
 def register(sub) -> None:
@@ -12,8 +12,20 @@ def register(sub) -> None:
     p.add_argument("problem", help="YAML problem file")
     options.overrides(p)
     p.set_defaults(func=run_check)
-    p = sub.add_parser("check-data", help="check a measurement CSV (tester cycles or jumps)")
-    p.add_argument("data", help="CSV file of tester cycles, jump trajectories or jump summaries")
+    p = sub.add_parser(
+        "check-data",
+        help="check a measurement file and show how each column is read (unit, sign)",
+    )
+    p.add_argument(
+        "data",
+        nargs="+",
+        help="a tester's or tracker's export, a summary sheet, or tmpopt's own CSV; a "
+        "tracker's two files, one per mass",
+    )
+    p.add_argument(
+        "--problem", metavar="PROBLEM.yaml", help="read with the data: section of this problem"
+    )
+    options.data_mapping(p)
     p.set_defaults(func=run_check_data)
 
 
@@ -42,8 +54,10 @@ def run_check(args) -> int:
 def run_check_data(args) -> int:
     """Recognise and check a measurement file."""
     from tmpopt.calibration.data import read_measurements
+    from tmpopt.model.problem import load_problem as load
 
-    data = read_measurements(args.data)
-    print(f"{data.path}: {data.kind.replace('_', ' ')}, {len(data.frame)} rows")
+    problem = load(args.problem) if args.problem else None
+    data = read_measurements(measurement_files(args.data), data_spec(args, problem))
+    print(f"{' + '.join(args.data)}: {data.kind.replace('_', ' ')}, {len(data.frame)} rows")
     print_rows(data.summary_rows())
     return 0

@@ -83,3 +83,87 @@ class PipeTolerantStream:
 
     def __getattr__(self, name):
         return getattr(self._stream, name)
+
+
+#: The quantities ``--column`` and ``--unit`` name, by the ``data:`` entry they go to.
+_COLUMNS = {
+    "tester": ("time", "displacement", "force", "cycle"),
+    "trajectories": ("time", "frame", "lower", "upper", "trial"),
+    "summaries": ("airtime", "clearance", "airtime_std", "clearance_std", "trials",
+                  "compression", "trial"),
+}  # fmt: skip
+_UNITS = {
+    "tester": ("time", "displacement", "force"),
+    "trajectories": ("time", "height"),
+    "summaries": ("airtime", "clearance", "airtime_std", "clearance_std", "compression"),
+}
+_SIGNS = {"force": ("tester", "force_sign"), "displacement": ("tester", "displacement_sign"),
+          "height": ("trajectories", "height_sign")}  # fmt: skip
+
+
+def _pairs(option: str, values):
+    from tmpopt.errors import ProblemError
+
+    for text in values or []:
+        key, sep, value = text.partition("=")
+        if not sep or not key.strip():
+            raise ProblemError(f"{option} expects QUANTITY=VALUE, got {text!r}")
+        yield key.strip(), value.strip().strip("\"'")
+
+
+def data_spec(args, problem=None):
+    """The ``data:`` section to read measurements with: the problem file's, with the
+    command line's ``--column``/``--unit``/``--sign``/``--zero``/``--frame-rate`` over it.
+    A quantity two kinds share (time, trial) goes to both.
+
+    Raises
+    ------
+    ProblemError
+        For an option that is not ``QUANTITY=VALUE`` of a known quantity, or a value the
+        section would refuse.
+    """
+    from tmpopt.errors import ProblemError
+    from tmpopt.model.problem import data_spec_from_dict
+
+    raw = problem.data.model_dump() if problem is not None else {}
+    for section in _COLUMNS:
+        raw.setdefault(section, {}).setdefault("units", {})
+    for option, values, table, entry in (
+        ("--column", args.column, _COLUMNS, None),
+        ("--unit", args.unit, _UNITS, "units"),
+    ):
+        for key, value in _pairs(option, values):
+            sections = [s for s, keys in table.items() if key in keys]
+            if not sections:
+                known = sorted({k for keys in table.values() for k in keys})
+                raise ProblemError(
+                    f"{option} {key}=...: not a quantity of a measurement file; choose from "
+                    f"{', '.join(known)}"
+                )
+            for section in sections:
+                (raw[section][entry] if entry else raw[section])[key] = value
+    for key, value in _pairs("--sign", args.sign):
+        if key not in _SIGNS:
+            raise ProblemError(f"--sign {key}=...: choose from {', '.join(_SIGNS)}")
+        section, entry = _SIGNS[key]
+        try:
+            raw[section][entry] = int(value)
+        except ValueError:
+            raise ProblemError(f"--sign {key}={value}: the sign is 1 or -1") from None
+    if args.zero is not None:
+        raw["tester"]["displacement_zero"] = args.zero
+    if args.frame_rate is not None:
+        raw["trajectories"]["frame_rate_hz"] = args.frame_rate
+    source = "the data options" if problem is None else f"{problem.name}: data: with the options"
+    return data_spec_from_dict(raw, source)
+
+
+def measurement_files(paths: list[str]):
+    """The ``data`` arguments: one file, or a tracker's two (one per mass)."""
+    from tmpopt.errors import DataError
+
+    if len(paths) > 2:
+        raise DataError(
+            f"give one measurement file, or a tracker's two (one per mass); got {len(paths)}"
+        )
+    return paths[0] if len(paths) == 1 else list(paths)

@@ -99,3 +99,42 @@ def report(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--report", action="store_true", help="also write report.html (tmpopt report)"
     )
+
+
+def data_mapping(parser: argparse.ArgumentParser) -> None:
+    """``--column``, ``--unit``, ``--sign``, ``--zero``, ``--frame-rate``: the ``data:``
+    section of the problem file on the command line (they take precedence over it)."""
+    group = parser.add_argument_group(
+        "reading the measurement file (the problem file's data: section, on the command line)"
+    )
+    group.add_argument(
+        "--column",
+        action="append",
+        metavar="QUANTITY=NAME",
+        help="the file's column of a quantity, e.g. --column force='Standard force' "
+        "(time, displacement, force, cycle, lower, upper, frame, trial, airtime, clearance, "
+        "airtime_std, clearance_std, trials, compression; repeatable)",
+    )
+    group.add_argument(
+        "--unit",
+        action="append",
+        metavar="QUANTITY=UNIT",
+        help="the unit of a quantity's column, e.g. --unit displacement=mm (height for both "
+        "tracked heights; repeatable)",
+    )
+    group.add_argument(
+        "--sign",
+        action="append",
+        metavar="QUANTITY=-1",
+        help="-1 where a column reads against tmpopt's convention: force (compression "
+        "negative), displacement (falls as the bellow is compressed), height (axis down)",
+    )
+    group.add_argument(
+        "--zero",
+        type=float,
+        metavar="READING",
+        help="the displacement column's reading at zero compression, in its unit",
+    )
+    group.add_argument(
+        "--frame-rate", type=float, metavar="HZ", help="frames/s, for a tracker file with frames"
+    )
