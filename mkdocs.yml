@@ -37,6 +37,7 @@ nav:
       - A linear TMP (tmpopt fit-linear): fit-linear.md
       - Parametric studies (tmpopt sweep): sweep.md
       - Calibration (tmpopt calibrate): calibration.md
+      - Measurement files (tmpopt check-data): measurement-files.md
       - The crease pattern (tmpopt pattern): pattern.md
       - The interactive report (tmpopt report): report.md
       - Buildability (footprint, slenderness): buildability.md

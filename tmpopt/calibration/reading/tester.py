@@ -55,7 +55,15 @@ def read_tester(
     zero_unit = columns["displacement"].unit
     if section.displacement_zero is not None:
         zero = section.displacement_zero * factor(zero_unit)
-        how = f"zero compression at {section.displacement_zero:g} {zero_unit} (data:)"
+        moves = (
+            "a crosshead position (it falls as the force rises)"
+            if sign < 0
+            else ("a position that rises with the compression")
+        )
+        how = (
+            f"{moves}, with zero compression at its reading {section.displacement_zero:g} "
+            f"{zero_unit} (data.tester.displacement_zero)"
+        )
     elif sign < 0 and np.max(x) <= AT_ZERO_SHARE * max(np.ptp(x), 1e-300):
         zero, how = 0.0, "an extension that reads compression negative: negated"
     elif sign < 0:
