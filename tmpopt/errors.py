@@ -42,3 +42,9 @@ class SolveError(TmpoptError):
     """A simulation or optimisation did not succeed, or its result did not verify."""
 
     exit_code = 3
+
+
+class DesignWarning(UserWarning):
+    """A given design is accepted though it violates a fabrication constraint by more than
+    the tolerance of a written-down design (within fabrication accuracy, or as the
+    reference design of a design problem); the command line prints it as a warning."""

@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import sys
 import traceback
+import warnings
 from collections.abc import Sequence
 
 from tmpopt.cli.common import PipeTolerantStream
 from tmpopt.cli.parser import EXIT_CODES, build_parser
-from tmpopt.errors import TmpoptError
+from tmpopt.errors import DesignWarning, TmpoptError
 
 __all__ = ["EXIT_CODES", "build_parser", "main"]
 
@@ -26,7 +27,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not isinstance(sys.stdout, PipeTolerantStream):
         sys.stdout = PipeTolerantStream(sys.stdout)
     try:
-        return args.func(args)
+        with warnings.catch_warnings():
+            warnings.simplefilter("default", DesignWarning)
+            warnings.showwarning = _show_warning
+            return args.func(args)
     except TmpoptError as exc:
         if args.verbose:
             traceback.print_exc()
@@ -44,3 +48,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 1
+
+
+_default_showwarning = warnings.showwarning
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    """A DesignWarning as one line, ``warning: ...``, on stderr; others as Python shows them."""
+    if issubclass(category, DesignWarning):
+        print(f"warning: {message}", file=sys.stderr)
+    else:
+        _default_showwarning(message, category, filename, lineno, file, line)

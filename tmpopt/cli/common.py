@@ -13,7 +13,8 @@ def load_problem(args):
     from tmpopt.model.problem import parse_assignment
 
     overrides = dict(parse_assignment(text) for text in args.set or [])
-    return load(args.problem, overrides)
+    # solve and pareto search the design: bounds, and their tmp: design is a reference.
+    return load(args.problem, overrides, reference_only=getattr(args, "design_reference", False))
 
 
 def output_folder(problem, out: str | None, *sub: str) -> Path:

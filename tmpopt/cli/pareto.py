@@ -50,7 +50,7 @@ def register(sub) -> None:
     options.linear_reference(p, "the knee of the front")
     options.resume(p)
     options.report(p)
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, design_reference=True)
 
 
 def _reference(text: str) -> tuple[float, float]:

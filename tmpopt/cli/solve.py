@@ -61,7 +61,7 @@ def register(sub) -> None:
     options.scheduler(p, "the Monte Carlo jumps of --robust")
     options.resume(p)
     options.report(p)
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, design_reference=True)
 
 
 def run(args) -> int:

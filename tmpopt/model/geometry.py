@@ -63,6 +63,18 @@ class ConstraintViolation:
         return f"violates {self.label} ({self.description}) by {-self.margin_m * 1e3:.3g} mm"
 
 
+#: A written-down design satisfies Eq. 2.13 and 2.14 to within this [m]: a micrometre.
+#: Writing a design to the precision a builder can fold, lengths to 1 um and angles to
+#: 0.001 deg, moves the margins by up to about 1 um (at the thesis optimum,
+#: d (2 sin^2 alpha)^-1 = 0.067 m/rad times 0.0005 deg is 0.6 um, and the rounding of d
+#: another 0.4 um); folding is accurate to a tenth of a millimetre at best.
+GIVEN_DESIGN_TOLERANCE_M = 1e-6
+#: A written-down design that violates Eq. 2.13 or 2.14 by more than the tolerance but at
+#: most this is accepted with a warning [m]: the accuracy of cutting and folding PET sheet
+#: by hand (the sheet itself is 0.127 mm thick).
+FABRICATION_ACCURACY_M = 1e-4
+
+
 def check_design(geometry: Geometry) -> list[ConstraintViolation]:
     """Which of the fabrication constraints 2.13 and 2.14 a numeric design violates.
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import math
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Literal
@@ -18,7 +19,7 @@ from typing import Any, Literal
 import yaml
 from pydantic import ValidationError
 
-from tmpopt.errors import ProblemError
+from tmpopt.errors import DesignWarning, ProblemError
 from tmpopt.model import geometry as geo
 from tmpopt.model.fields import Spec
 from tmpopt.model.forcelaw import Crease, Geometry
@@ -192,13 +193,63 @@ def _format_error(error: Mapping[str, Any]) -> str:
     return f"{path} {message}" if path else message
 
 
-def _check_consistency(problem: Problem) -> None:
+def _check_given_design(problem: Problem, reference_only: bool) -> None:
+    """The ``tmp:`` design against Eq. 2.13 and 2.14, as a written-down design.
+
+    Within :data:`tmpopt.model.geometry.GIVEN_DESIGN_TOLERANCE_M` it is accepted; within
+    :data:`~tmpopt.model.geometry.FABRICATION_ACCURACY_M`, accepted with a
+    :class:`~tmpopt.errors.DesignWarning`; beyond, refused, unless it is only the
+    reference of a design problem (``reference_only``) whose bounds hold a feasible
+    design, which is warned of. The design NLP's own constraints stay exact.
+    """
+    violations = [
+        v for v in geo.check_design(problem.geometry())
+        if -v.margin_m > geo.GIVEN_DESIGN_TOLERANCE_M
+    ]  # fmt: skip
+    if not violations:
+        return
+    details = "; ".join(v.message() for v in violations)
+    worst = max(-v.margin_m for v in violations)
+    if worst <= geo.FABRICATION_ACCURACY_M:
+        warnings.warn(
+            f"tmp: the design {details}: accepted, within the "
+            f"{geo.FABRICATION_ACCURACY_M * 1e3:g} mm a bellow can be folded to, and used as "
+            "written",
+            DesignWarning,
+            stacklevel=4,
+        )
+    elif reference_only and _bounds_hold_a_feasible_design(problem.design):
+        warnings.warn(
+            f"tmp: the reference design {details}; the design: bounds hold feasible designs, "
+            "which the search keeps to",
+            DesignWarning,
+            stacklevel=4,
+        )
+    else:
+        raise ProblemError(f"tmp: the design {details}")
+
+
+def _bounds_hold_a_feasible_design(bounds) -> bool:
+    """Whether a grid of 4 values per bound (c, d, l, m, alpha) holds a design that
+    satisfies Eq. 2.13 and 2.14 (N plays no part in either)."""
+    import itertools
+
+    import numpy as np
+
+    from tmpopt.model.forcelaw import Geometry
+
+    axes = [np.linspace(*getattr(bounds, k), 4) for k in ("c", "d", "l", "m", "alpha_deg")]
+    for c, d, l, m, alpha in itertools.product(*axes):  # noqa: E741
+        geometry = Geometry(N=bounds.N[0], c=c, d=d, l=l, m=m, alpha=math.radians(alpha))
+        if not geo.check_design(geometry):
+            return True
+    return False
+
+
+def _check_consistency(problem: Problem, reference_only: bool = False) -> None:
     """Cross-field checks the schema cannot express; raise ProblemError naming the key."""
     geometry = problem.geometry()
-    violations = geo.check_design(geometry)
-    if violations:
-        details = "; ".join(v.message() for v in violations)
-        raise ProblemError(f"tmp: the design {details}")
+    _check_given_design(problem, reference_only)
     theta_M0 = problem.crease_model().theta_M0
     rest = float(geo.rest_height(geometry, theta_M0))
     u0 = problem.compression_m()
@@ -217,7 +268,7 @@ def _check_consistency(problem: Problem) -> None:
         )
 
 
-def problem_from_dict(raw: Any, source: str = "problem") -> Problem:
+def problem_from_dict(raw: Any, source: str = "problem", reference_only: bool = False) -> Problem:
     """Validate a parsed problem mapping.
 
     Parameters
@@ -226,6 +277,10 @@ def problem_from_dict(raw: Any, source: str = "problem") -> Problem:
         The parsed YAML document.
     source : str
         Where it came from, for the error message.
+    reference_only : bool
+        The ``tmp:`` design is only the reference of a design problem (``solve``,
+        ``pareto``): a violation of Eq. 2.13/2.14 is warned of, not refused, when the
+        ``design:`` bounds hold feasible designs.
 
     Raises
     ------
@@ -240,13 +295,15 @@ def problem_from_dict(raw: Any, source: str = "problem") -> Problem:
         messages = [_format_error(e) for e in exc.errors()]
         raise ProblemError(f"{source}: " + "; ".join(messages)) from None
     try:
-        _check_consistency(problem)
+        _check_consistency(problem, reference_only)
     except ProblemError as exc:
         raise ProblemError(f"{source}: {exc}") from None
     return problem
 
 
-def load_problem(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Problem:
+def load_problem(
+    path: str | Path, overrides: Mapping[str, Any] | None = None, reference_only: bool = False
+) -> Problem:
     """Read, override and validate a YAML problem file.
 
     Parameters
@@ -255,6 +312,8 @@ def load_problem(path: str | Path, overrides: Mapping[str, Any] | None = None) -
         The YAML file.
     overrides : mapping of str to value, optional
         Dotted-key replacements applied before validation (``--set``).
+    reference_only : bool
+        As in :func:`problem_from_dict`.
 
     Returns
     -------
@@ -282,7 +341,7 @@ def load_problem(path: str | Path, overrides: Mapping[str, Any] | None = None) -
     if isinstance(raw, dict):
         for key, value in (overrides or {}).items():
             _set_dotted(raw, key, value)
-    return problem_from_dict(raw, source=str(path))
+    return problem_from_dict(raw, source=str(path), reference_only=reference_only)
 
 
 def data_spec_from_dict(raw: Any, source: str) -> DataSpec:
