@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -140,3 +141,19 @@ def test_a_closed_output_pipe_still_writes_every_result(tmp_path):
         "jump.png",
         "run.json",
     }
+
+
+def test_solve_by_nsga2_ends_as_the_collocation_does(tmp_path, capsys):
+    out = tmp_path / "nsga2"
+    argv = ["solve", str(PROBLEMS / "thesis_optimum.yaml"), "--method", "nsga2",
+            "--population", "10", "--evaluations", "30", "--out", str(out), "--report"]  # fmt: skip
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    for name in ("design.csv", "nsga2_evaluations.csv", "trajectory.csv", "jump.png",
+                 "run.json", "report.html"):  # fmt: skip
+        assert (out / name).is_file(), name
+    record = json.loads((out / "run.json").read_text())
+    assert record["status"] == "ok" and record["method"] == "nsga2"
+    assert record["evaluations"] == 30
+    assert f"wrote {out}/report.html" in printed
+    assert "footprint" in printed  # the shared summary, with the buildability line

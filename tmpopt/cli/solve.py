@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+
 from tmpopt.cli import options
 from tmpopt.cli.common import load_problem, open_journal, output_folder, progress_bar
 from tmpopt.cli.jump_files import (
@@ -64,13 +67,26 @@ def register(sub) -> None:
     p.set_defaults(func=run, design_reference=True)
 
 
+@dataclass
+class _Outcome:
+    """What a method's search leaves for the command's shared end.
+
+    ``point`` is the selected NLP optimum (None for NSGA-II, whose designs are simulated),
+    ``record`` the run.json entries, ``written`` the files written so far, ``summary``
+    prints the selected design.
+    """
+
+    N: int
+    design: object
+    simulation: object
+    record: dict
+    written: list[str]
+    summary: Callable[[], None]
+    point: object = None
+
+
 def run(args) -> int:
     """Solve the design problem and write design.csv, the optimum's jump and run.json."""
-    from tmpopt.design.buildability import with_buildability
-    from tmpopt.design.optimum import solve_design
-    from tmpopt.errors import SolveError
-    from tmpopt.runtime import files
-
     problem = load_problem(args)
     objective = args.objective or problem.objective
     if args.robust:
@@ -78,9 +94,18 @@ def run(args) -> int:
 
         return run_robust(args, problem, objective)
     out = output_folder(problem, args.out)
-    if args.method == "nsga2":
-        return _run_nsga2(args, problem, objective, out)
     check_linear_reference(args)
+    search = _nsga2 if args.method == "nsga2" else _collocation
+    return _finish(args, problem, out, search(args, problem, objective, out))
+
+
+def _collocation(args, problem, objective, out) -> _Outcome:
+    """The global search by collocation + IPOPT: design.csv and its record."""
+    from tmpopt.design.buildability import with_buildability
+    from tmpopt.design.optimum import solve_design
+    from tmpopt.errors import SolveError
+    from tmpopt.runtime import files
+
     journal = open_journal(out, args.resume)
     result = solve_design(
         problem,
@@ -99,6 +124,7 @@ def run(args) -> int:
     record = files.run_record(
         args.argv,
         problem,
+        method="collocation",
         objective=objective,
         seed=args.seed,
         statuses=[p.ipopt_status for p in result.points],
@@ -112,25 +138,74 @@ def run(args) -> int:
             f"{problem.name}: no solve converged to a verified design (see {out}/design.csv)"
         )
     best = result.selected
-    write_selected_jump(out, problem, best.N, best.design, best.simulation)
     journal.clear()
+    return _Outcome(
+        best.N, best.design, best.simulation, record, ["design.csv"],
+        lambda: _print_selected(problem, best, result.certificate), point=best,
+    )  # fmt: skip
+
+
+def _nsga2(args, problem, objective, out) -> _Outcome:
+    """The thesis's NSGA-II over the simulator: design.csv, its evaluations and record."""
+    from tmpopt.design.buildability import with_buildability
+    from tmpopt.design.nsga2 import best_designs, run_nsga2
+    from tmpopt.errors import SolveError
+    from tmpopt.runtime import files
+
+    result = run_nsga2(
+        problem,
+        population=args.population,
+        evaluations=args.evaluations,
+        seed=args.seed,
+        progress=progress_bar,
+    )
+    best = best_designs(problem, result, objective)
+    files.write_csv(out / "design.csv", with_buildability(best.table, problem))
+    files.write_csv(out / "nsga2_evaluations.csv", result.to_frame())
+    print(
+        f"{problem.name}: NSGA-II over the simulator, {len(result.evaluations)} evaluations, "
+        f"seed {args.seed}, {result.wall_time_s:.1f} s"
+    )
+    record = files.run_record(
+        args.argv, problem, method="nsga2", seed=args.seed, objective=objective,
+        evaluations=len(result.evaluations), population=args.population,
+    )  # fmt: skip
+    if best.selected_N is None:
+        files.write_json(out / "run.json", {**record, "status": "no feasible design"})
+        raise SolveError(f"{problem.name}: NSGA-II found no feasible design")
+    N = best.selected_N
+    design, simulation = best.designs[N]
+
+    def summary() -> None:
+        print(
+            f"best: N={N}, air-time {simulation.airtime_s:.5f} s, clearance "
+            f"{simulation.clearance_m * 1e3:.2f} mm (verified by simulation; NSGA-II)"
+        )
+        print_buildability(problem, N, design)
+
+    return _Outcome(N, design, simulation, record, ["design.csv", "nsga2_evaluations.csv"],
+                    summary)  # fmt: skip
+
+
+def _finish(args, problem, out, outcome: _Outcome) -> int:
+    """Every method's end: the selected jump, the linear reference, the sensitivities,
+    run.json, the printed summary and the report."""
+    from tmpopt.runtime import files
+
+    write_selected_jump(out, problem, outcome.N, outcome.design, outcome.simulation)
+    written = [*outcome.written, "trajectory.csv", "jump.png"]
     if args.linear_reference:
         write_linear_reference(
-            out,
-            problem,
-            best.N,
-            best.design,
-            best.simulation,
-            "nonlinear optimum",
-            args.linear_reference,
-        )
-    if args.sensitivity and best.warm is None:
+            out, problem, outcome.N, outcome.design, outcome.simulation,
+            "nonlinear optimum", args.linear_reference,
+        )  # fmt: skip
+    if args.sensitivity and getattr(outcome.point, "warm", None) is None:
         print("no sensitivity.csv: the selected design is simulated, not an NLP optimum")
     elif args.sensitivity:
-        _write_sensitivity(out, problem, best)
-    files.write_json(out / "run.json", {**record, "status": "ok"})
-    _print_selected(problem, best, result.certificate)
-    print(f"wrote {out}/design.csv, trajectory.csv, jump.png, run.json")
+        _write_sensitivity(out, problem, outcome.point)
+    files.write_json(out / "run.json", {**outcome.record, "status": "ok"})
+    outcome.summary()
+    print(f"wrote {out}/" + ", ".join([*written, "run.json"]))
     if args.report:
         _report(out)
     return 0
@@ -195,43 +270,6 @@ def _write_sensitivity(out, problem, best) -> None:
     for _, row in table[table.active].iterrows():
         print(f"  {row['kind']:<10s} {row['name']:<22s} {row.derivative:+.4g} per {row.unit}")
     print(f"wrote {out}/sensitivity.csv")
-
-
-def _run_nsga2(args, problem, objective, out) -> int:
-    from tmpopt.design.buildability import with_buildability
-    from tmpopt.design.nsga2 import best_designs, run_nsga2
-    from tmpopt.errors import SolveError
-    from tmpopt.runtime import files
-
-    result = run_nsga2(
-        problem,
-        population=args.population,
-        evaluations=args.evaluations,
-        seed=args.seed,
-        progress=progress_bar,
-    )
-    best = best_designs(problem, result, objective)
-    files.write_csv(out / "design.csv", with_buildability(best.table, problem))
-    files.write_csv(out / "nsga2_evaluations.csv", result.to_frame())
-    print(
-        f"{problem.name}: NSGA-II over the simulator, {len(result.evaluations)} evaluations, "
-        f"seed {args.seed}, {result.wall_time_s:.1f} s"
-    )
-    if best.selected_N is None:
-        raise SolveError(f"{problem.name}: NSGA-II found no feasible design")
-    design, simulation = best.designs[best.selected_N]
-    write_selected_jump(out, problem, best.selected_N, design, simulation)
-    files.write_json(
-        out / "run.json",
-        files.run_record(args.argv, problem, method="nsga2", seed=args.seed, objective=objective),
-    )
-    print(
-        f"best: N={best.selected_N}, air-time {simulation.airtime_s:.5f} s, clearance "
-        f"{simulation.clearance_m * 1e3:.2f} mm"
-    )
-    print_buildability(problem, best.selected_N, design)
-    print(f"wrote {out}/design.csv, nsga2_evaluations.csv, trajectory.csv, jump.png, run.json")
-    return 0
 
 
 def _report(out) -> None:
