@@ -122,3 +122,57 @@ def test_the_page_in_a_browser_hover_click_and_play(front_report):
         assert page.evaluate(upper) != before
         assert errors == []
         browser.close()
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="no chromium on this machine (.ci/run installs it)")
+def test_the_figures_fill_their_column_and_follow_the_window(front_report):
+    from playwright.sync_api import sync_playwright
+
+    page_file, _ = front_report
+    run = json.loads((page_file.parent / "run.json").read_text())
+    measure = """() => {
+        const column = document.getElementById('content').getBoundingClientRect();
+        const rows = [...document.querySelectorAll('#content .row')].map((row) => {
+            const items = [...row.children].map((c) => c.getBoundingClientRect());
+            const top = Math.min(...items.map((r) => r.top));
+            const first = items.filter((r) => Math.abs(r.top - top) < 1);
+            return Math.max(...first.map((r) => r.right)) - Math.min(...first.map((r) => r.left));
+        });
+        const width = (e) => e.getBoundingClientRect().width;
+        const plots = [...document.querySelectorAll('#content .plot')].map((d) =>
+            [width(d), width(d.querySelector('.main-svg'))]);
+        return {column: column.width, rows, plots};
+    }"""
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+        page = browser.new_page(viewport={"width": 1400, "height": 1000})
+        page.goto(page_file.as_uri())
+        page.wait_for_selector("body[data-ready=yes]", timeout=60_000)
+        header = page.inner_text("header")
+        assert "thesis_optimum" in page.inner_text("h1")
+        assert " ".join(run["command"]) in header
+        assert run["created_utc"][:10] in header
+        sizes = {}
+        for width in (1400, 900):
+            page.set_viewport_size({"width": width, "height": 1000})
+            # plotly's responsive config redraws on the window's resize event, debounced.
+            page.wait_for_function(
+                "[...document.querySelectorAll('#content .plot')].every((d) => Math.abs("
+                "d.getBoundingClientRect().width - d.querySelector('.main-svg')"
+                ".getBoundingClientRect().width) < 2)",
+                timeout=10_000,
+            )
+            sizes[width] = page.evaluate(measure)
+        browser.close()
+    for width, size in sizes.items():
+        # The page's column is the window less its padding, and each row of figures
+        # spans it: the first line of every row fills the column to a pixel or two.
+        assert size["column"] > 0.9 * width - 80
+        for row in size["rows"]:
+            assert row == pytest.approx(size["column"], abs=2), (width, size)
+        for div, svg in size["plots"]:
+            assert svg == pytest.approx(div, abs=2)
+    # The figures followed the window: each was redrawn at its new width (the jump and
+    # force figures wrap below the front at 900 px, and widen).
+    for before, after in zip(sizes[1400]["plots"], sizes[900]["plots"], strict=True):
+        assert abs(before[1] - after[1]) > 10

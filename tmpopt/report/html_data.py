@@ -64,6 +64,23 @@ def kinds_of(folder: Path) -> list[str]:
     return kinds
 
 
+def run_of(folder: Path) -> dict | None:
+    """The command that made a results folder and when (its run.json), for the page's
+    header: ``{"command": str, "created_utc": str, "problem": str or None}``; None
+    without a readable run.json."""
+    try:
+        run = json.loads((folder / "run.json").read_text())
+    except (OSError, ValueError):
+        return None
+    command = run.get("command") or []
+    problem = run.get("problem")
+    return {
+        "command": " ".join(str(part) for part in command),
+        "created_utc": str(run.get("created_utc", "")),
+        "problem": problem.get("name") if isinstance(problem, dict) else None,
+    }
+
+
 def problem_of(folder: Path):
     """The problem of a results folder, from its run.json."""
     try:
@@ -202,9 +219,10 @@ def report_data(folder: Path) -> dict:
             f"{folder}: no tmpopt results here (design.csv, front.csv, calibration.json or "
             "sweep.csv)"
         )
-    data: dict = {"folder": str(folder), "kinds": kinds}
+    data: dict = {"folder": str(folder), "kinds": kinds, "run": run_of(folder)}
     problem = problem_of(folder) if {"solve", "pareto"} & set(kinds) else None
-    data["problem"] = problem.name if problem is not None else None
+    named = (data["run"] or {}).get("problem")
+    data["problem"] = problem.name if problem is not None else named
     if "solve" in kinds:
         data["solve"] = solve_panel(folder, problem)
     if "pareto" in kinds:
