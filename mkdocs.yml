@@ -1,7 +1,5 @@
 site_name: tmpopt
 site_description: Optimal design of Tachi-Miura polyhedron origami spring jumpers
-repo_url: https://example.invalid/tmpopt
-edit_uri: ""
 theme:
   name: material
   features: [navigation.sections, navigation.top, search.highlight, content.code.copy]
