@@ -6,11 +6,12 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pandas as pd
 import pytest
 
 import tmpopt
-from tmpopt.calibration.data import read_measurements
+from tmpopt.calibration.data import compression_rates, read_measurements
 from tmpopt.calibration.fitters import fitter_for
 from tmpopt.calibration.selection import select_effects
 
@@ -145,3 +146,38 @@ def test_a_load_cell_drift_outside_the_library_is_not_forced_onto_an_effect(tmp_
     )
     assert not selection.consistent_with_noise
     assert any(n.kind == "not_noise_outside_library" for n in selection.notes)
+
+
+def test_a_crosshead_that_reverses_between_samples_keeps_its_rate_at_the_turn():
+    # u = v t up to the turn at t = 1.013 s, then v (2 * 1.013 - t): sampled every 0.1 s,
+    # the sample at 1.0 s moved at +v, the one at 1.1 s at -v. A central difference
+    # across the turn reads (u(1.1) - u(0.9)) / 0.2 = 0.3 v at 1.0 s.
+    v, turn = 0.004, 1.013
+    t = np.arange(0.0, 2.0, 0.1)
+    u = np.where(t < turn, v * t, v * (2 * turn - t))
+    frame = pd.DataFrame({"time_s": t, "displacement_m": u, "force_N": 0.0, "cycle": 0})
+    np.testing.assert_allclose(compression_rates(frame), np.where(t < turn, v, -v), rtol=1e-9)
+    # Jitter about a hold is not a row of turns: the central difference is kept there.
+    rng = np.random.default_rng(3)
+    hold = pd.DataFrame({
+        "time_s": t, "displacement_m": 1e-6 * rng.standard_normal(t.size), "force_N": 0.0,
+        "cycle": 0,
+    })  # fmt: skip
+    np.testing.assert_array_equal(
+        compression_rates(hold), np.gradient(hold["displacement_m"], hold["time_s"])
+    )
+
+
+def test_viscous_cycles_with_abrupt_reversals_are_fitted_to_the_noise(tmp_path):
+    # The case: a stiff drive that reverses within 0.1 ms, so each turn falls
+    # between two samples; a difference across it gave each reversal sample about half
+    # its rate, an outlier of about C v that failed the whiteness test.
+    bench.tester_cycles(
+        LINEAR, tmp_path / "abrupt.csv", effects=Effects(viscous=20.0),
+        force_offset_N=0.03, seed=12, turn_s=1e-4,
+    )  # fmt: skip
+    selection = select_effects(
+        _problem(LINEAR), read_measurements(tmp_path / "abrupt.csv"), workers=2
+    )
+    assert_selected(selection, "viscous_damping", NOISE_N)
+    assert_recovered(selection.final, {"C": 20.0, "force_offset_N": 0.03})

@@ -94,11 +94,13 @@ def tester_cycles(
     noise_N: float = 0.01,
     seed: int = 0,
     one_cycle: bool = False,
+    turn_s: float = TURN_S,
 ):
     """A tester log: one loading-unloading cycle per rate, on one clock.
 
     The crosshead moves at constant speed and turns round smoothly (its speed follows a
-    tanh over :data:`TURN_S`, as a motor's does); the log samples it at ``sample_hz``,
+    tanh over ``turn_s``, :data:`TURN_S` by default, as a motor's does; a small ``turn_s``
+    reverses it abruptly, as a stiff drive does); the log samples it at ``sample_hz``,
     starting at an arbitrary phase. The logged displacement is the crosshead's
     (``displacement_offset_m`` off the bellow's true compression), the force the load
     cell's (``force_offset_N`` off, untared). Returns the DataFrame written to ``path``.
@@ -111,11 +113,11 @@ def tester_cycles(
         duration = 2 * stroke_m / rate
         t = float(rng.uniform(0, 1 / sample_hz)) + np.arange(0.0, duration, 1.0 / sample_hz)
         # Speed +rate, then -rate, with smooth turns at the start, the top and the end.
-        fine = np.linspace(0.0, duration, 20001)
+        fine = np.linspace(0.0, duration, 200001 if turn_s < TURN_S else 20001)
         speed = rate * (
-            np.tanh(fine / TURN_S)
-            * np.tanh((duration - fine) / TURN_S)
-            * np.tanh((duration / 2 - fine) / TURN_S)
+            np.tanh(fine / turn_s)
+            * np.tanh((duration - fine) / turn_s)
+            * np.tanh((duration / 2 - fine) / turn_s)
         )
         travel = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(fine))])
         scale = stroke_m / travel.max()  # the turns shorten the travel: stretch it back

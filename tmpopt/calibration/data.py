@@ -228,19 +228,68 @@ def _check_time(frame: pd.DataFrame, group: str, where) -> None:
             )
 
 
+#: Differences of one sign on each side of a sign change that make it a reversal.
+REVERSAL_RUN = 3
+
+
 def compression_rates(frame: pd.DataFrame) -> np.ndarray:
     """The compression rate du/dt at each sample of tester cycles, cycle by cycle [m/s].
 
-    A central difference, one-sided at a cycle's ends, so that each sample gets a rate
-    (0 in a cycle of one sample).
+    A central difference within a loading or unloading run, one-sided at a cycle's ends
+    (0 in a cycle of one sample). At a reversal sample, the one where the compression
+    stops growing and starts to shrink (or the other way round), a central difference
+    spans the turn and reads about half the speed: a crosshead that reverses between two
+    samples moved at full speed up to the turn, so the sample takes the one-sided
+    difference of its own side, the larger of the two in size, and so does its neighbour
+    across the turn. A smooth turn over many samples leaves these one-sided differences
+    close to the rate there.
+    A reversal is a sign change of the difference between two runs of at least
+    :data:`REVERSAL_RUN` differences of one sign each, so that jitter of the displacement
+    in a hold or a slow crawl is not taken for turns.
     """
     rate = np.zeros(len(frame))
     for _, part in frame.groupby("cycle", sort=False):
         if len(part) > 1:
-            rate[frame.index.get_indexer(part.index)] = np.gradient(
-                part["displacement_m"].to_numpy(), part["time_s"].to_numpy()
-            )
+            u, t = part["displacement_m"].to_numpy(), part["time_s"].to_numpy()
+            rate[frame.index.get_indexer(part.index)] = _rates_of_one_cycle(u, t)
     return rate
+
+
+def _rates_of_one_cycle(u: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """:func:`compression_rates` of one cycle's samples (at least two)."""
+    rate = np.gradient(u, t)
+    if len(u) < 3:
+        return rate
+    slope = np.diff(u) / np.diff(t)  # slope[j] between samples j and j + 1
+    backward, forward = slope[:-1], slope[1:]  # of samples 1 .. n - 2
+    turns = np.flatnonzero(
+        (backward * forward < 0) & _between_runs(np.sign(slope), REVERSAL_RUN)
+    ) + 1  # fmt: skip
+    for i in turns:
+        # The turn lies in the interval with the smaller slope: the samples on either
+        # side of it take the slope of their own side.
+        if abs(slope[i - 1]) >= abs(slope[i]):  # between samples i and i + 1
+            rate[i] = slope[i - 1]
+            if i + 1 < len(u) - 1:
+                rate[i + 1] = slope[i + 1]
+        else:  # between samples i - 1 and i
+            rate[i] = slope[i]
+            if i - 1 > 0:
+                rate[i - 1] = slope[i - 2]
+    return rate
+
+
+def _between_runs(signs: np.ndarray, length: int) -> np.ndarray:
+    """For each point between two consecutive entries of ``signs``: whether the run of
+    equal signs ending at the first and the run starting at the second are each at least
+    ``length`` long."""
+    n = len(signs)
+    before, after = np.ones(n, int), np.ones(n, int)
+    for i in range(1, n):
+        before[i] = before[i - 1] + 1 if signs[i] == signs[i - 1] else 1
+    for i in range(n - 2, -1, -1):
+        after[i] = after[i + 1] + 1 if signs[i] == signs[i + 1] else 1
+    return (before[:-1] >= length) & (after[1:] >= length)
 
 
 def _phases(frame: pd.DataFrame) -> np.ndarray:
