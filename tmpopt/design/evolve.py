@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tmpopt.design.probes import Sample, simulate_samples
+from tmpopt.design.probes import Sample, screen_designs
 from tmpopt.model.design import Design, bounds_arrays
 
 #: Population of the evolution (the best screening samples start it).
@@ -57,18 +57,22 @@ def evolve(
 
         def _evaluate(self, X, out, *args, **kwargs):
             F, G = np.zeros((len(X), 1)), np.zeros((len(X), 1))
+            designs, rows = [], []
             for i, x in enumerate(X):
                 design = Design.from_values(x)
                 violations = design.violations()
                 if violations:  # Eq. 2.13/2.14: by how far [m], so DE walks back
                     G[i] = 1.0 + sum(-v.margin_m for v in violations)
                     continue
-                jumped = simulate_samples(problem, N, [design], "evolve")
-                if not jumped:  # no jump, or beyond the extension limit
+                designs.append(design)
+                rows.append(i)
+            # The generation's buildable designs in one batch.
+            for i, jumped in zip(rows, screen_designs(problem, N, designs, "evolve"), strict=True):
+                if jumped is None:  # no jump, or beyond the extension limit
                     G[i] = 0.5
                     continue
-                seen.append(jumped[0])
-                F[i] = -jumped[0].value(objective)
+                seen.append(jumped)
+                F[i] = -jumped.value(objective)
             out["F"], out["G"] = F, G
 
     ranked = sorted(initial, key=lambda s: -s.value(objective))[:POPULATION]

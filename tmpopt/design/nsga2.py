@@ -22,6 +22,7 @@ from tmpopt.design.probes import within_extension_limit
 from tmpopt.model import geometry as geo
 from tmpopt.model.design import Design
 from tmpopt.model.problem import Problem
+from tmpopt.numerics.batch import simulate_batch
 from tmpopt.numerics.simulate import JumpModel, SimulationSettings, simulate_model
 from tmpopt.runtime.progress import silent
 
@@ -54,23 +55,41 @@ def evaluate_design(
     problem: Problem, N: int, design: Design, settings: SimulationSettings = SCREENING_SETTINGS
 ) -> Evaluation:
     """Simulate one design; infeasible geometry or a failed jump is marked, not raised."""
-    violations = problem.violations(design.geometry(N))
-    if violations:
-        return Evaluation(
-            N, design, math.nan, math.nan, False, "violates " + violations[0].equation
-        )
-    result = simulate_model(JumpModel.from_design(problem, N, design), settings)
-    if not result.success:
-        return Evaluation(N, design, math.nan, math.nan, False, result.status)
-    if not within_extension_limit(problem, result):
-        # The limit every method shares (tmpopt.design.probes.within_extension_limit).
-        return Evaluation(N, design, math.nan, math.nan, False, "beyond_extension_limit")
-    return Evaluation(N, design, result.airtime_s, result.clearance_m, True, "landed")
+    return evaluate_designs(problem, [(N, design)], settings)[0]
 
 
-def _evaluate_task(task) -> Evaluation:
-    problem, N, design, settings = task
-    return evaluate_design(problem, N, design, settings)
+def evaluate_designs(
+    problem: Problem, designs, settings: SimulationSettings = SCREENING_SETTINGS
+) -> list[Evaluation]:
+    """:func:`evaluate_design` of each ``(N, design)``, the buildable ones simulated in one
+    batch (:func:`tmpopt.numerics.batch.simulate_batch`)."""
+    out: list[Evaluation | None] = [None] * len(designs)
+    models, rows = [], []
+    for i, (N, design) in enumerate(designs):
+        violations = problem.violations(design.geometry(N))
+        if violations:
+            reason = "violates " + violations[0].equation
+            out[i] = Evaluation(N, design, math.nan, math.nan, False, reason)
+            continue
+        models.append(JumpModel.from_design(problem, N, design))
+        rows.append(i)
+    jumps = simulate_batch(models, settings)
+    for j, i in enumerate(rows):
+        N, design = designs[i]
+        result = jumps.jump(j)
+        if not result.success:
+            out[i] = Evaluation(N, design, math.nan, math.nan, False, result.status)
+        elif not within_extension_limit(problem, result):
+            # The limit every method shares (tmpopt.design.probes.within_extension_limit).
+            out[i] = Evaluation(N, design, math.nan, math.nan, False, "beyond_extension_limit")
+        else:
+            out[i] = Evaluation(N, design, result.airtime_s, result.clearance_m, True, "landed")
+    return out
+
+
+def _evaluate_task(task) -> list[Evaluation]:
+    problem, designs, settings = task
+    return evaluate_designs(problem, designs, settings)
 
 
 @dataclass(frozen=True)
@@ -165,8 +184,7 @@ def run_nsga2(
             super().__init__(n_var=6, n_obj=2, n_ieq_constr=4, xl=lower, xu=upper)
 
         def _evaluate(self, X, out, *args, **kwargs):
-            mapper = pool.map if pool is not None else map
-            out["F"], out["G"] = _evaluate_population(X, problem, settings, mapper, log, bar)
+            out["F"], out["G"] = _evaluate_population(X, problem, settings, pool, workers, log, bar)
 
     began = time.perf_counter()
     algorithm = NSGA2(pop_size=population, repair=RoundN(), eliminate_duplicates=True)
@@ -249,7 +267,7 @@ def best_designs(problem: Problem, result: NSGA2Result, objective: str) -> NSGA2
     return NSGA2Designs(pd.DataFrame(rows), selected_N, designs)
 
 
-def _evaluate_population(X, problem, settings, mapper, log, bar):
+def _evaluate_population(X, problem, settings, pool, workers, log, bar):
     """Objectives F (minus air-time and clearance; 0 for a jump that fails) and
     constraints G (Eq. 2.13, 2.14 margins; a failed jump of a buildable design; the
     slenderness margin of ``design.max_slenderness``, 0 without one) of one
@@ -259,11 +277,18 @@ def _evaluate_population(X, problem, settings, mapper, log, bar):
     G = np.zeros((len(X), 4))
     limit = problem.design.max_slenderness
     theta_M0 = problem.crease_model().theta_M0
-    tasks = []
+    designs = []
     for x in X:
         N = int(np.clip(round(x[0]), bounds.N[0], bounds.N[1]))
-        tasks.append((problem, N, Design(*(float(v) for v in x[1:])), settings))
-    for i, evaluation in enumerate(mapper(_evaluate_task, tasks)):
+        designs.append((N, Design(*(float(v) for v in x[1:]))))
+    # The population in batches, one per worker (the evaluations in population order).
+    mapper = pool.map if pool is not None else map
+    parts = max(1, min(workers, len(designs)))
+    tasks = [(problem, designs[j::parts], settings) for j in range(parts)]
+    evaluations: list = [None] * len(designs)
+    for j, part in enumerate(mapper(_evaluate_task, tasks)):
+        evaluations[j::parts] = part
+    for i, evaluation in enumerate(evaluations):
         geometry = evaluation.design.geometry(evaluation.N)
         G[i, 0] = -float(geo.crease_conflict_margin(geometry))
         G[i, 1] = -float(geo.main_fold_margin(geometry))

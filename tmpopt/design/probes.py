@@ -21,16 +21,18 @@ import numpy as np
 
 from tmpopt.model import geometry as geo
 from tmpopt.model.design import DESIGN_KEYS, Design, bounds_arrays
+from tmpopt.numerics.batch import BatchJump, simulate_batch
 from tmpopt.numerics.simulate import (
     JumpModel,
     JumpResult,
     SimulationSettings,
     simulate_design,
-    simulate_model,
 )
 
-#: Screening tolerance: air-times within about 2e-6 s of the verification tolerance's at
-#: a third of its cost (measured on the thesis and heavy problems: same ranking).
+#: Screening tolerance: air-times within 4e-8 s of the verification tolerance's for half
+#: the designs, 1.7e-6 s for 99 % and 1.1e-5 s at worst (1500 designs of the thesis
+#: problem, N = 6-10), at a third of its cost; the same top 20 of 300 per N and a rank
+#: correlation above 0.999 (``tests/test_batch_simulate.py``).
 SCREEN_SETTINGS = SimulationSettings(rtol=1e-8, atol=1e-10, restart_at_kinks=False)
 #: A simulated peak fold state this far above the extension limit still meets it (the
 #: design NLP's own tolerance, :data:`tmpopt.design.solve.EXTENSION_TOLERANCE`).
@@ -68,16 +70,22 @@ class Sample:
         return self.ballistic[0] if objective == "airtime" else self.ballistic[1]
 
 
-def ballistic_of(model: JumpModel, result: JumpResult) -> tuple[float, float]:
+def ballistic_of(model: JumpModel, result) -> tuple[float, float]:
     """The ballistic stand-ins of a simulated jump, from its centre of mass.
 
     In flight the centre of mass is ballistic: its apex is ``max_com_height_m`` and its
     speed at lift-off follows from its kinetic energy then. Its flight time back to its
     height at rest (``m2 h_rest / M``) ranks designs as
     :func:`tmpopt.numerics.simulate.ballistic_scores` does, free of the landing branch.
+    ``result`` is a :class:`JumpResult` or a batch's :class:`BatchJump`.
     """
     total = model.m1 + model.m2
-    v_com = math.sqrt(2.0 * result.ledger.com_kinetic_at_liftoff_J / total)
+    kinetic = (
+        result.com_kinetic_at_liftoff_J
+        if isinstance(result, BatchJump)
+        else result.ledger.com_kinetic_at_liftoff_J
+    )
+    v_com = math.sqrt(2.0 * kinetic / total)
     rest = model.m2 * model.rest_height / total
     fall = max(result.max_com_height_m - rest, 0.0)
     return v_com / model.g + math.sqrt(2.0 * fall / model.g), result.max_com_height_m
@@ -122,16 +130,20 @@ def sample_of(
 
 def simulate_samples(problem, N: int, designs, source: str) -> list[Sample]:
     """The completed jumps among ``designs`` at N, at the screening tolerance."""
+    return [s for s in screen_designs(problem, N, designs, source) if s is not None]
+
+
+def screen_designs(problem, N: int, designs, source: str) -> list[Sample | None]:
+    """Each of ``designs`` at N simulated at the screening tolerance, all in one batch
+    (:func:`tmpopt.numerics.batch.simulate_batch`): its sample, or None where
+    :func:`sample_of` has none."""
     settings = replace(SCREEN_SETTINGS, max_time_s=problem.simulation.max_time_s)
-    out = []
-    for design in designs:
-        model = JumpModel.from_design(problem, N, design)
-        sample = sample_of(
-            problem, N, design, simulate_model(model, settings), source, False, model
-        )
-        if sample is not None:
-            out.append(sample)
-    return out
+    models = [JumpModel.from_design(problem, N, design) for design in designs]
+    jumps = simulate_batch(models, settings)
+    return [
+        sample_of(problem, N, design, jumps.jump(i), source, False, model)
+        for i, (design, model) in enumerate(zip(designs, models, strict=True))
+    ]
 
 
 def verify(problem, sample: Sample) -> Sample | None:
@@ -183,9 +195,10 @@ def local_check(problem, N: int, design: Design, value: float, objective: str):
         The perturbations simulated.
     """
     designs = perturbations(problem, design, LOCAL_STEP)
+    models = [JumpModel.from_design(problem, N, d) for d in designs]
+    jumps = simulate_batch(models, SimulationSettings.from_problem(problem))
     samples = [
-        sample_of(problem, N, d, simulate_design(problem, N, d), "local check", True)
-        for d in designs
+        sample_of(problem, N, d, jumps.jump(i), "local check", True) for i, d in enumerate(designs)
     ]
     samples = [s for s in samples if s is not None]
     if not samples:

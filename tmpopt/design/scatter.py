@@ -9,7 +9,8 @@ on any machine and for any number of workers.
 
 The Monte Carlo check simulates a design's jump for every sample at the verification
 tolerance (:data:`tmpopt.numerics.jumpmodel.SimulationSettings` defaults) in chunks of
-:data:`CHUNK` samples, on local processes or a Dask cluster
+:data:`CHUNK` samples, each chunk one batch (:func:`tmpopt.numerics.batch.
+simulate_batch`), on local processes or a Dask cluster
 (:func:`tmpopt.runtime.parallel.run_tasks`).
 """
 
@@ -24,7 +25,8 @@ import pandas as pd
 from tmpopt.design.probes import EXTENSION_TOLERANCE
 from tmpopt.errors import ProblemError
 from tmpopt.model.design import Design
-from tmpopt.numerics.simulate import JumpModel, simulate_model
+from tmpopt.numerics.batch import simulate_batch
+from tmpopt.numerics.simulate import JumpModel
 from tmpopt.numerics.simulate import prepare as prepare_simulator
 from tmpopt.runtime.parallel import run_tasks
 
@@ -104,16 +106,20 @@ def scattered(problem, values: dict):
 
 def _chunk_task(task) -> list[dict]:
     problem, N, design, draws, first = task
-    rows = []
-    for k, values in enumerate(draws):
-        model = JumpModel.from_design(scattered(problem, values), N, design)
-        result = simulate_model(model)
-        rows.append({
-            "sample": first + k, **values, "status": result.status,
-            "airtime_s": result.airtime_s, "clearance_m": result.clearance_m,
-            "max_fold_state": result.max_fold_state,
-        })  # fmt: skip
-    return rows
+    models = [JumpModel.from_design(scattered(problem, values), N, design) for values in draws]
+    # One batch: the simulator's own arithmetic, so the same numbers as jump by jump.
+    jumps = simulate_batch(models)
+    return [
+        {
+            "sample": first + k,
+            **values,
+            "status": jumps.status[k],
+            "airtime_s": jumps.airtime_s[k],
+            "clearance_m": jumps.clearance_m[k],
+            "max_fold_state": jumps.max_fold_state[k],
+        }  # fmt: skip
+        for k, values in enumerate(draws)
+    ]
 
 
 @dataclass(frozen=True)

@@ -32,6 +32,7 @@ import numpy as np
 from tmpopt.errors import SolveError
 from tmpopt.model import compiled
 from tmpopt.model.problem import Problem
+from tmpopt.numerics.batch import jump_kernel
 from tmpopt.numerics.compiled_cache import compiler
 from tmpopt.numerics.dense_output import Dense
 from tmpopt.numerics.dynamics import FOLDED_FLAT_S, Phase, interpolant_of, phases, stepper_of
@@ -355,8 +356,9 @@ def prepare(problem: Problem) -> None:
     """Compile (or load from the cache) the simulator's functions for ``problem``'s crease
     model in this process. Call it before forking workers that simulate: each would
     otherwise compile the same six functions at once (with an empty cache, the search's
-    two screening workers did, on two cores)."""
+    two screening workers did, on two cores), and so would the batch kernel."""
     phases(bool(problem.crease.stiffening))
+    jump_kernel(bool(problem.crease.stiffening))
 
 
 def simulate_design(problem: Problem, N: int, design) -> JumpResult:
