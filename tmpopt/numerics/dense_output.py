@@ -8,7 +8,7 @@ import casadi as ca
 import numpy as np
 
 from tmpopt.numerics import dop853_tableau as tableau
-from tmpopt.numerics.integrate import Path, dop853_stages
+from tmpopt.numerics.integrate import Path, dop853_stages, sx_function
 from tmpopt.numerics.per_thread import PerThread
 
 #: Requested times evaluated per mapped call of the dense output.
@@ -45,7 +45,7 @@ def dop853_interpolant(rhs: ca.Function, name: str) -> ca.Function:
     delta = x_new - x
     F = [delta, h * stages[0] - delta, 2 * delta - h * (stages[12] + stages[0])]
     F += [h * sum(value * stages[j] for j, value in d.items()) for d in tableau.D]
-    return ca.Function(name, [x, h, p], [ca.horzcat(*F)])
+    return sx_function(name, [x, h, p], [ca.horzcat(*F)])
 
 
 class Dense:

@@ -42,6 +42,18 @@ EVENT_TIME_TOL = 1e-14
 MAX_STEPS = 2_000_000
 
 
+def sx_function(name: str, inputs, outputs) -> ca.Function:
+    """An SX function with its common subexpressions merged (``casadi.cse``).
+
+    A step's thirteen right-hand sides each rebuild the design's own constants (the rest
+    angles, the trigonometry of alpha), and the event functions rebuild the last stage's
+    force; merged, each is computed once: the same operations on the same values, so the
+    same numbers to the bit, in a quarter fewer instructions (the pre-jump step: 1814,
+    now 1360).
+    """
+    return ca.Function(name, inputs, ca.cse(list(outputs)))
+
+
 def dop853_stepper(rhs: ca.Function, event_values: ca.Function, name: str, events, kinks):
     """One DOP853 step as a CasADi function.
 
@@ -94,7 +106,7 @@ def dop853_stepper(rhs: ca.Function, event_values: ca.Function, name: str, event
     for j, k in enumerate(kinks):
         side_new = ca.if_else(g[k] > 0, 1, -1)
         alert += ca.fabs(side_new - sides[j]) > 1
-    return ca.Function(name, [x, h, p, rtol, atol, g_old, sides], [x_new, error, g, alert])
+    return sx_function(name, [x, h, p, rtol, atol, g_old, sides], [x_new, error, g, alert])
 
 
 def dop853_stages(f, x, h) -> tuple[list, ca.SX]:

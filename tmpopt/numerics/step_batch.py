@@ -26,6 +26,7 @@ from tmpopt.numerics.integrate import (
     Step,
     crossed_symbolic,
     record_events,
+    sx_function,
 )
 
 #: Step attempts per call of a compiled batch. A screening jump takes about 370 steps;
@@ -121,7 +122,7 @@ def _attempt(stepper: ca.Function, events, kinks) -> ca.Function:
         L.sides,
     )
     record = ca.vertcat(clean, ca.logic_and(clean, note), L.t + h1, h1, x_new, g_new)
-    return ca.Function(
+    return sx_function(
         "attempt", [L.carry, L.constants], [carry, record, cut, ca.vertcat(which, g0, g1, h1)]
     )
 
@@ -150,7 +151,7 @@ def _illinois_iteration(stepper: ca.Function, kinks) -> ca.Function:
     stepped = ca.if_else(f == 0, on_zero, moved)
     finished = ca.vertcat(lo, hi, f_lo, f_hi, side, 1)
     result = ca.if_else(ca.logic_or(done != 0, converged), finished, stepped)
-    return ca.Function("illinois", [state, L.carry, L.constants, which, h], [result])
+    return sx_function("illinois", [state, L.carry, L.constants, which, h], [result])
 
 
 def _finish_cut(stepper: ca.Function, events, kinks) -> ca.Function:
@@ -180,7 +181,7 @@ def _finish_cut(stepper: ca.Function, events, kinks) -> ca.Function:
     )
     record = ca.vertcat(ok, ca.logic_and(ok, note), L.t + tau, tau, x_cut, g_cut)
     inputs = [L.carry, L.constants, which, h, tau, located]
-    return ca.Function("finish_cut", inputs, [carry, record])
+    return sx_function("finish_cut", inputs, [carry, record])
 
 
 def batch_stepper(stepper: ca.Function, events, kinks, attempts: int = BATCH_ATTEMPTS):
@@ -258,7 +259,7 @@ def event_locator(stepper: ca.Function) -> ca.Function:
     info = ca.MX.sym("info", 4)
     located = _located(stepper, range(stepper.size1_out(2)), "locate", carry, constants, info)
     tau = ca.SX.sym("tau")
-    at = ca.Function("state_at", [L.carry, L.constants, tau], [L.step(stepper, L.x, tau)[0]])
+    at = sx_function("state_at", [L.carry, L.constants, tau], [L.step(stepper, L.x, tau)[0]])
     return ca.Function(
         f"locate_{stepper.name()}", [carry, constants, info],
         [located, at(carry, constants, located[1])],

@@ -62,15 +62,6 @@ def carry_index(name: str) -> int:
     return CARRY_AT[name]
 
 
-def sx_function(name: str, inputs, outputs) -> ca.Function:
-    """An SX function with its common subexpressions merged (``casadi.cse``): the
-    thirteen right-hand sides of a step each rebuild the design's own constants (the
-    rest angles, the trigonometry of alpha) and the event functions rebuild the last
-    stage's force; merged, they are computed once (the same operations, the same
-    numbers, a third fewer instructions)."""
-    return ca.Function(name, inputs, ca.cse(list(outputs)))
-
-
 def side_of(value):
     """+1 above zero, -1 at or below it, 0 for NaN (an unused kink), as the simulator
     keeps the sides of its kinks."""

@@ -50,7 +50,6 @@ from tmpopt.numerics.batch.equations import (
     dop853_step,
     first_step,
     side_of,
-    sx_function,
 )
 from tmpopt.numerics.compiled_cache import native_all
 from tmpopt.numerics.integrate import (
@@ -59,6 +58,7 @@ from tmpopt.numerics.integrate import (
     MAX_FACTOR,
     MIN_FACTOR,
     SAFETY,
+    sx_function,
 )
 
 #: Step attempts per call of the kernel (a screening jump takes about 300; the jumps of
