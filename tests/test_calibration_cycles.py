@@ -181,3 +181,34 @@ def test_viscous_cycles_with_abrupt_reversals_are_fitted_to_the_noise(tmp_path):
     )
     assert_selected(selection, "viscous_damping", NOISE_N)
     assert_recovered(selection.final, {"C": 20.0, "force_offset_N": 0.03})
+
+
+def test_a_parameter_on_its_bound_is_said_so_and_a_partial_model_is_reported_apart(tmp_path):
+    # The declared main-fold stiffness 300 times the bench's: kM_scale would have to be
+    # 1/300, below its bound of 0.01, and the misfit that remains is not noise (the issue's
+    # case: a partial model's kM_scale at 0.010 with no interval and no note).
+    from tmpopt.calibration.report import report
+
+    bench.tester_cycles(NONLINEAR, tmp_path / "log.csv", seed=3)
+    problem = _problem(NONLINEAR, **{"crease.kM_hat": NONLINEAR.km_pul * 300})
+    data = read_measurements(tmp_path / "log.csv")
+    selection = select_effects(problem, data, workers=2)
+    assert not selection.consistent_with_noise
+    out = report(problem, data, selection)
+    entry = out["parameters"]["kM_scale"]
+    i = selection.baseline.names.index("kM_scale")
+    assert entry["at_bound"] == "lower"
+    assert entry["value"] == pytest.approx(selection.baseline.lower[i], rel=1e-9)
+    assert entry["ci95_half_width"] is None
+    assert any(n.kind == "at_bound" and n.text.startswith("kM_scale") for n in selection.notes)
+    assert "at_bound" not in out["parameters"]["kS_scale"]
+    # An effect (a rest-angle shift) takes up part of the misfit: a partial model, so the
+    # estimate reported is the declared model's refit, and the partial model stands apart.
+    assert selection.selected and selection.final is not selection.baseline
+    assert out["estimate"] == "declared model (baseline)"
+    assert out["partial_model"]["effects"] == list(selection.selected)
+    for name, value in zip(selection.baseline.names, selection.baseline.values, strict=True):
+        reported = out["parameters"].get(name) or out["nuisance"][name]
+        assert reported["value"] == value
+    partial = out["partial_model"]["parameters"]["kM_scale"]
+    assert partial["value"] == selection.final.values[selection.final.names.index("kM_scale")]

@@ -128,6 +128,14 @@ class ModelFit:
             return f"on its upper bound ({self.upper[i]:.6g})"
         return f"not identified by these data (held at its start value {self.starts[i]:.6g})"
 
+    def bound_of(self, i: int) -> str | None:
+        """``"lower"`` or ``"upper"`` when parameter ``i`` sits on that bound, else None."""
+        return {LOWER_BOUND: "lower", UPPER_BOUND: "upper"}.get(self.identification[i])
+
+    def at_bounds(self) -> list[int]:
+        """Indices of the parameters that sit on a bound."""
+        return [i for i in range(self.k) if self.bound_of(i)]
+
     def physical(self) -> list[int]:
         """Indices of the declared and effect parameters (not the nuisances)."""
         return [i for i, role in enumerate(self.roles) if role != NUISANCE]

@@ -40,6 +40,9 @@ def _parameter_entry(fit: ModelFit, i: int) -> dict:
     reason = fit.ci_reason(i)
     if reason:
         entry["ci95_reason"] = reason
+    bound = fit.bound_of(i)
+    if bound:
+        entry["at_bound"] = bound
     return entry
 
 
@@ -65,6 +68,31 @@ def claimed_effects(selection: Selection) -> tuple[str, ...]:
     return selection.selected if selection.consistent_with_noise else ()
 
 
+def estimate_of(selection: Selection) -> ModelFit:
+    """The model whose parameters the report gives as the estimate: the final model when
+    its effects are claimed (or it has none), the declared model's refit when the final
+    model's effects explain the data only in part (:func:`claimed_effects` is empty),
+    so that a partial model's values, pushed by what it cannot describe, are never read
+    as the bellow's."""
+    if selection.selected and not claimed_effects(selection):
+        return selection.baseline
+    return selection.final
+
+
+def partial_model(data, selection: Selection) -> dict | None:
+    """The partial model of calibration.json (None when there is none): its effects,
+    parameters, nuisances and error, reported apart from the estimate."""
+    if selection.final is estimate_of(selection):
+        return None
+    final = selection.final
+    return {
+        "effects": list(selection.selected),
+        "parameters": parameters(final, final.physical()),
+        "nuisance": parameters(final, final.nuisances()),
+        "rmse": _clean(error_of(data, final)),
+    }
+
+
 def error_before(data, selection: Selection) -> tuple:
     """``(error, reason)``: the declared model's error, or None and why there is none."""
     if not selection.declared_simulates:
@@ -77,6 +105,7 @@ def report(problem, data, selection: Selection, extra=None) -> dict:
     """The contents of calibration.json."""
     fitter = fitter_for(data)
     baseline, final = selection.baseline, selection.final
+    estimate = estimate_of(selection)
     before_report = fitter.report(data, baseline.residual)
     before, before_reason = error_before(data, selection)
     out = {
@@ -111,12 +140,16 @@ def report(problem, data, selection: Selection, extra=None) -> dict:
         "selected_effects": list(claimed_effects(selection)),
         "partial_effects": [] if selection.consistent_with_noise else list(selection.selected),
         "rivals": list(selection.rivals),
-        "parameters": parameters(final),
-        "nuisance": parameters(final, final.nuisances()),
+        "estimate": "final model" if estimate is final else "declared model (baseline)",
+        "parameters": parameters(estimate),
+        "nuisance": parameters(estimate, estimate.nuisances()),
         "correlation": {
-            "names": list(final.names),
-            "matrix": [[_number(v) for v in row] for row in np.asarray(final.correlation, float)],
+            "names": list(estimate.names),
+            "matrix": [
+                [_number(v) for v in row] for row in np.asarray(estimate.correlation, float)
+            ],
         },
+        "partial_model": partial_model(data, selection),
         "error_before": before,
         "error_after": _clean(error_of(data, final)),
         "cv_error_before": _number(selection.baseline_cv_rmse),

@@ -43,6 +43,8 @@ LOOKS_LIKE_STIFFNESS = "looks_like_stiffness"
 NOT_NOISE_UNDECIDED = "not_noise_undecided"
 NOT_NOISE_OUTSIDE_LIBRARY = "not_noise_outside_library"
 NOT_IDENTIFIED_PARAMETER = "not_identified"
+AT_BOUND = "at_bound"
+ESTIMATE = "estimate"
 CROSS_VALIDATION = "cross_validation"
 MEASUREMENT = "measurement"
 DECLARED_MODEL = "declared_model"
@@ -288,10 +290,27 @@ def _round(problem, data, pool, chosen, current, current_cv, round_, workers, ba
     return out
 
 
-def _closing_notes(fitter, data, current, tried, chosen, rivals, notes):
+def _bound_notes(fit: ModelFit, where: str) -> list[Note]:
+    """A note for each parameter of ``fit`` that sits on a bound of its search."""
+    return [
+        Note(
+            AT_BOUND,
+            f"{fit.names[i]} sits on its {fit.bound_of(i)} bound ({fit.values[i]:.6g}"
+            f"{'' if fit.units[i] == '-' else ' ' + fit.units[i]}) in {where}: the fit stopped "
+            "at the limit of its search, so the value is that limit, not an estimate, and has "
+            "no interval (a declared value far off, or an effect the model lacks, pushes it "
+            "there)",
+        )
+        for i in fit.at_bounds()
+    ]
+
+
+def _closing_notes(fitter, data, baseline, current, tried, chosen, rivals, notes):
     """The notes on the final model (appended to ``notes``): effects that would look
-    like the crease stiffness, parameters held because unidentified, and what a residual
-    that is not noise means. Returns the whiteness verdict and its test."""
+    like the crease stiffness, parameters held because unidentified, what a residual
+    that is not noise means, and the parameters on a bound, of the estimate (the
+    baseline when the chosen effects explain the data only in part) and of a partial
+    model. Returns the whiteness verdict and its test."""
     for c in tried:
         declared = [n for n in c.confounded_with if n in SCALES]
         if c.round == 1 and not c.decisive and declared and c.effect not in current.effects:
@@ -328,6 +347,19 @@ def _closing_notes(fitter, data, current, tried, chosen, rivals, notes):
                 f"data hold an effect the library does not describe{partly}",
             )
         )
+    if chosen and not consistent:
+        effects = ", ".join(e.name for e in chosen)
+        notes.append(
+            Note(
+                ESTIMATE,
+                f"no effect is claimed, so the parameters reported are the declared model's "
+                f"refit; the partial model with {effects} is reported apart",
+            )
+        )
+        notes += _bound_notes(baseline, "the declared model's refit")
+        notes += _bound_notes(current, f"the partial model with {effects}")
+    else:
+        notes += _bound_notes(current, "the final model")
     return consistent, test
 
 
@@ -429,7 +461,7 @@ def select_effects(problem, data, candidates=None, max_effects=2, progress=None,
         chosen, current, current_cv = _backward(
             problem, data, chosen, current, current_cv, workers, bar, tried, notes, round_ + 1
         )
-    consistent, test = _closing_notes(fitter, data, current, tried, chosen, rivals, notes)
+    consistent, test = _closing_notes(fitter, data, baseline, current, tried, chosen, rivals, notes)
     bar.close()
     return Selection(
         baseline=baseline,

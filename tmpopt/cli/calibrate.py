@@ -59,6 +59,7 @@ def run(args) -> int:
     from tmpopt.calibration.report import (
         claimed_effects,
         efficiency,
+        estimate_of,
         models_frame,
         report,
         residuals_frame,
@@ -83,6 +84,7 @@ def run(args) -> int:
     )
     final, baseline = selection.final, selection.baseline
     claimed = claimed_effects(selection)
+    estimate = estimate_of(selection)  # the baseline when the final model is partial
     extra = {"reading": _reading_record(data.reading)}
     if data.kind == "tester_cycles":
         cycles = efficiency(data, selection)
@@ -91,9 +93,9 @@ def run(args) -> int:
     _print_selection(data, selection, claimed)
     written = ["calibration.json", "calibration.csv", "residuals.csv", "fit.png", "residuals.png"]
     if args.write_problem:
-        _write_problem(args, problem, final, claimed, summary)
+        _write_problem(args, problem, estimate, claimed, summary)
     if args.predict:
-        summary["prediction"] = _predict(args, problem, final, claimed)
+        summary["prediction"] = _predict(args, problem, estimate, claimed)
     files.write_json(out / "calibration.json", summary)
     files.write_csv(out / "calibration.csv", models_frame(data, selection))
     files.write_csv(out / "residuals.csv", residuals_frame(data, baseline, final))
@@ -120,9 +122,16 @@ def run(args) -> int:
 def _print_selection(data, selection, claimed) -> None:
     """The candidates' table, the notes, the claim, the intervals and the errors."""
     from tmpopt.calibration.fitters import fitter_for
-    from tmpopt.calibration.report import candidate_rows, error_before, error_of, interval_text
+    from tmpopt.calibration.report import (
+        candidate_rows,
+        error_before,
+        error_of,
+        estimate_of,
+        interval_text,
+    )
 
     fitter, final = fitter_for(data), selection.final
+    estimate = estimate_of(selection)
     rows = candidate_rows(data, selection)
     widths = [max(len(str(r[i])) for r in rows) for i in range(5)]
     for r in rows:
@@ -132,16 +141,19 @@ def _print_selection(data, selection, claimed) -> None:
     for note in selection.notes:
         print(f"  note: {note.text}")
     print(f"  selected: {', '.join(claimed) or 'none'}")
-    for label, indices in (
-        ("parameters", final.physical()),
-        ("nuisances", final.nuisances()),
-    ):
+    tables = [("parameters", estimate, estimate.physical()), ("nuisances", estimate,
+              estimate.nuisances())]  # fmt: skip
+    if estimate is not final:
+        partial = f"partial model with {', '.join(selection.selected)}"
+        tables += [(f"{partial}: parameters", final, final.physical()),
+                   (f"{partial}: nuisances", final, final.nuisances())]  # fmt: skip
+    for label, fit, indices in tables:
         if indices:
             print(f"  {label} (95 % intervals):")
         for i in indices:
             print(
-                f"    {final.names[i]:<24s} {final.values[i]:.6g} {final.units[i]} "
-                f"{interval_text(final, i)}"
+                f"    {fit.names[i]:<24s} {fit.values[i]:.6g} {fit.units[i]} "
+                f"{interval_text(fit, i)}"
             )
     before, reason = error_before(data, selection)
     before_text = (
