@@ -51,6 +51,7 @@ def test_the_linear_tmp_baseline_converges_on_clean_and_on_viscous_cycles(tmp_pa
     bench.tester_cycles(LINEAR, tmp_path / "clean.csv", force_offset_N=0.03, seed=11)
     clean = select_effects(problem, read_measurements(tmp_path / "clean.csv"), workers=2)
     assert_selected(clean, None, NOISE_N)
+    assert "displacement_offset_m" not in clean.final.names  # the opt-in nuisance: not needed
     assert_recovered(clean.final, {"force_offset_N": 0.03}, relative=None)
     bench.tester_cycles(
         LINEAR,
@@ -137,6 +138,38 @@ def test_a_displacement_zero_offset_is_estimated_when_asked(tmp_path):
     data = read_measurements(tmp_path / "log.csv")
     fit = fitter_for(data).fit(problem, data)
     assert_recovered(fit, {"displacement_offset_m": 0.002})
+
+
+PRELOADS = {
+    # design, logged displacement minus true compression [m], log rate [Hz], seed: a
+    # crosshead zeroed once the load cell reads a preload logs 0 a millimetre or two into
+    # the stroke (negative); one zeroed early, before contact, logs 0 beyond it (positive).
+    # (Seed 41 at 200 Hz fails the 1 % whiteness test with the true model and offset, on
+    # every design alike, p = 0.007: the noise itself, the test's false-alarm rate.)
+    "nonlinear_preload_20Hz": (NONLINEAR, -0.0015, 20.0, 41),
+    "nonlinear_early_zero_200Hz": (NONLINEAR, 0.002, 200.0, 43),
+    "linear_preload_50Hz": (LINEAR, -0.0015, 50.0, 47),
+}
+
+
+@pytest.mark.parametrize("case", list(PRELOADS))
+def test_a_tester_zeroed_at_a_preload_is_found_without_being_declared(tmp_path, case):
+    # The case: without calibrate.nuisance declared, the declared model moved
+    # kM_scale to 1.79 and the force offset to 10 times its truth, and said the data
+    # hold an effect the library does not describe. The selection now tries the opt-in
+    # nuisance like an effect and keeps it: no effect, the residual white, the offset and
+    # the stiffness right.
+    bellow, offset, hz, seed = PRELOADS[case]
+    bench.tester_cycles(
+        bellow, tmp_path / "log.csv", displacement_offset_m=offset, force_offset_N=0.02,
+        sample_hz=hz, seed=seed,
+    )  # fmt: skip
+    selection = select_effects(_problem(bellow), read_measurements(tmp_path / "log.csv"))
+    assert_selected(selection, None, NOISE_N)
+    assert_recovered(selection.final, {"force_offset_N": 0.02}, relative=None)
+    truth = {"displacement_offset_m": offset, "kM_scale": 1.0, "kS_scale": 1.0}
+    assert_recovered(selection.final, truth, relative=0.1)
+    assert [n.kind for n in selection.notes].count("nuisance") == 1
 
 
 def test_a_load_cell_drift_outside_the_library_is_not_forced_onto_an_effect(tmp_path):

@@ -3,12 +3,14 @@
 The baseline is the declared model (its free scales refitted, the bench's nuisances
 estimated). In each round every applicable candidate effect is added in turn to the
 effects selected so far and refitted (:mod:`tmpopt.calibration.fitters`). A candidate is
-decisive when the AICc falls by at least :data:`AICC_MARGIN` and, where the data can be
-split, the held-out RMSE by at least :data:`CV_GAIN`. The most decisive one is selected
-unless it is confounded with the declared parameters or an earlier effect, or a rival
-comes as close: then the data cannot tell them apart and nothing is claimed
-(:class:`Selection` names the rivals). Every decision is made on fields, never on the
-wording of a note.
+decisive when the AICc falls by at least :data:`~tmpopt.calibration.notes.AICC_MARGIN`
+and, where the data can be split, the held-out RMSE by at least :data:`CV_GAIN`. The most
+decisive one is selected unless it is confounded with the declared parameters or an
+earlier effect, or a rival comes as close: then the data cannot tell them apart and
+nothing is claimed (:class:`Selection` names the rivals). The opt-in nuisances a problem
+file leaves off (:data:`OPT_IN_NUISANCES`: a tester's displacement zero) compete in the
+rounds too, so that a user need not know their names. Every decision is made on fields,
+never on the wording of a note.
 """
 
 from __future__ import annotations
@@ -22,42 +24,32 @@ from tmpopt.calibration.effects import LIBRARY, SCALES
 from tmpopt.calibration.fit import ModelFit
 from tmpopt.calibration.fitters import fitter_for
 from tmpopt.calibration.identified import cross_validation_rmse, fit_identified
+from tmpopt.calibration.notes import (
+    AICC_MARGIN,
+    CONFOUNDED,
+    CROSS_VALIDATION,
+    DROPPED,
+    NONE_DECISIVE,
+    Note,
+    baseline_note,
+    closing_notes,
+    confounded_note,
+    nuisance_note,
+    rivals_note,
+)
 from tmpopt.calibration.summaries import DECLARED_CANNOT_SIMULATE
-from tmpopt.calibration.trajectory_solve import MODEL_MISTIMES
 from tmpopt.errors import SolveError
 from tmpopt.runtime.parallel import run_tasks
 from tmpopt.runtime.progress import silent
 
-#: Evidence needed to add an effect: AICc lower by at least this much (decisive on the usual
-#: scale, a likelihood ratio above e^5) and a held-out RMSE lower by this fraction.
-AICC_MARGIN = 10.0
+#: Nuisances a problem file may leave off that the selection tries like effects, per data
+#: kind, with their parameters: a tester zeroed at a preload logs displacement 0 a
+#: millimetre or two into the compression (``calibrate: nuisance:`` declares them always).
+OPT_IN_NUISANCES = {"tester_cycles": {"displacement_offset": ("displacement_offset_m",)}}
+
+#: A decisive effect also lowers the held-out RMSE by this fraction (and the AICc by
+#: :data:`~tmpopt.calibration.notes.AICC_MARGIN`).
 CV_GAIN = 0.10
-#: Parameters correlated more strongly than this cannot be told apart by the data.
-CONFOUNDED = 0.95
-
-#: Kinds of :class:`Note`.
-NONE_DECISIVE = "none_decisive"
-CONFOUNDED_EFFECT = "confounded"
-RIVALS = "rivals"
-LOOKS_LIKE_STIFFNESS = "looks_like_stiffness"
-NOT_NOISE_UNDECIDED = "not_noise_undecided"
-NOT_NOISE_OUTSIDE_LIBRARY = "not_noise_outside_library"
-NOT_IDENTIFIED_PARAMETER = "not_identified"
-AT_BOUND = "at_bound"
-ESTIMATE = "estimate"
-CROSS_VALIDATION = "cross_validation"
-MEASUREMENT = "measurement"
-DECLARED_MODEL = "declared_model"
-DECLARED_MISTIMES = "declared_mistimes"
-DROPPED = "dropped"
-
-
-@dataclass(frozen=True)
-class Note:
-    """One thing the selection wants said: a kind to decide on, a text to print."""
-
-    kind: str
-    text: str
 
 
 @dataclass(frozen=True)
@@ -153,10 +145,28 @@ class _CandidateBar:
         pass
 
 
-def _confounded_with(fit: ModelFit, effect) -> tuple[str, ...]:
-    """The declared parameters and earlier effects' parameters a new effect's correlate
-    with beyond :data:`CONFOUNDED` (nuisances are measured conditions, not rivals)."""
-    new = [fit.names.index(p.name) for p in effect.parameters if p.name in fit.names]
+def _nuisance_stands(candidate: Candidate, data) -> bool:
+    """Whether a decisive opt-in nuisance is taken although it correlates with the
+    declared scales: its own interval excludes zero, so the data tell it from none. (A
+    zero offset of a tester log correlates with kM_scale and kS_scale above 0.95 on the
+    Table 3.4 nonlinear design, and is still found to 2 % with the scales right.)"""
+    if candidate.effect in LIBRARY:
+        return False
+    fit = candidate.fit
+    indices = [fit.names.index(n) for n in OPT_IN_NUISANCES[data.kind][candidate.effect]]
+    return all(np.isfinite(fit.ci95[i]) and fit.ci95[i] < abs(fit.values[i]) for i in indices)
+
+
+def with_nuisance(problem, name: str):
+    """The problem with the opt-in nuisance ``name`` declared (``calibrate.nuisance``)."""
+    return problem.with_updates({"calibrate.nuisance": [*problem.calibrate.nuisance, name]})
+
+
+def _confounded_with(fit: ModelFit, names) -> tuple[str, ...]:
+    """The declared parameters and earlier effects' parameters the new parameters
+    ``names`` correlate with beyond :data:`~tmpopt.calibration.notes.CONFOUNDED` (the
+    nuisances are measured conditions, not rivals)."""
+    new = [fit.names.index(n) for n in names if n in fit.names]
     others = [j for j in fit.physical() if j not in new]
     return tuple(
         sorted(
@@ -185,7 +195,8 @@ def _backward(problem, data, chosen, current, current_cv, workers, bar, tried, n
     friction chosen first on a video with a shifted rest angle, at 12 mm, then the rest
     angle on top of it, at the noise, with F_c = 0.0006 N). Each model without one of the
     chosen effects is refitted from the full model's optimum; an effect goes when the
-    full model is not decisively better (AICc by :data:`AICC_MARGIN`) than the model
+    full model is not decisively better (AICc by
+    :data:`~tmpopt.calibration.notes.AICC_MARGIN`) than the model
     without it. Repeated until none goes.
     """
     while len(chosen) > 1:
@@ -222,15 +233,6 @@ def _backward(problem, data, chosen, current, current_cv, workers, bar, tried, n
     return chosen, current, current_cv
 
 
-def _baseline_note(text: str) -> Note:
-    """A note of the declared model's fit, as the selection reports it."""
-    if text.startswith(DECLARED_CANNOT_SIMULATE):
-        return Note(DECLARED_MODEL, text)
-    if text.startswith(MODEL_MISTIMES):
-        return Note(DECLARED_MISTIMES, f"the declared model: {text}")
-    return Note(MEASUREMENT, text)
-
-
 def _round(problem, data, pool, chosen, current, current_cv, round_, workers, bar):
     """One round of forward selection: every candidate not yet chosen added to the chosen
     ones and refitted (in parallel), judged against the current model. Returns a
@@ -253,7 +255,13 @@ def _round(problem, data, pool, chosen, current, current_cv, round_, workers, ba
     start = (
         dict(zip(current.names, map(float, current.values), strict=True)) if round_ > 1 else None
     )
-    tasks = [(problem, data, tuple(e.name for e in (*chosen, effect)), start) for effect in todo]
+    names = tuple(e.name for e in chosen)
+    tasks = [(problem, data, (*names, effect.name), start) for effect in todo]
+    # The opt-in nuisances not yet on, each tried on the chosen effects (nothing added).
+    nuisances = [
+        n for n in OPT_IN_NUISANCES.get(data.kind, {}) if n not in problem.calibrate.nuisance
+    ]
+    tasks += [(with_nuisance(problem, n), data, names, start) for n in nuisances]
     outcomes = run_tasks(
         _candidate_task,
         tasks,
@@ -261,14 +269,23 @@ def _round(problem, data, pool, chosen, current, current_cv, round_, workers, ba
         progress=_CandidateBar(bar, round_, len(todo)),
         longest_first=_parameter_count,
     )
-    for effect, (fit, cv, error) in zip(todo, outcomes, strict=True):
+    parameters = [tuple(p.name for p in e.parameters) for e in todo]
+    parameters += [OPT_IN_NUISANCES[data.kind][n] for n in nuisances]
+    labels = [e.name for e in todo] + nuisances
+    for label, new, (fit, cv, error) in zip(labels, parameters, outcomes, strict=True):
         if fit is None:
-            out.append(Candidate(round_, effect.name, None, math.nan, math.nan, False, (), error))
+            out.append(Candidate(round_, label, None, math.nan, math.nan, False, (), error))
             continue
         delta = fit.aicc - current.aicc
         better_cv = math.isnan(current_cv) or (
             not math.isnan(cv) and cv <= (1 - CV_GAIN) * current_cv
         )
+        if label in nuisances:
+            # A condition of the bench, not a claim about the bellow: decisive on the AICc
+            # with the held-out error no worse (the stiffness absorbs most of a zero
+            # offset, so the error falls by less than CV_GAIN: 2 % on a bench log whose
+            # AICc fell by 91).
+            better_cv = math.isnan(current_cv) or (not math.isnan(cv) and cv <= current_cv)
         decisive = delta <= -AICC_MARGIN and better_cv
         message = (
             "decisive"
@@ -277,90 +294,10 @@ def _round(problem, data, pool, chosen, current, current_cv, round_, workers, ba
             f"{current_cv:.4g})"
         )
         candidate = Candidate(
-            round_,
-            effect.name,
-            fit,
-            delta,
-            cv,
-            decisive,
-            _confounded_with(fit, effect),
-            message,
+            round_, label, fit, delta, cv, decisive, _confounded_with(fit, new), message
         )
         out.append(candidate)
     return out
-
-
-def _bound_notes(fit: ModelFit, where: str) -> list[Note]:
-    """A note for each parameter of ``fit`` that sits on a bound of its search."""
-    return [
-        Note(
-            AT_BOUND,
-            f"{fit.names[i]} sits on its {fit.bound_of(i)} bound ({fit.values[i]:.6g}"
-            f"{'' if fit.units[i] == '-' else ' ' + fit.units[i]}) in {where}: the fit stopped "
-            "at the limit of its search, so the value is that limit, not an estimate, and has "
-            "no interval (a declared value far off, or an effect the model lacks, pushes it "
-            "there)",
-        )
-        for i in fit.at_bounds()
-    ]
-
-
-def _closing_notes(fitter, data, baseline, current, tried, chosen, rivals, notes):
-    """The notes on the final model (appended to ``notes``): effects that would look
-    like the crease stiffness, parameters held because unidentified, what a residual
-    that is not noise means, and the parameters on a bound, of the estimate (the
-    baseline when the chosen effects explain the data only in part) and of a partial
-    model. Returns the whiteness verdict and its test."""
-    for c in tried:
-        declared = [n for n in c.confounded_with if n in SCALES]
-        if c.round == 1 and not c.decisive and declared and c.effect not in current.effects:
-            notes.append(
-                Note(
-                    LOOKS_LIKE_STIFFNESS,
-                    f"{c.effect} cannot be told apart from {', '.join(declared)} in these data "
-                    f"(correlation above {CONFOUNDED}): a change in it would look like a change "
-                    "in the crease stiffness",
-                )
-            )
-    for name in current.not_identified():
-        notes.append(
-            Note(
-                NOT_IDENTIFIED_PARAMETER,
-                f"{name} is not identified by these data: held at its start value",
-            )
-        )
-    consistent, test = fitter.whiteness(data, current)
-    if not consistent and rivals:
-        notes.append(
-            Note(
-                NOT_NOISE_UNDECIDED,
-                f"the residual of the final model is not consistent with noise ({test}): an "
-                "effect is missing, but these data cannot say which (see above)",
-            )
-        )
-    elif not consistent:
-        partly = f"; {', '.join(e.name for e in chosen)} only partly explain it" if chosen else ""
-        notes.append(
-            Note(
-                NOT_NOISE_OUTSIDE_LIBRARY,
-                f"the residual of the final model is not consistent with noise ({test}): the "
-                f"data hold an effect the library does not describe{partly}",
-            )
-        )
-    if chosen and not consistent:
-        effects = ", ".join(e.name for e in chosen)
-        notes.append(
-            Note(
-                ESTIMATE,
-                f"no effect is claimed, so the parameters reported are the declared model's "
-                f"refit; the partial model with {effects} is reported apart",
-            )
-        )
-        notes += _bound_notes(baseline, "the declared model's refit")
-        notes += _bound_notes(current, f"the partial model with {effects}")
-    else:
-        notes += _bound_notes(current, "the final model")
-    return consistent, test
 
 
 def _baseline(fitter, problem, data, bar):
@@ -370,30 +307,66 @@ def _baseline(fitter, problem, data, bar):
     baseline = fit_identified(fitter, problem, data, ())
     baseline_cv = cross_validation_rmse(fitter, problem, data, (), folds, baseline)
     bar.update()
-    notes = [_baseline_note(t) for t in baseline.notes]
+    notes = [baseline_note(t) for t in baseline.notes]
     if not folds.available:
         notes.append(Note(CROSS_VALIDATION, f"held-out errors {folds.description}"))
     return folds, baseline, baseline_cv, notes
 
 
-def _confounded_note(best: Candidate) -> Note:
-    """The note of a decisive effect that is confounded with other parameters."""
-    return Note(
-        CONFOUNDED_EFFECT,
-        f"{best.effect} improves the fit decisively but is confounded with "
-        f"{', '.join(best.confounded_with)} (correlation above {CONFOUNDED}): "
-        "these data cannot tell them apart, so neither is claimed",
-    )
-
-
-def _rivals_note(effect: str, rival: str) -> Note:
-    """The note of two effects the data cannot tell apart."""
-    return Note(
-        RIVALS,
-        f"{effect} and {rival} explain the data about equally well (AICc within "
-        f"{AICC_MARGIN:g} of each other) and neither was decisively improved on: these "
-        "data cannot tell them apart, so neither is claimed",
-    )
+def _forward(fitter, problem, data, pool, baseline, baseline_cv, max_effects, workers, bar, notes):
+    """The rounds of forward selection from the baseline: ``(problem, chosen, current,
+    current_cv, tried, rivals, last round)``, ``problem`` with the opt-in nuisances taken
+    declared, notes appended to ``notes``."""
+    current, current_cv = baseline, baseline_cv
+    chosen, tried, rivals, rival = [], [], [], None
+    previous = (current, current_cv)
+    # Rounds for the effects, and one more for each opt-in nuisance that could be taken.
+    rounds = max_effects + len(OPT_IN_NUISANCES.get(data.kind, {}))
+    for round_ in range(1, rounds + 1):
+        if len(chosen) == max_effects:
+            break
+        if round_ > 1 and rival is None and fitter.whiteness(data, current)[0]:
+            break  # nothing left for another effect to explain
+        results = _round(problem, data, pool, chosen, current, current_cv, round_, workers, bar)
+        tried += results
+        results = [c for c in results if c.fit is not None]
+        decisive = sorted((c for c in results if c.decisive), key=lambda c: c.delta_aicc)
+        if not decisive:
+            if round_ == 1:
+                notes.append(
+                    Note(
+                        NONE_DECISIVE, "no candidate effect is supported decisively: none selected"
+                    )
+                )
+            break
+        best = decisive[0]
+        if best.confounded_with and not _nuisance_stands(best, data):
+            others = sorted({_effect_of(n) for n in best.confounded_with} - set(SCALES))
+            rivals += [best.effect, *others]
+            notes.append(confounded_note(best))
+            break
+        close = [c for c in decisive[1:] if c.delta_aicc - best.delta_aicc < AICC_MARGIN]
+        if best.effect not in LIBRARY:  # an opt-in nuisance: a condition of the bench
+            if close:  # as like an effect as not: neither is claimed
+                rivals += [best.effect, close[0].effect]
+                notes.append(rivals_note(best.effect, close[0].effect))
+                break
+            problem = with_nuisance(problem, best.effect)
+            notes.append(nuisance_note(best))
+            current, current_cv = best.fit, best.cv_rmse
+            continue
+        rival = close[0].effect if close else None
+        previous = (current, current_cv)
+        chosen.append(LIBRARY[best.effect])
+        current, current_cv = best.fit, best.cv_rmse
+    if rival is not None:
+        # The last effect chosen had a rival nearly as good, and no later round found a
+        # decisive addition to it: the data cannot say which of the two it is.
+        dropped = chosen.pop()
+        rivals += [dropped.name, rival]
+        notes.append(rivals_note(dropped.name, rival))
+        current, current_cv = previous
+    return problem, chosen, current, current_cv, tried, rivals, round_
 
 
 def select_effects(problem, data, candidates=None, max_effects=2, progress=None, workers=1):
@@ -421,47 +394,14 @@ def select_effects(problem, data, candidates=None, max_effects=2, progress=None,
     bar = (progress or silent)("fits", None)
     folds, baseline, baseline_cv, notes = _baseline(fitter, problem, data, bar)
     declared_simulates = not any(t.startswith(DECLARED_CANNOT_SIMULATE) for t in baseline.notes)
-    current, current_cv = baseline, baseline_cv
-    chosen, tried, rivals, rival = [], [], [], None
-    previous = (current, current_cv)
-    for round_ in range(1, max_effects + 1):
-        if round_ > 1 and rival is None and fitter.whiteness(data, current)[0]:
-            break  # nothing left for another effect to explain
-        results = _round(problem, data, pool, chosen, current, current_cv, round_, workers, bar)
-        tried += results
-        results = [c for c in results if c.fit is not None]
-        decisive = sorted((c for c in results if c.decisive), key=lambda c: c.delta_aicc)
-        if not decisive:
-            if round_ == 1:
-                notes.append(
-                    Note(
-                        NONE_DECISIVE, "no candidate effect is supported decisively: none selected"
-                    )
-                )
-            break
-        best = decisive[0]
-        if best.confounded_with:
-            others = sorted({_effect_of(n) for n in best.confounded_with} - set(SCALES))
-            rivals += [best.effect, *others]
-            notes.append(_confounded_note(best))
-            break
-        close = [c for c in decisive[1:] if c.delta_aicc - best.delta_aicc < AICC_MARGIN]
-        rival = close[0].effect if close else None
-        previous = (current, current_cv)
-        chosen.append(LIBRARY[best.effect])
-        current, current_cv = best.fit, best.cv_rmse
-    if rival is not None:
-        # The last effect chosen had a rival nearly as good, and no later round found a
-        # decisive addition to it: the data cannot say which of the two it is.
-        dropped = chosen.pop()
-        rivals += [dropped.name, rival]
-        notes.append(_rivals_note(dropped.name, rival))
-        current, current_cv = previous
+    problem, chosen, current, current_cv, tried, rivals, round_ = _forward(
+        fitter, problem, data, pool, baseline, baseline_cv, max_effects, workers, bar, notes
+    )
     if len(chosen) > 1:
         chosen, current, current_cv = _backward(
             problem, data, chosen, current, current_cv, workers, bar, tried, notes, round_ + 1
         )
-    consistent, test = _closing_notes(fitter, data, baseline, current, tried, chosen, rivals, notes)
+    consistent, test = closing_notes(fitter, data, baseline, current, tried, chosen, rivals, notes)
     bar.close()
     return Selection(
         baseline=baseline,
