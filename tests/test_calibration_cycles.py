@@ -245,3 +245,30 @@ def test_a_parameter_on_its_bound_is_said_so_and_a_partial_model_is_reported_apa
         assert reported["value"] == value
     partial = out["partial_model"]["parameters"]["kM_scale"]
     assert partial["value"] == selection.final.values[selection.final.names.index("kM_scale")]
+
+
+def test_a_misfit_with_candidates_that_did_not_converge_is_not_called_outside_the_library(
+    tmp_path,
+):
+    # When candidate effects could not be fitted at all, a residual that is not noise says
+    # nothing about whether the library describes it: the note says which failed.
+    from tmpopt.calibration.notes import closing_notes
+    from tmpopt.calibration.selection import Candidate
+
+    bench.tester_cycles(NONLINEAR, tmp_path / "log.csv", seed=5)
+    data = read_measurements(tmp_path / "log.csv")
+    fit = fitter_for(data).fit(_problem(NONLINEAR), data)
+
+    class NotNoise:  # the whiteness verdict of a residual that is not noise
+        def whiteness(self, data, fit):
+            return False, "a test"
+
+    failed = Candidate(1, "rest_angle", None, math.nan, math.nan, False, (), "no", True)
+    for tried, expected in (([failed], "not_noise_unfitted"), ([], "not_noise_outside_library")):
+        notes = []
+        closing_notes(NotNoise(), data, fit, fit, tried, [], [], notes)
+        kinds = [n.kind for n in notes]
+        assert (
+            expected in kinds
+            and len(set(kinds) & {"not_noise_unfitted", "not_noise_outside_library"}) == 1
+        )

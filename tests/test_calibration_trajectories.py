@@ -321,7 +321,7 @@ def test_a_second_pass_never_repeats_a_start_already_solved(monkeypatch):
         """The starts solved when every solve ends at ``optimum``, the first the best."""
         solved_from = []
 
-        def solve(problem, effects, dynamics, layout_, trials, rows, noise, q):
+        def solve(problem, effects, dynamics, layout_, trials, rows, noise, q, patient=False):
             solved_from.append(np.array(q).tolist())
             return (float(len(solved_from)), SimpleNamespace(n_q=2), np.array(optimum))
 
@@ -362,3 +362,22 @@ def test_an_event_ipopt_left_a_tolerance_short_of_its_frame_is_moved(nonlinear):
     w[block["liftoff"]] = times[24] + 1e-8 * span
     (moved,) = nlp.moved_events(w)
     assert (moved.rest, moved.liftoff) == (15, 23)
+
+
+def test_a_light_jumper_near_full_extension_gets_a_baseline_not_an_abort(tmp_path):
+    # The issue's case: a linear-TMP video whose sheet mass rides half with the ends,
+    # released from 0.100 m, so that the bellow bounces near full extension, with the
+    # stiffness held. The declared model (the whole sheet mass at the ends) failed from
+    # both its starts (Stalled_Iterate, Maximum_Iterations_Exceeded) and calibrate exited
+    # 3. Its last start now has the patience a misfitting model needs: a misfit, reported.
+    from tests.independent.bench import LINEAR
+    from tests.test_calibration_cycles import _problem
+
+    bench.video_trajectories(
+        LINEAR, tmp_path / "light.csv", effects=Effects(mass_share=0.5),
+        compressions_m=(0.100,), seed=0,
+    )  # fmt: skip
+    data = read_measurements(tmp_path / "light.csv")
+    declared = _problem(LINEAR, **{"calibrate.free": [], "compression": {"displacement_m": 0.1}})
+    baseline = fitter_for(data).fit(declared, data)
+    assert np.isfinite(baseline.rmse) and baseline.rmse > 10 * NOISE_M  # a misfit

@@ -26,6 +26,7 @@ RIVALS = "rivals"
 LOOKS_LIKE_STIFFNESS = "looks_like_stiffness"
 NOT_NOISE_UNDECIDED = "not_noise_undecided"
 NOT_NOISE_OUTSIDE_LIBRARY = "not_noise_outside_library"
+NOT_NOISE_UNFITTED = "not_noise_unfitted"
 NOT_IDENTIFIED_PARAMETER = "not_identified"
 AT_BOUND = "at_bound"
 ESTIMATE = "estimate"
@@ -91,7 +92,8 @@ def rivals_note(effect: str, rival: str) -> Note:
 
 
 def bound_notes(fit: ModelFit, where: str) -> list[Note]:
-    """A note for each parameter of ``fit`` that sits on a bound of its search."""
+    """A note for each declared or effect parameter of ``fit`` that sits on a bound of its
+    search (a nuisance on one, a release at the edge of its frames, has its own note)."""
     return [
         Note(
             AT_BOUND,
@@ -102,6 +104,7 @@ def bound_notes(fit: ModelFit, where: str) -> list[Note]:
             "there)",
         )
         for i in fit.at_bounds()
+        if i in fit.physical()
     ]
 
 
@@ -143,6 +146,17 @@ def closing_notes(fitter, data, baseline, current, tried, chosen, rivals, notes)
                 NOT_NOISE_UNDECIDED,
                 f"the residual of the final model is not consistent with noise ({test}): an "
                 "effect is missing, but these data cannot say which (see above)",
+            )
+        )
+    elif not consistent and any(c.failed and c.effect in LIBRARY for c in tried):
+        failed = sorted({c.effect for c in tried if c.failed and c.effect in LIBRARY})
+        notes.append(
+            Note(
+                NOT_NOISE_UNFITTED,
+                f"the residual of the final model is not consistent with noise ({test}): an "
+                f"effect is missing, and {', '.join(failed)} could not be fitted to these data "
+                "(their fits did not converge), so they cannot say whether the library "
+                "describes it",
             )
         )
     elif not consistent:

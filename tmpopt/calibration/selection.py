@@ -64,6 +64,8 @@ class Candidate:
     decisive: bool
     confounded_with: tuple[str, ...]
     message: str
+    #: Whether its fit was tried and did not converge from any start.
+    failed: bool = False
 
 
 @dataclass(frozen=True)
@@ -274,7 +276,7 @@ def _round(problem, data, pool, chosen, current, current_cv, round_, workers, ba
     labels = [e.name for e in todo] + nuisances
     for label, new, (fit, cv, error) in zip(labels, parameters, outcomes, strict=True):
         if fit is None:
-            out.append(Candidate(round_, label, None, math.nan, math.nan, False, (), error))
+            out.append(Candidate(round_, label, None, math.nan, math.nan, False, (), error, True))
             continue
         delta = fit.aicc - current.aicc
         better_cv = math.isnan(current_cv) or (

@@ -47,6 +47,10 @@ SUBSTEPS = 4
 MAX_SUBSTEPS = 32
 #: IPOPT iterations of one solve before it counts as failed.
 MAX_ITERATIONS = 500
+#: The same for the last start a fit has, when every other start failed: a declared model
+#: that misfits a light jumper near full extension took 1000-3000 iterations from the
+#: measured heights to its optimum, a misfit of 23 mm (tests/test_calibration_trajectories.py).
+PATIENT_ITERATIONS = 3000
 
 
 @dataclass(frozen=True)
@@ -218,7 +222,7 @@ class ShootingNLP:
         self.solver = ipopt.nlpsol(
             "trajectory_fit", self.pointwise.oracle, {**self.options, **self.pointwise.derivatives}
         )
-        self._warm = None
+        self._warm = self._patient = None
         self.residual_fn = ca.Function(
             "residual", [w_all, p_all], [residual, ca.jacobian(residual, w_all)]
         )
@@ -241,6 +245,16 @@ class ShootingNLP:
             options.update(self.pointwise.derivatives)
             self._warm = ipopt.nlpsol("trajectory_fit_warm", self.pointwise.oracle, options)
         return self._warm
+
+    @property
+    def patient_solver(self) -> ca.Function:
+        """The same NLP allowed :data:`PATIENT_ITERATIONS`, for a fit's last start (built on
+        first use)."""
+        if self._patient is None:
+            options = {**self.options, **self.pointwise.derivatives}
+            options["ipopt"] = {**options["ipopt"], "max_iter": PATIENT_ITERATIONS}
+            self._patient = ipopt.nlpsol("trajectory_fit_patient", self.pointwise.oracle, options)
+        return self._patient
 
     def bounds(self, layout_lower, layout_upper, held_out: list[bool], heights: list):
         """Variable and constraint bounds.

@@ -115,8 +115,13 @@ def _best_of_starts(problem, effects, dynamics, layout, trials, rows, noise, sta
     for label, q in starts:
         if best is not None and isinstance(q, tuple):
             break  # the measured heights are a fallback when no model start converged
+        # The measured heights are the last start: if it is tried, every model start
+        # failed, so its solves get the patience a misfitting model needs.
+        patient = isinstance(q, tuple)
         try:
-            solved = solve_from_start(problem, effects, dynamics, layout, trials, rows, noise, q)
+            solved = solve_from_start(
+                problem, effects, dynamics, layout, trials, rows, noise, q, patient
+            )
         except SolveError as exc:
             failures.append(f"from {label}: {exc}")
             continue

@@ -73,10 +73,11 @@ def fold_angle(height, dynamics):
     return np.arcsin(s)
 
 
-def solve_from_start(problem, effects, dynamics, layout, trials, rows, noise, q0):
+def solve_from_start(problem, effects, dynamics, layout, trials, rows, noise, q0, patient=False):
     """Solve from one start (a parameter vector, the measured heights, or a warm
     ``solution``), moving the release and lift-off frames until each event lies inside
-    its frame interval, and the steps until they are accurate to the data.
+    its frame interval, and the steps until they are accurate to the data; ``patient``
+    allows each solve :data:`~tmpopt.calibration.shooting.PATIENT_ITERATIONS`.
 
     Returns ``(f, nlp, w, p, bounds, status, multipliers, notes)``; raises SolveError.
     """
@@ -102,7 +103,7 @@ def solve_from_start(problem, effects, dynamics, layout, trials, rows, noise, q0
         bounds = nlp.bounds(*((q_start, q_start) if staged else (layout.lower, layout.upper)),
                             held_out, heights)  # fmt: skip
         p = nlp.data(_early(frames, nlp) if staged else frames)
-        solution, status = _solve_once(nlp, w, p, bounds, warm)
+        solution, status = _solve_once(nlp, w, p, bounds, warm, patient)
         warm = None  # after an event moves, the next placement starts cold
         if not ipopt.converged(status) and staged and placed is not None:
             # A move of the nuisances' stage led to a start the dynamics cannot integrate
@@ -179,11 +180,11 @@ def _start(problem, names, dynamics, trials, noise, q0):
     return nlp, w, None
 
 
-def _solve_once(nlp: ShootingNLP, w, p, bounds, warm):
+def _solve_once(nlp: ShootingNLP, w, p, bounds, warm, patient=False):
     """One IPOPT solve of the placement; returns its solution and status."""
     lbx, ubx, lbg, ubg = bounds
     args = {"x0": np.clip(w, lbx, ubx), "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
-    solver = nlp.solver
+    solver = nlp.patient_solver if patient else nlp.solver
     if warm is not None:
         solver = nlp.warm_solver
         args.update(lam_x0=warm["lam_x"], lam_g0=warm["lam_g"])
