@@ -18,13 +18,14 @@ import numpy as np
 
 from tmpopt.numerics.integrate import (
     ERROR_EXPONENT,
-    EVENT_TIME_TOL,
     MAX_FACTOR,
     MIN_FACTOR,
     SAFETY,
     Path,
     Step,
     crossed_symbolic,
+    illinois_trial,
+    illinois_update,
     record_events,
     sx_function,
 )
@@ -132,25 +133,9 @@ def _illinois_iteration(stepper: ca.Function, kinks) -> ca.Function:
     constants, which, h) -> state`` with ``state = [lo, hi, f_lo, f_hi, side, done]``."""
     L = _Layout(stepper)
     state, which, h = ca.SX.sym("state", 6), ca.SX.sym("which"), ca.SX.sym("h")
-    lo, hi, f_lo, f_hi, side, done = (state[i] for i in range(6))
-    converged = hi - lo <= EVENT_TIME_TOL * ca.fmax(h, 1e-300)
-    tau = ca.if_else(f_hi != f_lo, (lo * f_hi - hi * f_lo) / (f_hi - f_lo), 0.5 * (lo + hi))
-    tau = ca.if_else(ca.logic_and(lo < tau, tau < hi), tau, 0.5 * (lo + hi))
+    tau, converged = illinois_trial(state, h)
     _, _, g_tau = L.step(stepper, L.x, tau)
-    f = _kink_value(g_tau, which, kinks)
-    same = (f > 0) == (f_lo > 0)
-    moved = ca.vertcat(
-        ca.if_else(same, tau, lo),
-        ca.if_else(same, hi, tau),
-        ca.if_else(same, f, ca.if_else(side == 1, f_lo * 0.5, f_lo)),
-        ca.if_else(same, ca.if_else(side == -1, f_hi * 0.5, f_hi), f),
-        ca.if_else(same, -1, 1),
-        0,
-    )
-    on_zero = ca.vertcat(tau, tau, f_lo, f_hi, side, 1)
-    stepped = ca.if_else(f == 0, on_zero, moved)
-    finished = ca.vertcat(lo, hi, f_lo, f_hi, side, 1)
-    result = ca.if_else(ca.logic_or(done != 0, converged), finished, stepped)
+    result = illinois_update(state, tau, converged, _kink_value(g_tau, which, kinks))
     return sx_function("illinois", [state, L.carry, L.constants, which, h], [result])
 
 

@@ -54,10 +54,11 @@ from tmpopt.numerics.batch.equations import (
 from tmpopt.numerics.compiled_cache import native_all
 from tmpopt.numerics.integrate import (
     ERROR_EXPONENT,
-    EVENT_TIME_TOL,
     MAX_FACTOR,
     MIN_FACTOR,
     SAFETY,
+    illinois_trial,
+    illinois_update,
     sx_function,
 )
 
@@ -136,25 +137,10 @@ def _illinois(model: JumpEquations) -> ca.Function:
     S = KernelSymbols(model)
     state, which, h = ca.SX.sym("state", 6), ca.SX.sym("which"), ca.SX.sym("h")
     x, phase = ca.SX.sym("x", NX), ca.SX.sym("phase")
-    lo, hi, f_lo, f_hi, side, done = (state[i] for i in range(6))
-    converged = hi - lo <= EVENT_TIME_TOL * ca.fmax(h, 1e-300)
-    tau = ca.if_else(f_hi != f_lo, (lo * f_hi - hi * f_lo) / (f_hi - f_lo), 0.5 * (lo + hi))
-    tau = ca.if_else(ca.logic_and(lo < tau, tau < hi), tau, 0.5 * (lo + hi))
+    tau, converged = illinois_trial(state, h)
     g_tau = model.events(dop853_step(model, x, tau, phase, S.rtol, S.atol)[0], phase)
     f = sum((ca.if_else(which == i, g_tau[i], 0) for i in range(NG)), ca.SX(0))
-    same = (f > 0) == (f_lo > 0)
-    moved = ca.vertcat(
-        ca.if_else(same, tau, lo),
-        ca.if_else(same, hi, tau),
-        ca.if_else(same, f, ca.if_else(side == 1, f_lo * 0.5, f_lo)),
-        ca.if_else(same, ca.if_else(side == -1, f_hi * 0.5, f_hi), f),
-        ca.if_else(same, -1, 1),
-        0,
-    )
-    stepped = ca.if_else(f == 0, ca.vertcat(tau, tau, f_lo, f_hi, side, 1), moved)
-    result = ca.if_else(
-        ca.logic_or(done != 0, converged), ca.vertcat(lo, hi, f_lo, f_hi, side, 1), stepped
-    )
+    result = illinois_update(state, tau, converged, f)
     return sx_function("jump_illinois", [state, x, phase, which, h, S.constants], [result])
 
 
