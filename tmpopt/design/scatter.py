@@ -117,7 +117,7 @@ def _chunk_task(task) -> list[dict]:
             "airtime_s": jumps.airtime_s[k],
             "clearance_m": jumps.clearance_m[k],
             "max_fold_state": jumps.max_fold_state[k],
-        }  # fmt: skip
+        }
         for k, values in enumerate(draws)
     ]
 
