@@ -131,35 +131,6 @@ def crossed_symbolic(g_old, g_new, event) -> ca.SX:
     return falling if event.direction < 0 else rising + falling
 
 
-def illinois_trial(state, h):
-    """The trial fraction of an Illinois pass of :func:`_locate`'s loop over ``state =
-    [lo, hi, f_lo, f_hi, side, done]`` (CasADi expressions), and whether the bracket has
-    converged to :data:`EVENT_TIME_TOL` of the step ``h``: ``(tau, converged)``."""
-    lo, hi, f_lo, f_hi = (state[i] for i in range(4))
-    converged = hi - lo <= EVENT_TIME_TOL * ca.fmax(h, 1e-300)
-    tau = ca.if_else(f_hi != f_lo, (lo * f_hi - hi * f_lo) / (f_hi - f_lo), 0.5 * (lo + hi))
-    return ca.if_else(ca.logic_and(lo < tau, tau < hi), tau, 0.5 * (lo + hi)), converged
-
-
-def illinois_update(state, tau, converged, f):
-    """The state after an Illinois pass with the event's value ``f`` at the trial ``tau``
-    (:func:`illinois_trial`), operation for operation as :func:`_locate` does it; a
-    converged or finished state is kept."""
-    lo, hi, f_lo, f_hi, side, done = (state[i] for i in range(6))
-    same = (f > 0) == (f_lo > 0)
-    moved = ca.vertcat(
-        ca.if_else(same, tau, lo),
-        ca.if_else(same, hi, tau),
-        ca.if_else(same, f, ca.if_else(side == 1, f_lo * 0.5, f_lo)),
-        ca.if_else(same, ca.if_else(side == -1, f_hi * 0.5, f_hi), f),
-        ca.if_else(same, -1, 1),
-        0,
-    )
-    stepped = ca.if_else(f == 0, ca.vertcat(tau, tau, f_lo, f_hi, side, 1), moved)
-    finished = ca.vertcat(lo, hi, f_lo, f_hi, side, 1)
-    return ca.if_else(ca.logic_or(done != 0, converged), finished, stepped)
-
-
 class Step:
     """Fast calls of a stepper with fixed parameters through its buffer API.
 

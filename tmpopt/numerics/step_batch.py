@@ -16,6 +16,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from tmpopt.numerics.illinois import illinois_trial, illinois_update
 from tmpopt.numerics.integrate import (
     ERROR_EXPONENT,
     MAX_FACTOR,
@@ -24,8 +25,6 @@ from tmpopt.numerics.integrate import (
     Path,
     Step,
     crossed_symbolic,
-    illinois_trial,
-    illinois_update,
     record_events,
     sx_function,
 )

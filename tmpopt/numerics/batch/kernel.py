@@ -52,13 +52,12 @@ from tmpopt.numerics.batch.equations import (
     side_of,
 )
 from tmpopt.numerics.compiled_cache import native_all
+from tmpopt.numerics.illinois import illinois_trial, illinois_update
 from tmpopt.numerics.integrate import (
     ERROR_EXPONENT,
     MAX_FACTOR,
     MIN_FACTOR,
     SAFETY,
-    illinois_trial,
-    illinois_update,
     sx_function,
 )
 
