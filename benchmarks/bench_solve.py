@@ -174,9 +174,15 @@ def main() -> None:
             check=True, capture_output=True, env=env,
         )  # fmt: skip
         record("command", f"{label} wall time", time.perf_counter() - began, "s")
-        stages = json.loads((out / "run.json").read_text()).get("stage_times_s", {})
+        run = json.loads((out / "run.json").read_text())
+        stages = run.get("stage_times_s", {})
         for stage, seconds in stages.items():
             record("command", f"{label} stage {stage}", seconds, "s")
+        # The screen's jumps (the certificate counts every simulated design) per second of
+        # the stage, which overlaps the build on the other core.
+        jumps = run.get("certificate", {}).get("simulated_designs")
+        if jumps and stages.get("screen"):
+            record("command", f"{label} screen jumps/s", jumps / stages["screen"], "jumps/s")
         frame = pd.read_csv(out / "design.csv")
         best_airtime = frame.loc[frame["selected"], "airtime_s"].iloc[0]
         record("command", f"{label} best air-time", best_airtime, "s")
