@@ -80,18 +80,13 @@ def ballistic_of(model: JumpModel, result) -> tuple[float, float]:
     ``result`` is a :class:`JumpResult` or a batch's :class:`BatchJump`.
     """
     total = model.m1 + model.m2
-    kinetic = (
-        result.com_kinetic_at_liftoff_J
-        if isinstance(result, BatchJump)
-        else result.ledger.com_kinetic_at_liftoff_J
-    )
-    v_com = math.sqrt(2.0 * kinetic / total)
+    v_com = math.sqrt(2.0 * result.com_kinetic_at_liftoff_J / total)
     rest = model.m2 * model.rest_height / total
     fall = max(result.max_com_height_m - rest, 0.0)
     return v_com / model.g + math.sqrt(2.0 * fall / model.g), result.max_com_height_m
 
 
-def within_extension_limit(problem, result: JumpResult) -> bool:
+def within_extension_limit(problem, result: JumpResult | BatchJump) -> bool:
     """Whether a completed jump stays within the extension limit (``solver.max_fold_state``
     on the simulated peak fold state), as the design NLP's optima do.
 
@@ -115,7 +110,13 @@ def within_slenderness_limit(problem, N: int, design: Design) -> bool:
 
 
 def sample_of(
-    problem, N: int, design: Design, result: JumpResult, source: str, verified: bool, model=None
+    problem,
+    N: int,
+    design: Design,
+    result: JumpResult | BatchJump,
+    source: str,
+    verified: bool,
+    model=None,
 ):
     """The sample of a simulated jump, or None when the jump did not complete or went
     beyond the extension limit, or its design is more slender than ``design.max_slenderness``

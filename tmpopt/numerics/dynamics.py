@@ -97,23 +97,65 @@ def interpolant_of(stiffening: bool, index: int):
     return phases(stiffening)[index].interpolant
 
 
-@functools.lru_cache(maxsize=2)
-def phases(stiffening: bool = True) -> tuple[Phase, Phase]:
-    """The pre-jump and flight phases (built once per process)."""
+@dataclass(frozen=True)
+class JumpSymbols:
+    """The dynamics' parameter vector (:meth:`~tmpopt.numerics.jumpmodel.JumpModel.
+    parameters`) as SX symbols, and what is built on them: the masses [kg], the damping
+    [N s/m], gravity [m/s^2], the kink fold states, the height at full extension N d [m]
+    and the force law."""
+
+    p: ca.SX
+    m1: ca.SX
+    m2: ca.SX
+    C: ca.SX
+    g: ca.SX
+    kinks: tuple
+    full: ca.SX
+    law: forcelaw.ForceLaw
+
+
+def jump_symbols(stiffening: bool) -> JumpSymbols:
+    """Fresh :class:`JumpSymbols` (the simulator's phases and the batch kernel alike)."""
     n_force = len(compiled.PARAMETER_NAMES)
     p = ca.SX.sym("p", n_force + len(EXTRA_PARAMETERS) + MAX_KINKS)
     geometry, crease = compiled.unpack_parameters(p[:n_force], stiffening)
     m1, m2, C, g = (p[n_force + i] for i in range(len(EXTRA_PARAMETERS)))
-    kinks = [p[n_force + len(EXTRA_PARAMETERS) + i] for i in range(MAX_KINKS)]
+    kinks = tuple(p[n_force + len(EXTRA_PARAMETERS) + i] for i in range(MAX_KINKS))
     full = geo.full_extension_height(geometry)
-    law = forcelaw.ForceLaw(geometry, crease)
+    return JumpSymbols(p, m1, m2, C, g, kinks, full, forcelaw.ForceLaw(geometry, crease))
+
+
+def accelerations(F, v1, v2, P: JumpSymbols):
+    """``(a1, a2, dissipated power)`` of the end masses at bellow force ``F`` [N] and
+    speeds ``v1``, ``v2`` [m/s]: Eq. 3.3-3.5, the damper between the masses (``v1 = 0``
+    before lift-off, where ``a1`` does not apply)."""
+    v_rel = v2 - v1
+    return (
+        (-F - P.m1 * P.g + P.C * v_rel) / P.m1,
+        (F - P.m2 * P.g - P.C * v_rel) / P.m2,
+        P.C * v_rel**2,
+    )
+
+
+def ground_reaction(F, v2, P: JumpSymbols):
+    """The ground's force on the lower mass at rest [N]: its weight, the bellow pushing it
+    down with ``F``, the damper pulling it up with ``C v2``; lift-off where it is 0."""
+    return P.m1 * P.g + F - P.C * v2
+
+
+@functools.lru_cache(maxsize=2)
+def phases(stiffening: bool = True) -> tuple[Phase, Phase]:
+    """The pre-jump and flight phases (built once per process)."""
+    P = jump_symbols(stiffening)
+    p, kinks, full, law = P.p, P.kinks, P.full, P.law
 
     x = ca.SX.sym("x_pre", 3)
     y2, v2 = x[0], x[1]
     s = y2 / full
     F, V = law.force(s), law.energy(s)
-    reaction = m1 * g + F - C * v2
-    dx = ca.vertcat(v2, (F - m2 * g - C * v2) / m2, C * v2**2)
+    reaction = ground_reaction(F, v2, P)
+    _, a2, power = accelerations(F, 0, v2, P)
+    dx = ca.vertcat(v2, a2, power)
     pre_rhs = ca.Function("prejump", [x, p], [dx, F, s, V, reaction])
     pre_g = ca.Function(
         "prejump_events",
@@ -126,9 +168,8 @@ def phases(stiffening: bool = True) -> tuple[Phase, Phase]:
     s = (y2 - y1) / full
     F, V = law.force(s), law.energy(s)
     v_rel = v2 - v1
-    dx = ca.vertcat(
-        v1, (-F - m1 * g + C * v_rel) / m1, v2, (F - m2 * g - C * v_rel) / m2, C * v_rel**2
-    )
+    a1, a2, power = accelerations(F, v1, v2, P)
+    dx = ca.vertcat(v1, a1, v2, a2, power)
     flight_rhs = ca.Function("flight", [x, p], [dx, F, s, V])
     flight_g = ca.Function(
         "flight_events",
@@ -137,7 +178,7 @@ def phases(stiffening: bool = True) -> tuple[Phase, Phase]:
             ca.vertcat(
                 y1 + LANDING_OFFSET_M,
                 v1,
-                m1 * v1 + m2 * v2,
+                P.m1 * v1 + P.m2 * v2,
                 FULL_EXTENSION_S - s,
                 s - FOLDED_FLAT_S,
                 v_rel,

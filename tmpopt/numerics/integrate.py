@@ -88,15 +88,7 @@ def dop853_stepper(rhs: ca.Function, event_values: ca.Function, name: str, event
         return rhs(state, p)[0] if rhs.n_out() > 1 else rhs(state, p)
 
     stages, x_new = dop853_stages(f, x, h)
-    scale = atol + ca.fmax(ca.fabs(x), ca.fabs(x_new)) * rtol
-    err5 = sum(e * k for e, k in zip(tableau.E5, stages, strict=True) if e != 0.0) / scale
-    err3 = sum(e * k for e, k in zip(tableau.E3, stages, strict=True) if e != 0.0) / scale
-    err5_2, err3_2 = ca.sumsqr(err5), ca.sumsqr(err3)
-    denominator = err5_2 + 0.01 * err3_2
-    error = ca.if_else(denominator > 0, ca.fabs(h) * err5_2 / ca.sqrt(denominator * nx), ca.SX(0.0))
-    # NaN or inf in the new state (a stage beyond the model's domain): an infinite error.
-    # (Not "total - total == 0": CasADi simplifies that to true.)
-    error = ca.if_else(ca.fabs(ca.sum1(x_new)) < ca.inf, error, ca.inf)
+    error = dop853_error(stages, x, x_new, h, rtol, atol, nx)
     g = event_values(x_new, p)
     g_old = ca.SX.sym("g_old", g.numel())
     sides = ca.SX.sym("sides", len(kinks))
@@ -119,6 +111,19 @@ def dop853_stages(f, x, h) -> tuple[list, ca.SX]:
     x_new = x + h * sum(b * k for b, k in zip(tableau.B, stages, strict=True))
     stages.append(f(x_new))
     return stages, x_new
+
+
+def dop853_error(stages, x, x_new, h, rtol, atol, n):
+    """Hairer's error norm of a DOP853 step (as SciPy's ``solve_ivp``) over ``n`` states,
+    infinite when the new state is not finite (a stage beyond the model's domain)."""
+    scale = atol + ca.fmax(ca.fabs(x), ca.fabs(x_new)) * rtol
+    err5 = sum(e * k for e, k in zip(tableau.E5, stages, strict=True) if e != 0.0) / scale
+    err3 = sum(e * k for e, k in zip(tableau.E3, stages, strict=True) if e != 0.0) / scale
+    err5_2, err3_2 = ca.sumsqr(err5), ca.sumsqr(err3)
+    denominator = err5_2 + 0.01 * err3_2
+    error = ca.if_else(denominator > 0, ca.fabs(h) * err5_2 / ca.sqrt(denominator * n), ca.SX(0.0))
+    # (Not "total - total == 0" for finiteness: CasADi simplifies that to true.)
+    return ca.if_else(ca.fabs(ca.sum1(x_new)) < ca.inf, error, ca.inf)
 
 
 def crossed_symbolic(g_old, g_new, event) -> ca.SX:

@@ -125,6 +125,12 @@ class JumpResult:
     dense: tuple = field(default=(), repr=False, compare=False)
     max_fold_state: float = float("nan")
 
+    @property
+    def com_kinetic_at_liftoff_J(self) -> float:
+        """The centre of mass's kinetic energy at lift-off [J] (the ledger's), under the
+        name a batch's jump has it."""
+        return self.ledger.com_kinetic_at_liftoff_J
+
     @functools.cached_property
     def trajectory(self) -> Trajectory:
         """The jump sampled every ``sample_dt_s`` (made on first use)."""

@@ -16,18 +16,14 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from tmpopt.numerics.illinois import illinois_trial, illinois_update
 from tmpopt.numerics.integrate import (
-    ERROR_EXPONENT,
-    MAX_FACTOR,
-    MIN_FACTOR,
-    SAFETY,
     Path,
     Step,
     crossed_symbolic,
     record_events,
     sx_function,
 )
+from tmpopt.numerics.step_expressions import illinois_trial, illinois_update, step_sizes
 
 #: Step attempts per call of a compiled batch. A screening jump takes about 370 steps;
 #: with 32 attempts a call it made 11.5 calls, each with its Python around it (128:
@@ -87,12 +83,7 @@ def _attempt(stepper: ca.Function, events, kinks) -> ca.Function:
     h1 = ca.fmin(L.h, L.t_end - L.t)
     x_new, error, g_new = L.step(stepper, L.x, h1)
     # integrate's step control, operation for operation.
-    grow = ca.if_else(error == 0, MAX_FACTOR, ca.fmin(MAX_FACTOR, SAFETY * error**ERROR_EXPONENT))
-    h_next = h1 * ca.if_else(L.rejected != 0, ca.fmin(1.0, grow), grow)
-    shrink = ca.if_else(
-        ca.fabs(error) < ca.inf, ca.fmax(MIN_FACTOR, SAFETY * error**ERROR_EXPONENT), MIN_FACTOR
-    )
-    h_shrunk = h1 * shrink
+    h_next, h_shrunk = step_sizes(h1, error, L.rejected)
     terminal = sum((crossed_symbolic(L.g, g_new, e) for e in events if e.terminal), ca.SX(0))
     note = sum((crossed_symbolic(L.g, g_new, e) for e in events if not e.terminal), ca.SX(0)) > 0
     crossing = [ca.fabs(_side(g_new[k]) - L.sides[j]) > 1 for j, k in enumerate(kinks)]

@@ -13,12 +13,16 @@ from __future__ import annotations
 
 import casadi as ca
 
-from tmpopt.model import compiled, forcelaw
-from tmpopt.model import geometry as geo
-from tmpopt.numerics import dop853_tableau as tableau
-from tmpopt.numerics.dynamics import FOLDED_FLAT_S, FULL_EXTENSION_S, LANDING_OFFSET_M
-from tmpopt.numerics.integrate import dop853_stages
-from tmpopt.numerics.jumpmodel import EXTRA_PARAMETERS, MAX_KINKS
+from tmpopt.numerics.dynamics import (
+    FOLDED_FLAT_S,
+    FULL_EXTENSION_S,
+    LANDING_OFFSET_M,
+    accelerations,
+    ground_reaction,
+    jump_symbols,
+)
+from tmpopt.numerics.integrate import dop853_error, dop853_stages
+from tmpopt.numerics.jumpmodel import MAX_KINKS
 
 #: Events closer than this to lift-off are the lift-off itself (as in the simulator) [s].
 LIFTOFF_GUARD_S = 1e-7
@@ -69,48 +73,39 @@ def side_of(value):
 
 
 class JumpEquations:
-    """The jump's equations over the one state of both phases (SX, parameters ``p``)."""
+    """The jump's equations over the one state of both phases, on the simulator's own
+    parameter symbols and equations of motion (:func:`tmpopt.numerics.dynamics.
+    jump_symbols`, :func:`~tmpopt.numerics.dynamics.accelerations`,
+    :func:`~tmpopt.numerics.dynamics.ground_reaction`)."""
 
     def __init__(self, stiffening: bool):
-        n_force = len(compiled.PARAMETER_NAMES)
-        self.p = ca.SX.sym("p", n_force + len(EXTRA_PARAMETERS) + MAX_KINKS)
-        geometry, crease = compiled.unpack_parameters(self.p[:n_force], stiffening)
-        self.m1, self.m2, self.C, self.g = (self.p[n_force + i] for i in range(4))
-        first_kink = n_force + len(EXTRA_PARAMETERS)
-        self.kinks = [self.p[first_kink + j] for j in range(NK)]
-        self.full = geo.full_extension_height(geometry)
-        self.law = forcelaw.ForceLaw(geometry, crease)
+        self.symbols = jump_symbols(stiffening)
+        self.p, self.full, self.kinks = self.symbols.p, self.symbols.full, self.symbols.kinks
 
-    def _parts(self, x):
+    def force_at(self, x):
+        """``(s, F)``: the fold state and the bellow force [N] at state ``x``."""
         s = (x[2] - x[0]) / self.full
-        return s, self.law.force(s), x[3] - x[1]
+        return s, self.symbols.law.force(s)
 
     def rhs(self, x, phase):
         """dx/dt; before lift-off (``phase`` 0) the lower mass stays at rest: the pre-jump
         simulator's equations, y2 - y1 = y2 and v2 - v1 = v2 exactly."""
-        s, F, v_rel = self._parts(x)
-        m1, m2, C, g = self.m1, self.m2, self.C, self.g
+        _, F = self.force_at(x)
+        a1, a2, power = accelerations(F, x[1], x[3], self.symbols)
         flying = phase > 0
-        return ca.vertcat(
-            ca.if_else(flying, x[1], 0),
-            ca.if_else(flying, (-F - m1 * g + C * v_rel) / m1, 0),
-            x[3],
-            (F - m2 * g - C * v_rel) / m2,
-            C * v_rel**2,
-        )
+        return ca.vertcat(ca.if_else(flying, x[1], 0), ca.if_else(flying, a1, 0), x[3], a2, power)
 
     def events(self, x, phase):
         """The event vector (:data:`EVENTS`, then the kinks), as the simulator's phases
         compute it."""
-        s, F, v_rel = self._parts(x)
+        s, F = self.force_at(x)
         flying = phase > 0
-        reaction = self.m1 * self.g + F - self.C * x[3]
         return ca.vertcat(
-            ca.if_else(flying, x[0] + LANDING_OFFSET_M, reaction),
+            ca.if_else(flying, x[0] + LANDING_OFFSET_M, ground_reaction(F, x[3], self.symbols)),
             FULL_EXTENSION_S - s,
             s - FOLDED_FLAT_S,
             ca.if_else(flying, x[1], 1),
-            ca.if_else(flying, v_rel, 1),
+            ca.if_else(flying, x[3] - x[1], 1),
             *[s - kink for kink in self.kinks],
         )
 
@@ -119,14 +114,8 @@ def dop853_step(model: JumpEquations, x, h, phase, rtol, atol):
     """A DOP853 step: ``(x_new, error_norm)`` as :func:`~tmpopt.numerics.integrate.
     dop853_stepper` computes them (the norm over three states before lift-off)."""
     stages, x_new = dop853_stages(lambda state: model.rhs(state, phase), x, h)
-    scale = atol + ca.fmax(ca.fabs(x), ca.fabs(x_new)) * rtol
-    err5 = sum(e * k for e, k in zip(tableau.E5, stages, strict=True) if e != 0.0) / scale
-    err3 = sum(e * k for e, k in zip(tableau.E3, stages, strict=True) if e != 0.0) / scale
-    err5_2, err3_2 = ca.sumsqr(err5), ca.sumsqr(err3)
-    denominator = err5_2 + 0.01 * err3_2
     n = ca.if_else(phase > 0, NX, NX - 2)
-    error = ca.if_else(denominator > 0, ca.fabs(h) * err5_2 / ca.sqrt(denominator * n), ca.SX(0.0))
-    return x_new, ca.if_else(ca.fabs(ca.sum1(x_new)) < ca.inf, error, ca.inf)
+    return x_new, dop853_error(stages, x, x_new, h, rtol, atol, n)
 
 
 def first_step(model: JumpEquations, x, phase, rtol, atol, span):

@@ -52,14 +52,10 @@ from tmpopt.numerics.batch.equations import (
     side_of,
 )
 from tmpopt.numerics.compiled_cache import native_all
-from tmpopt.numerics.illinois import illinois_trial, illinois_update
 from tmpopt.numerics.integrate import (
-    ERROR_EXPONENT,
-    MAX_FACTOR,
-    MIN_FACTOR,
-    SAFETY,
     sx_function,
 )
+from tmpopt.numerics.step_expressions import illinois_trial, illinois_update, step_sizes
 
 #: Step attempts per call of the kernel (a screening jump takes about 300; the jumps of
 #: a batch that have ended skip theirs).
@@ -95,12 +91,7 @@ def _attempt(model: JumpEquations) -> ca.Function:
     x_new, error = dop853_step(model, S.x, h1, phase, S.rtol, S.atol)
     g_new = model.events(x_new, phase)
     # integrate's step control, operation for operation.
-    grow = ca.if_else(error == 0, MAX_FACTOR, ca.fmin(MAX_FACTOR, SAFETY * error**ERROR_EXPONENT))
-    h_next = h1 * ca.if_else(rejected != 0, ca.fmin(1.0, grow), grow)
-    shrink = ca.if_else(
-        ca.fabs(error) < ca.inf, ca.fmax(MIN_FACTOR, SAFETY * error**ERROR_EXPONENT), MIN_FACTOR
-    )
-    h_shrunk = h1 * shrink
+    h_next, h_shrunk = step_sizes(h1, error, rejected)
     events = ca.sum1(ca.vertcat(*_events_crossed(S.g, g_new))) > 0
     kinks = ca.sum1(ca.vertcat(*_kinks_crossed(S.sides, g_new))) > 0
     going = ca.logic_and(S["stop"] == RUNNING, t < t_end)
@@ -259,11 +250,10 @@ def _resolve(model: JumpEquations) -> ca.Function:
     return sx_function("jump_resolve", inputs, [carry])
 
 
-def _cut_point(model: JumpEquations) -> ca.Function:
-    """``(carry, step, taus) -> (tau, kink)``: the first kink the step crosses, among those
-    located at ``taus`` (inf where not crossed), and its number."""
-    S = KernelSymbols(model)
-    step, taus = ca.SX.sym("step", STEP), ca.SX.sym("taus", NK)
+def _cut_point() -> ca.Function:
+    """``taus -> (tau, kink)``: the first kink a step crosses, among those located at
+    ``taus`` (inf where not crossed), and its number."""
+    taus = ca.SX.sym("taus", NK)
     tau = taus[0]
     for j in range(1, NK):
         tau = ca.fmin(tau, taus[j])
@@ -271,13 +261,13 @@ def _cut_point(model: JumpEquations) -> ca.Function:
     for j in range(NK):  # the first of equal times, as min() over a list takes it
         this = ca.logic_and(ca.logic_not(found), taus[j] == tau)
         kink, found = ca.if_else(this, j, kink), ca.logic_or(found, this)
-    return sx_function("jump_cut_point", [S.carry, step, taus], [tau, kink])
+    return sx_function("jump_cut_point", [taus], [tau, kink])
 
 
-def _ways(model: JumpEquations) -> ca.Function:
-    """``(carry, constants, step) -> carry`` for the two ways on that need events
-    located: an eventful step, and a step cut at a kink first (its events then located
-    in the cut step, as the simulator does)."""
+def _ways(model: JumpEquations) -> tuple[ca.Function, ca.Function]:
+    """``(eventful, cut)``, each ``(carry, constants, step) -> carry``: the two ways on
+    that need events located, an eventful step and a step cut at a kink first (its
+    events then located in the cut step, as the simulator does)."""
     S_flags = KernelSymbols(model)
     sx_step = ca.SX.sym("step", STEP)
     flags = sx_function(
@@ -286,7 +276,7 @@ def _ways(model: JumpEquations) -> ca.Function:
          ca.vertcat(*_kinks_crossed(S_flags.sides, sx_step[2 + NX :]))],
     )  # fmt: skip
     state_at = _state_at(model)
-    locate, resolve, cut_point = _locator(model, state_at), _resolve(model), _cut_point(model)
+    locate, resolve, cut_point = _locator(model, state_at), _resolve(model), _cut_point()
     carry, k = ca.MX.sym("carry", len(CARRY)), ca.MX.sym("k", S_flags.constants.numel())
     step = ca.MX.sym("step", STEP)
     x, phase, g = carry[:NX], carry[CARRY_AT["phase"]], carry[G_AT : G_AT + NG]
@@ -306,7 +296,7 @@ def _ways(model: JumpEquations) -> ca.Function:
         locate(kinks[j], x, phase, NE + j, g[NE + j], step[2 + NX + NE + j], step[0], k)[0]
         for j in range(NK)
     ]
-    tau, kink = cut_point(carry, step, ca.vertcat(*taus))
+    tau, kink = cut_point(ca.vertcat(*taus))
     x_cut, g_cut = state_at(x, phase, tau, k)
     # The cut step: its length tau, then the step size reached (Python: h_next = h).
     cut_step = ca.vertcat(tau, step[0], x_cut, g_cut)
@@ -362,7 +352,7 @@ def _start(model: JumpEquations) -> ca.Function:
         *[side_of(g0[NE + j]) for j in range(NK)],
         *[values[name] for name in CARRY[SIDES_AT + NK :]],
     )
-    return sx_function("jump_start", [y2_0, S.constants], [carry, model._parts(x0)[1]])
+    return sx_function("jump_start", [y2_0, S.constants], [carry, model.force_at(x0)[1]])
 
 
 @functools.lru_cache(maxsize=4)

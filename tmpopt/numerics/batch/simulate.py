@@ -31,7 +31,7 @@ from tmpopt.numerics.batch.equations import (
     carry_index,
 )
 from tmpopt.numerics.batch.kernel import jump_kernel
-from tmpopt.numerics.dynamics import FOLDED_FLAT_S
+from tmpopt.numerics.jump_outcomes import refusal_before_release
 from tmpopt.numerics.jumpmodel import JumpModel, SimulationSettings
 
 #: Jumps per compiled call: the kernel is mapped over this many (a batch is cut into
@@ -168,9 +168,10 @@ def _run_group(stiffening, models, chosen, constants, carries, release, refused)
         carry, F0 = (np.asarray(out) for out in start_map(y2_0, k))
         release[rows] = F0[0, : len(rows)]
         for j, i in enumerate(rows):
-            reason = _refusal(models[i], y2_0[0, j], F0[0, j])
-            if reason:
-                refused[i] = reason
+            refusal = refusal_before_release(models[i], y2_0[0, j], F0[0, j],
+                                             models[i].full_height)  # fmt: skip
+            if refusal is not None:
+                refused[i] = refusal[0]
                 carry[stop, j] = -1.0  # never run
         carry[stop, len(rows) :] = -1.0  # padding
         for _ in range(MAX_CALLS):
@@ -180,16 +181,6 @@ def _run_group(stiffening, models, chosen, constants, carries, release, refused)
         else:
             carry[stop, carry[stop] == RUNNING] = NO_LANDING
         carries[:, rows] = carry[:, : len(rows)]
-
-
-def _refusal(model: JumpModel, y2_0: float, F0: float) -> str:
-    """The status of a jump that never starts (as the simulator's
-    :func:`~tmpopt.numerics.jump_outcomes.refusal_before_release`), or ''."""
-    if y2_0 <= FOLDED_FLAT_S * model.full_height:
-        return "over_compressed"
-    if F0 <= model.m2 * model.g:
-        return "no_jump"
-    return ""
 
 
 def _batch_of(models, carries, release, refused) -> JumpBatch:
@@ -207,21 +198,19 @@ def _batch_of(models, carries, release, refused) -> JumpBatch:
     total = m1 + m2
     v_com = m2 * at["v2_liftoff"] / total
     y_com = m2 * at["y2_liftoff"] / total
-    lifted = np.isfinite(at["t_liftoff"])
-    kinetic = np.where(lifted, 0.5 * total * v_com**2, math.nan)
-    apex = np.where(landed, y_com + v_com**2 / (2 * g), math.nan)
+    # The lift-off's values, the clearance and the peak fold state are NaN in the carry
+    # until the jump shows them; a landing counts only with an apex of the lower mass.
     landing = np.where(landed, at["t_landing"], math.nan)
-    clearance = np.where(at["apexes"] > 0, at["clearance"], math.nan)
     return JumpBatch(
         status=status,
-        liftoff_time_s=np.where(lifted, at["t_liftoff"], math.nan),
+        liftoff_time_s=at["t_liftoff"],
         landing_time_s=landing,
         airtime_s=landing - at["t_liftoff"],
-        clearance_m=clearance,
-        clearance_time_s=np.where(at["apexes"] > 0, at["t_clearance"], math.nan),
-        max_fold_state=np.where(lifted, at["max_s"], math.nan),
-        max_com_height_m=apex,
-        com_kinetic_at_liftoff_J=kinetic,
+        clearance_m=at["clearance"],
+        clearance_time_s=at["t_clearance"],
+        max_fold_state=at["max_s"],
+        max_com_height_m=np.where(landed, y_com + v_com**2 / (2 * g), math.nan),
+        com_kinetic_at_liftoff_J=0.5 * total * v_com**2,
         release_force_N=release,
     )
 

@@ -1,16 +1,36 @@
-"""The Illinois method's pass as CasADi expressions, for the compiled event location.
+"""The integrator's step control and the Illinois pass as CasADi expressions.
 
-:func:`tmpopt.numerics.integrate._locate` runs the Illinois iterations in Python; the
-simulator's compiled batch (:mod:`tmpopt.numerics.step_batch`) and the batch kernel
-(:mod:`tmpopt.numerics.batch.kernel`) run the same passes compiled, each with its own way
-of evaluating the event at a trial point, and both build them from these two functions.
+:func:`tmpopt.numerics.integrate.integrate` runs them in Python; the simulator's compiled
+batch (:mod:`tmpopt.numerics.step_batch`) and the batch kernel
+(:mod:`tmpopt.numerics.batch.kernel`) run them compiled, operation for operation, each
+with its own state and its own way of evaluating an event at a trial point, and both build
+them from these functions.
 """
 
 from __future__ import annotations
 
 import casadi as ca
 
-from tmpopt.numerics.integrate import EVENT_TIME_TOL
+from tmpopt.numerics.integrate import (
+    ERROR_EXPONENT,
+    EVENT_TIME_TOL,
+    MAX_FACTOR,
+    MIN_FACTOR,
+    SAFETY,
+)
+
+
+def step_sizes(h, error, rejected):
+    """``(h_next, h_shrunk)`` after a step of length ``h`` with error norm ``error``:
+    Hairer's control as :func:`~tmpopt.numerics.integrate.integrate` has it, the next
+    step after an acceptance (no growth right after a rejection) and the retry after a
+    rejection."""
+    grow = ca.if_else(error == 0, MAX_FACTOR, ca.fmin(MAX_FACTOR, SAFETY * error**ERROR_EXPONENT))
+    h_next = h * ca.if_else(rejected != 0, ca.fmin(1.0, grow), grow)
+    shrink = ca.if_else(
+        ca.fabs(error) < ca.inf, ca.fmax(MIN_FACTOR, SAFETY * error**ERROR_EXPONENT), MIN_FACTOR
+    )
+    return h_next, h * shrink
 
 
 def illinois_trial(state, h):
