@@ -282,13 +282,13 @@ def _rates_of_one_cycle(u: np.ndarray, t: np.ndarray) -> np.ndarray:
 def _between_runs(signs: np.ndarray, length: int) -> np.ndarray:
     """For each point between two consecutive entries of ``signs``: whether the run of
     equal signs ending at the first and the run starting at the second are each at least
-    ``length`` long."""
+    ``length`` long (NaN, unequal to itself, is a run of its own)."""
     n = len(signs)
-    before, after = np.ones(n, int), np.ones(n, int)
-    for i in range(1, n):
-        before[i] = before[i - 1] + 1 if signs[i] == signs[i - 1] else 1
-    for i in range(n - 2, -1, -1):
-        after[i] = after[i + 1] + 1 if signs[i] == signs[i + 1] else 1
+    starts = np.flatnonzero(np.r_[True, signs[1:] != signs[:-1]])
+    runs = np.diff(np.r_[starts, n])
+    run_of = np.repeat(np.arange(len(starts)), runs)
+    position = np.arange(n) - starts[run_of]
+    before, after = position + 1, runs[run_of] - position  # equal entries up to, from here
     return (before[:-1] >= length) & (after[1:] >= length)
 
 

@@ -159,7 +159,7 @@ def _nuisance_stands(candidate: Candidate, data) -> bool:
     return all(np.isfinite(fit.ci95[i]) and fit.ci95[i] < abs(fit.values[i]) for i in indices)
 
 
-def with_nuisance(problem, name: str):
+def _with_nuisance(problem, name: str):
     """The problem with the opt-in nuisance ``name`` declared (``calibrate.nuisance``)."""
     return problem.with_updates({"calibrate.nuisance": [*problem.calibrate.nuisance, name]})
 
@@ -263,7 +263,7 @@ def _round(problem, data, pool, chosen, current, current_cv, round_, workers, ba
     nuisances = [
         n for n in OPT_IN_NUISANCES.get(data.kind, {}) if n not in problem.calibrate.nuisance
     ]
-    tasks += [(with_nuisance(problem, n), data, names, start) for n in nuisances]
+    tasks += [(_with_nuisance(problem, n), data, names, start) for n in nuisances]
     outcomes = run_tasks(
         _candidate_task,
         tasks,
@@ -353,7 +353,7 @@ def _forward(fitter, problem, data, pool, baseline, baseline_cv, max_effects, wo
                 rivals += [best.effect, close[0].effect]
                 notes.append(rivals_note(best.effect, close[0].effect))
                 break
-            problem = with_nuisance(problem, best.effect)
+            problem = _with_nuisance(problem, best.effect)
             notes.append(nuisance_note(best))
             current, current_cv = best.fit, best.cv_rmse
             continue

@@ -90,7 +90,7 @@ def run(args) -> int:
         cycles = efficiency(data, selection)
         extra["efficiency"] = cycles.to_dict(orient="records")
     summary = report(problem, data, selection, extra)
-    _print_selection(data, selection, claimed)
+    _print_selection(data, selection, claimed, estimate)
     written = ["calibration.json", "calibration.csv", "residuals.csv", "fit.png", "residuals.png"]
     if args.write_problem:
         _write_problem(args, problem, estimate, claimed, summary)
@@ -119,19 +119,13 @@ def run(args) -> int:
     return 0
 
 
-def _print_selection(data, selection, claimed) -> None:
-    """The candidates' table, the notes, the claim, the intervals and the errors."""
+def _print_selection(data, selection, claimed, estimate) -> None:
+    """The candidates' table, the notes, the claim, the intervals (of the ``estimate``,
+    and of a partial model apart) and the errors."""
     from tmpopt.calibration.fitters import fitter_for
-    from tmpopt.calibration.report import (
-        candidate_rows,
-        error_before,
-        error_of,
-        estimate_of,
-        interval_text,
-    )
+    from tmpopt.calibration.report import candidate_rows, error_before, error_of, interval_text
 
     fitter, final = fitter_for(data), selection.final
-    estimate = estimate_of(selection)
     rows = candidate_rows(data, selection)
     widths = [max(len(str(r[i])) for r in rows) for i in range(5)]
     for r in rows:
@@ -141,12 +135,14 @@ def _print_selection(data, selection, claimed) -> None:
     for note in selection.notes:
         print(f"  note: {note.text}")
     print(f"  selected: {', '.join(claimed) or 'none'}")
-    tables = [("parameters", estimate, estimate.physical()), ("nuisances", estimate,
-              estimate.nuisances())]  # fmt: skip
+    models = [("", estimate)]
     if estimate is not final:
-        partial = f"partial model with {', '.join(selection.selected)}"
-        tables += [(f"{partial}: parameters", final, final.physical()),
-                   (f"{partial}: nuisances", final, final.nuisances())]  # fmt: skip
+        models.append((f"partial model with {', '.join(selection.selected)}: ", final))
+    tables = [
+        (f"{prefix}{label}", fit, indices)
+        for prefix, fit in models
+        for label, indices in (("parameters", fit.physical()), ("nuisances", fit.nuisances()))
+    ]
     for label, fit, indices in tables:
         if indices:
             print(f"  {label} (95 % intervals):")

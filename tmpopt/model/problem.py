@@ -10,12 +10,14 @@ expected, and unknown keys are rejected.
 from __future__ import annotations
 
 import copy
+import itertools
 import math
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
 import yaml
 from pydantic import ValidationError
 
@@ -232,12 +234,6 @@ def _check_given_design(problem: Problem, reference_only: bool) -> None:
 def _bounds_hold_a_feasible_design(bounds) -> bool:
     """Whether a grid of 4 values per bound (c, d, l, m, alpha) holds a design that
     satisfies Eq. 2.13 and 2.14 (N plays no part in either)."""
-    import itertools
-
-    import numpy as np
-
-    from tmpopt.model.forcelaw import Geometry
-
     axes = [np.linspace(*getattr(bounds, k), 4) for k in ("c", "d", "l", "m", "alpha_deg")]
     for c, d, l, m, alpha in itertools.product(*axes):  # noqa: E741
         geometry = Geometry(N=bounds.N[0], c=c, d=d, l=l, m=m, alpha=math.radians(alpha))
