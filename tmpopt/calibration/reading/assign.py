@@ -7,10 +7,9 @@ from __future__ import annotations
 from tmpopt.calibration.reading.columns import (
     Column,
     find_named,
-    infer_unit,
     match,
     numbers,
-    unit_of,
+    resolve_units,
 )
 from tmpopt.calibration.reading.headers import Header
 from tmpopt.calibration.reading.quantities import Quantity
@@ -82,14 +81,13 @@ def read_columns(
         if q.dimension is None:
             out[q.role] = Column(q.role, header, index, None, "", raw)
             continue
-        key = f"data.{kind}.units.{q.role}"
-        unit, where = unit_of(table, header, index, q.dimension, getattr(units, q.role), key)
-        if unit is None:
-            plausible = q.column if q.column != "time_s" else f"{plausible_prefix}:time_s"
-            hint = f'{kind}: {{{q.role}: "{header.text}", units: {{{q.role}: <unit>}}}}'
-            unit, note = infer_unit(
-                table, headers, [index], [raw], q.dimension, plausible, q.role, hint
-            )
+        plausible = q.column if q.column != "time_s" else f"{plausible_prefix}:time_s"
+        hint = f'{kind}: {{{q.role}: "{header.text}", units: {{{q.role}: <unit>}}}}'
+        [(unit, where)], note = resolve_units(
+            table, headers, [index], [raw], q.dimension, getattr(units, q.role),
+            f"data.{kind}.units.{q.role}", plausible, q.role, hint,
+        )  # fmt: skip
+        if note:
             notes.append(note)
         out[q.role] = Column(q.role, header, index, unit, where, raw * factor(unit))
     return out, notes

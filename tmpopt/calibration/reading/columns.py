@@ -197,6 +197,24 @@ def statistic(values: np.ndarray, plausible_key: str) -> float:
     return float(np.max(np.abs(finite)))
 
 
+def resolve_units(
+    table: RawTable, headers: list[Header], indices: list[int], raws, dim: str,
+    given: str | None, key: str, plausible_key: str, role: str, hint: str,
+):  # fmt: skip
+    """Each column's ``(unit, where)`` (:func:`unit_of`), the ones without a unit taken
+    together in the one unit that makes their values plausible (:func:`infer_unit`); and
+    the note of that inference, None when no unit had to be inferred."""
+    found = [unit_of(table, headers[i], i, dim, given, key) for i in indices]
+    unknown = [k for k, (unit, _) in enumerate(found) if unit is None]
+    if not unknown:
+        return found, None
+    unit, note = infer_unit(
+        table, headers, [indices[k] for k in unknown], [raws[k] for k in unknown],
+        dim, plausible_key, role, hint,
+    )  # fmt: skip
+    return [(u or unit, where) for u, where in found], note
+
+
 def infer_unit(
     table: RawTable, headers: list[Header], indices: list[int], raw: list[np.ndarray],
     dim: str, plausible_key: str, key: str, mapping_hint: str,

@@ -20,10 +20,9 @@ import numpy as np
 from tmpopt.calibration.reading.columns import (
     Column,
     find_named,
-    infer_unit,
     match,
     numbers,
-    unit_of,
+    resolve_units,
 )
 from tmpopt.calibration.reading.headers import Header
 from tmpopt.calibration.reading.quantities import TRAJECTORY_EXTRAS
@@ -159,12 +158,12 @@ def _time(table: RawTable, headers: list[Header], chosen, section, notes) -> Col
     index = chosen["time"]
     header = headers[index]
     raw = numbers(table, index, header, allow_missing=True)
-    unit, where = unit_of(table, header, index, "time", section.units.time,
-                          "data.trajectories.units.time")  # fmt: skip
-    if unit is None:
-        hint = f'trajectories: {{time: "{header.text}", units: {{time: <unit>}}}}'
-        unit, note = infer_unit(table, headers, [index], [raw], "time", "trajectory:time_s",
-                                "time", hint)  # fmt: skip
+    hint = f'trajectories: {{time: "{header.text}", units: {{time: <unit>}}}}'
+    [(unit, where)], note = resolve_units(
+        table, headers, [index], [raw], "time", section.units.time,
+        "data.trajectories.units.time", "trajectory:time_s", "time", hint,
+    )  # fmt: skip
+    if note:
         notes.append(note)
     for other in chosen.get("_other_times", []):
         values = numbers(table, other, headers[other], allow_missing=True)
@@ -194,21 +193,11 @@ def _height_columns(table, headers, indices, section) -> tuple[list[Column], str
     """The height columns in SI and upwards (``height_sign``), and the note of a unit
     taken from their values (None when their headers or ``data:`` give it)."""
     raws = [numbers(table, i, headers[i], allow_missing=True) for i in indices]
-    found = [
-        unit_of(
-            table, headers[i], i, "length", section.units.height, "data.trajectories.units.height"
-        )  # fmt: skip
-        for i in indices
-    ]
-    note = None
-    unknown = [k for k, (unit, _) in enumerate(found) if unit is None]
-    if unknown:
-        hint = "trajectories: {units: {height: <unit>}}"
-        unit, note = infer_unit(
-            table, headers, [indices[k] for k in unknown], [raws[k] for k in unknown],
-            "length", "height_m", "height", hint,
-        )  # fmt: skip
-        found = [(u or unit, w) for u, w in found]
+    found, note = resolve_units(
+        table, headers, indices, raws, "length", section.units.height,
+        "data.trajectories.units.height", "height_m", "height",
+        "trajectories: {units: {height: <unit>}}",
+    )  # fmt: skip
     sign = section.height_sign or 1
     return [
         Column("height", headers[i], i, unit, where, sign * raw * factor(unit))
