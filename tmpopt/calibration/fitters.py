@@ -41,6 +41,9 @@ class Fitter:
     label: str  # the data kind's name in calibration.json
     unit: str  # the unit of its errors, as printed
     group_column: str | None
+    #: Whether :meth:`fit` can start from the ``solution`` of a smaller model (one with
+    #: fewer effects) passed as ``warm``: the selection then starts each candidate there.
+    nested_warm_start = False
 
     def fit(self, problem, data, effects=(), *, fit_rows=None, covariance=True, start=None,
             held=None, warm=None):  # fmt: skip
@@ -49,7 +52,8 @@ class Fitter:
         ``fit_rows`` masks the rows fitted; ``covariance`` asks for intervals; ``start``
         gives parameter values to start from (name -> value), ``held`` parameters to
         hold; ``warm`` is the ``solution`` of a fit of the same model and data (a
-        fold of cross-validation starts from it).
+        fold of cross-validation starts from it) or, where :attr:`nested_warm_start`,
+        of a model with fewer effects.
         """
         raise NotImplementedError
 
@@ -136,6 +140,7 @@ class TrajectoriesFitter(Fitter):
     """Jump trajectories (:mod:`tmpopt.calibration.trajectories`)."""
 
     kind, label, unit, group_column = TRAJECTORIES, "trajectory", "m", "trial"
+    nested_warm_start = True
 
     def fit(self, problem, data, effects=(), *, fit_rows=None, covariance=True, start=None,
             held=None, warm=None):  # fmt: skip

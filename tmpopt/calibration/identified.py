@@ -17,15 +17,19 @@ from tmpopt.errors import SolveError
 from tmpopt.numerics.estimation import NOT_IDENTIFIED
 
 
-def fit_identified(fitter, problem, data, effects, fit_rows=None, covariance=True, start=None):
+def fit_identified(
+    fitter, problem, data, effects, fit_rows=None, covariance=True, start=None, warm=None
+):
     """A fit in which every parameter the data do not identify is held at its start.
 
     The first fit reports which parameters are not identified
     (:func:`tmpopt.numerics.estimation.identify`); where one of them moved from its start,
     the model is refitted with it held there, so that the value reported is the start and
-    the other parameters are fitted without it.
+    the other parameters are fitted without it. ``warm`` is passed to the first fit.
     """
-    fit = fitter.fit(problem, data, effects, fit_rows=fit_rows, covariance=covariance, start=start)
+    fit = fitter.fit(
+        problem, data, effects, fit_rows=fit_rows, covariance=covariance, start=start, warm=warm
+    )
     if not covariance:
         return fit
     loose = [

@@ -109,10 +109,11 @@ class Selection:
 
 def _candidate_task(task):
     """Fit one candidate model and its cross-validation (a task for parallel workers)."""
-    problem, data, names, start = task
+    problem, data, names, start, smaller = task
     fitter, effects = fitter_for(data), [LIBRARY[n] for n in names]
+    warm = smaller if fitter.nested_warm_start else None
     try:
-        fit = fit_identified(fitter, problem, data, effects, start=start)
+        fit = fit_identified(fitter, problem, data, effects, start=start, warm=warm)
         cv = cross_validation_rmse(fitter, problem, data, effects, fitter.folds(data), fit)
         return fit, cv, ""
     except SolveError as exc:
@@ -206,7 +207,7 @@ def _backward(problem, data, chosen, current, current_cv, workers, bar, tried, n
         reduced = [tuple(e.name for e in chosen if e is not dropped) for dropped in chosen]
         outcomes = run_tasks(
             _candidate_task,
-            [(problem, data, names, start) for names in reduced],
+            [(problem, data, names, start, None) for names in reduced],
             workers=workers,
             progress=_CandidateBar(bar, round_, len(reduced)),
             longest_first=_parameter_count,
@@ -258,12 +259,15 @@ def _round(problem, data, pool, chosen, current, current_cv, round_, workers, ba
         dict(zip(current.names, map(float, current.values), strict=True)) if round_ > 1 else None
     )
     names = tuple(e.name for e in chosen)
-    tasks = [(problem, data, (*names, effect.name), start) for effect in todo]
+    # Every candidate extends the current model: its fit may start from the current one's
+    # solution, the added effect at its null value (tmpopt.calibration.trajectories).
+    smaller = current.solution
+    tasks = [(problem, data, (*names, effect.name), start, smaller) for effect in todo]
     # The opt-in nuisances not yet on, each tried on the chosen effects (nothing added).
     nuisances = [
         n for n in OPT_IN_NUISANCES.get(data.kind, {}) if n not in problem.calibrate.nuisance
     ]
-    tasks += [(_with_nuisance(problem, n), data, names, start) for n in nuisances]
+    tasks += [(_with_nuisance(problem, n), data, names, start, None) for n in nuisances]
     outcomes = run_tasks(
         _candidate_task,
         tasks,

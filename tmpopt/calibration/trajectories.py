@@ -104,9 +104,36 @@ def _starts(layout, effects, start, warm, held) -> list[tuple[str, object]]:
     # Nodes on the measured heights keep the iterates near the data, the usual strength of
     # multiple shooting, where a misfitting model's own jump can lead into a wrong basin.
     starts.append(("the measured heights", ("data", layout.start)))
-    if warm is not None and warm["effects"] == tuple(e.name for e in effects) and not held:
+    names = tuple(e.name for e in effects)
+    if warm is not None and warm["effects"] == names and not held:
         starts.insert(0, ("the full fit", warm))
+    elif warm is not None and set(warm["effects"]) < set(names) and not held:
+        starts.insert(0, ("the smaller model's fit", _extended(warm, names, layout)))
     return starts
+
+
+def _extended(smaller: dict, names: tuple[str, ...], layout) -> dict:
+    """The ``solution`` of a model with fewer effects as a warm start of this one: its
+    trajectory, nuisances, events and multipliers as they are, the parameters it shares
+    with this model at its values, the added effects' at their starts (every effect of the
+    library starts at its null value, where the two models' jumps are the same)."""
+    old = smaller["names"]
+    n_old = len(old)
+
+    def widened(vector, fill):
+        q = np.array([vector[old.index(n)] if n in old else f
+                      for n, f in zip(layout.names, fill, strict=True)])  # fmt: skip
+        return np.concatenate([q, vector[n_old:]])
+
+    return {
+        **smaller,
+        "effects": names,
+        "names": layout.names,
+        "w": widened(smaller["w"], layout.start),
+        "lam_x": widened(smaller["lam_x"], np.zeros(len(layout.names))),
+        # A candidate's own fit, not a fold: its events may move as a cold start's do.
+        "mistimed": False,
+    }
 
 
 def _best_of_starts(problem, effects, dynamics, layout, trials, rows, noise, starts):
@@ -210,6 +237,10 @@ def _result(solved, layout, effects, trials, rows, n_rows, noise, covariance) ->
         notes=notes,
         solution={
             "effects": tuple(e.name for e in effects),
+            "names": layout.names,
+            # A fit that ends with an event on the edge of its frame interval: a fold
+            # started from it does not move the event again (the same edge, refitted).
+            "mistimed": bool(edge_notes),
             "keys": tuple(t.key for t in nlp.trials),
             "substeps": nlp.substeps,
             "w": w,

@@ -96,6 +96,10 @@ def solve_from_start(problem, effects, dynamics, layout, trials, rows, noise, q0
     # model short of 8 g of moving sheet drifted the release 12 frames early and the
     # offsets 30 mm off, a basin the effect that explains the data could not leave.
     staged = warm is None
+    # A fold started from a full fit whose event ended on an edge would move it again, and
+    # end on the same edge (measured: a rest-angle candidate's folds, 7 s each of cold
+    # solves after a 5-iteration warm one).
+    max_moves = 0 if warm is not None and warm.get("mistimed") else MAX_EVENT_MOVES
     q_start = w[: nlp.n_q].copy()
     last = placed = None  # the last whole fit; the last converged staged solve
     staged_moves = moves = 0
@@ -136,7 +140,7 @@ def solve_from_start(problem, effects, dynamics, layout, trials, rows, noise, q0
                                        2 * nlp.substeps)  # fmt: skip
                 w, nlp = fill_lengths(finer, transfer(nlp, finer, w, None)), finer
                 continue
-            if moves == MAX_EVENT_MOVES:
+            if moves == max_moves:
                 break
             moves += 1
         w, nlp = _moved(problem, names, dynamics, noise, nlp, w, moved)
