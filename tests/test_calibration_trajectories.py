@@ -381,3 +381,44 @@ def test_a_light_jumper_near_full_extension_gets_a_baseline_not_an_abort(tmp_pat
     declared = _problem(LINEAR, **{"calibrate.free": [], "compression": {"displacement_m": 0.1}})
     baseline = fitter_for(data).fit(declared, data)
     assert np.isfinite(baseline.rmse) and baseline.rmse > 10 * NOISE_M  # a misfit
+
+
+def test_a_candidate_started_from_the_smaller_model_starts_on_its_jump_and_fits_as_cold(
+    nonlinear, tmp_path
+):
+    """The selection starts each candidate from the current model's solution with the
+    added effect at its null value. There the candidate's NLP must be the smaller model's
+    jump exactly (the same residual and the same constraint values), and the fit from it
+    must reach the optimum a cold fit reaches."""
+    from tmpopt.calibration.effects import LIBRARY
+    from tmpopt.calibration.trajectories import _extended, fit_trajectories
+    from tmpopt.calibration.trajectory_solve import jump_dynamics, trajectory_nlp
+    from tmpopt.calibration.video_trials import tracking_noise
+
+    bench.video_trajectories(
+        NONLINEAR, tmp_path / "video.csv", effects=Effects(viscous=0.0657), seed=4
+    )
+    data = read_measurements(tmp_path / "video.csv")
+    smaller = fit_trajectories(nonlinear, data, covariance=False).solution
+    names = ("viscous_damping",)
+    layout = jump_dynamics(nonlinear, names).layout
+    start = _extended(smaller, names, layout)
+    noise = tracking_noise(data)
+    old = trajectory_nlp(nonlinear, (), smaller["keys"], noise, smaller["substeps"])
+    new = trajectory_nlp(nonlinear, names, start["keys"], noise, start["substeps"])
+    assert new.n_w == old.n_w + 1 and start["w"].size == new.n_w
+    p = old.data([{"weight": np.ones(b["weight"].stop - b["weight"].start),
+                   "y1": np.zeros(b["y1"].stop - b["y1"].start),
+                   "y2": np.zeros(b["y2"].stop - b["y2"].start)} for b in old.blocks])  # fmt: skip
+    r_old = np.asarray(old.residual_fn(smaller["w"], p)[0]).ravel()
+    r_new = np.asarray(new.residual_fn(start["w"], p)[0]).ravel()
+    np.testing.assert_allclose(r_new, r_old, rtol=0, atol=1e-12)
+    g_old = np.asarray(old.constraint_jacobian(smaller["w"], p)[0]).ravel()
+    g_new = np.asarray(new.constraint_jacobian(start["w"], p)[0]).ravel()
+    np.testing.assert_allclose(g_new, g_old, rtol=0, atol=1e-12)
+    effects = [LIBRARY[n] for n in names]
+    warm = fit_trajectories(nonlinear, data, effects, warm=smaller)
+    cold = fit_trajectories(nonlinear, data, effects)
+    i = warm.names.index("C")
+    assert abs(warm.values[i] - cold.values[i]) < 0.1 * warm.ci95[i]
+    assert warm.rss == pytest.approx(cold.rss, rel=1e-6)
