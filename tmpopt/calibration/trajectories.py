@@ -33,6 +33,8 @@ from tmpopt.numerics.estimation import as_scipy_sparse, total_jacobian
 #: A fit that moved the model's parameters and misfits by more than this many noise
 #: levels (rms) gets two more passes (see ``_best_of_starts``).
 SECOND_PASS_NOISES = 1.2
+#: The label of a fold's start from the full fit's solution.
+FULL_FIT = "the full fit"
 
 
 def fit_trajectories(
@@ -106,7 +108,7 @@ def _starts(layout, effects, start, warm, held) -> list[tuple[str, object]]:
     starts.append(("the measured heights", ("data", layout.start)))
     names = tuple(e.name for e in effects)
     if warm is not None and warm["effects"] == names and not held:
-        starts.insert(0, ("the full fit", warm))
+        starts.insert(0, (FULL_FIT, warm))
     elif warm is not None and set(warm["effects"]) < set(names) and not held:
         starts.insert(0, ("the smaller model's fit", _extended(warm, names, layout)))
     return starts
@@ -143,8 +145,11 @@ def _best_of_starts(problem, effects, dynamics, layout, trials, rows, noise, sta
         if best is not None and isinstance(q, tuple):
             break  # the measured heights are a fallback when no model start converged
         # The measured heights are the last start: if it is tried, every model start
-        # failed, so its solves get the patience a misfitting model needs.
-        patient = isinstance(q, tuple)
+        # failed, so its solves get the patience a misfitting model needs. Not a fold of
+        # cross-validation (started from the full fit): a fold that fails is a NaN held-out
+        # error, and its patient solves took 18 s of a 40 s selection (measured: a fold
+        # limit candidate's fold on a wide bellow's video, 3000 iterations to no optimum).
+        patient = isinstance(q, tuple) and not any(label == FULL_FIT for label, _ in starts)
         try:
             solved = solve_from_start(
                 problem, effects, dynamics, layout, trials, rows, noise, q, patient
