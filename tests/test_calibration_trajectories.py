@@ -336,6 +336,35 @@ def test_a_second_pass_never_repeats_a_start_already_solved(monkeypatch):
     assert passes([1.2, 0.3]) == [[1.0, 0.0], [1.2, 0.3], [0.8, 0.0]]
 
 
+def test_only_a_fit_of_its_own_gets_the_patient_last_start(monkeypatch):
+    """Every start failing: a whole fit's last start (the measured heights) gets
+    PATIENT_ITERATIONS, a fold of cross-validation (started from the full fit) does not."""
+    from types import SimpleNamespace
+
+    from tmpopt.calibration import trajectories
+    from tmpopt.errors import SolveError
+
+    layout = SimpleNamespace(lower=np.zeros(1), upper=np.ones(1))
+    declared = np.array([0.5])
+    whole = [("the declared model", declared), ("the measured heights", ("data", declared))]
+    fold = [(trajectories.FULL_FIT, {"effects": ()}), *whole]
+
+    def patience(starts):
+        asked = []
+
+        def solve(problem, effects, dynamics, layout_, trials, rows, noise, q, patient=False):
+            asked.append(patient)
+            raise SolveError("Maximum_Iterations_Exceeded")
+
+        monkeypatch.setattr(trajectories, "solve_from_start", solve)
+        with pytest.raises(SolveError, match="from the measured heights"):
+            trajectories._best_of_starts(None, (), None, layout, [], None, 1e-3, starts)
+        return asked
+
+    assert patience(whole) == [False, True]
+    assert patience(fold) == [False, False, False]
+
+
 def test_an_event_ipopt_left_a_tolerance_short_of_its_frame_is_moved(nonlinear):
     """IPOPT stops short of an active bound by about its tolerance: a release 1.4e-8 of
     its frame interval before the next frame (6e-11 s at 240 frames/s, what a wide bellow's

@@ -301,32 +301,18 @@ def write_problem(source: Path, problem, fit: ModelFit, target: Path, note: str)
     list of str
         Effects of the fit that the design model cannot hold.
     """
-    from tmpopt.model.problem import load_problem
+    from tmpopt.calibration.problem_files import set_keys, write_checked
 
     raw = yaml.safe_load(Path(source).read_text())
     updates, left_out = problem_updates(problem, fit)
-    for key, value in updates.items():
-        node = raw
-        parts = key.split(".")
-        for part in parts[:-1]:
-            node = node.setdefault(part, {})
-        node[parts[-1]] = value
+    set_keys(raw, updates)
     raw["name"] = f"{problem.name}_calibrated"
     raw["description"] = f"{problem.description or problem.name}; calibrated: {note}"
     header = [
         f"# Written by tmpopt calibrate from {source}: {note}.",
         *(f"# Not in the design model (no term for it): {e}." for e in left_out),
     ]
-    target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    temporary = target.with_name(target.name + ".tmp")
-    temporary.write_text("\n".join(header) + "\n" + yaml.safe_dump(raw, sort_keys=False))
-    try:
-        load_problem(temporary)
-    except ProblemError:
-        temporary.unlink()
-        raise
-    temporary.replace(target)
+    write_checked(raw, header, target)
     return left_out
 
 

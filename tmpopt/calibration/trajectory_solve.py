@@ -96,10 +96,7 @@ def solve_from_start(problem, effects, dynamics, layout, trials, rows, noise, q0
     # model short of 8 g of moving sheet drifted the release 12 frames early and the
     # offsets 30 mm off, a basin the effect that explains the data could not leave.
     staged = warm is None
-    # A fold started from a full fit whose event ended on an edge would move it again, and
-    # end on the same edge (measured: a rest-angle candidate's folds, 7 s each of cold
-    # solves after a 5-iteration warm one).
-    max_moves = 0 if warm is not None and warm.get("mistimed") else MAX_EVENT_MOVES
+    max_moves = _moves_allowed(warm)
     q_start = w[: nlp.n_q].copy()
     last = placed = None  # the last whole fit; the last converged staged solve
     staged_moves = moves = 0
@@ -156,6 +153,14 @@ def solve_from_start(problem, effects, dynamics, layout, trials, rows, noise, q0
             f"its frame interval after {MAX_EVENT_MOVES} moves",
         ),
     )
+
+
+def _moves_allowed(warm) -> int:
+    """How often the whole fit may move an event: not at all in a fold started from a full
+    fit whose event ended on an edge, which would move it again and end on the same edge
+    (measured: a rest-angle candidate's folds, 7 s each of cold solves after a 5-iteration
+    warm one), else :data:`MAX_EVENT_MOVES`."""
+    return 0 if warm is not None and warm.get("mistimed") else MAX_EVENT_MOVES
 
 
 def _keys(trials) -> tuple:

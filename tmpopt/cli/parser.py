@@ -12,6 +12,7 @@ from tmpopt.cli import (
     pattern,
     report,
     reproduce,
+    scatter,
     simulate,
     solve,
     sweep,
@@ -28,7 +29,8 @@ EXIT_CODES = {
 }
 #: The command modules, in the order ``tmpopt --help`` lists them.
 COMMANDS = (
-    check, simulate, solve, pareto, fit_linear, sweep, calibrate, reproduce, pattern, report,
+    check, simulate, solve, pareto, fit_linear, sweep, calibrate, scatter, reproduce, pattern,
+    report,
 )  # fmt: skip
 
 
