@@ -36,6 +36,7 @@ nav:
       - Parametric studies (tmpopt sweep): sweep.md
       - Calibration (tmpopt calibrate): calibration.md
       - Measurement files (tmpopt check-data): measurement-files.md
+      - Scatter from a batch of builds (tmpopt scatter): scatter.md
       - The crease pattern (tmpopt pattern): pattern.md
       - The interactive report (tmpopt report): report.md
       - Buildability (footprint, slenderness): buildability.md
