@@ -224,16 +224,34 @@ def _flat(prefix: str, error) -> dict:
     return {prefix: error}
 
 
-def run(case: Case, folder: Path) -> dict:
-    problem = problem_file(case, folder / "problem.yaml")
-    data = data_file(case, folder / "data.csv")
-    out = folder / "out"
+def calibrate(tree: Path, problem: Path, data: Path, out: Path):
+    """``tmpopt calibrate`` of ``tree``'s code in a fresh process: the finished process and
+    its wall time [s] (``python -m`` puts the working directory first on the path)."""
     began = time.perf_counter()
     done = subprocess.run(
         [sys.executable, "-m", "tmpopt", "calibrate", str(problem), str(data), "--out", str(out)],
-        capture_output=True, text=True, cwd=ROOT,
+        capture_output=True, text=True, cwd=tree,
     )  # fmt: skip
-    wall = time.perf_counter() - began
+    return done, time.perf_counter() - began
+
+
+def run(case: Case, folder: Path, baseline: Path | None = None) -> dict:
+    """One case in this tree, and then, with ``baseline``, in that tree on the same file."""
+    problem = problem_file(case, folder / "problem.yaml")
+    data = data_file(case, folder / "data.csv")
+    out = folder / "out"
+    done, wall = calibrate(ROOT, problem, data, out)
+    row = _row(case, data, done, wall, out)
+    if baseline is not None:
+        done, wall = calibrate(baseline, problem, data, folder / "baseline")
+        other = _row(case, data, done, wall, folder / "baseline")
+        row["baseline_wall_time_s"] = other["wall_time_s"]
+        row["baseline_effects_selected"] = other["effects_selected"]
+        row["baseline_right"] = other["right"]
+    return row
+
+
+def _row(case: Case, data: Path, done, wall: float, out: Path) -> dict:
     row = {
         "case": case.name,
         "data_kind": case.kind,
@@ -289,6 +307,14 @@ def summary(frame: pd.DataFrame) -> list[str]:
         f"selected it, {len(named)} named it among rivals the data cannot tell apart"
     )
     lines += [f"  wrong: {r.case}: {r.outcome}" for r in wrong.itertuples()]
+    if "baseline_wall_time_s" in frame:
+        ours, theirs = frame.wall_time_s.sum(), frame.baseline_wall_time_s.sum()
+        same = (frame.effects_selected == frame.baseline_effects_selected).sum()
+        lines.append(
+            f"commands: {ours:.0f} s here, {theirs:.0f} s on the baseline, run side by side: "
+            f"{theirs / ours:.2f}x; the same selection in {same} of {len(frame)} cases, right "
+            f"on the baseline: {int(frame.baseline_right.sum())}"
+        )
     return lines
 
 
@@ -297,6 +323,12 @@ def main() -> None:
     parser.add_argument("--kinds", default="cycles,video,summaries")
     parser.add_argument("--seeds", type=int, default=2, help="noise seeds per case")
     parser.add_argument("--output", type=Path, default=OUTPUT)
+    parser.add_argument(
+        "--baseline", type=Path,
+        help="a git worktree of older code: every case runs there too, right after this "
+        "tree (this machine's speed swings by 2x between hours: only a ratio of runs side by "
+        "side says anything)",
+    )  # fmt: skip
     args = parser.parse_args()
     kinds = set(args.kinds.split(","))
     todo = cases(kinds, range(args.seeds))
@@ -304,12 +336,19 @@ def main() -> None:
     print(f"tmpopt calibrate robustness matrix: {len(todo)} cases")
     for i, case in enumerate(todo, 1):
         with tempfile.TemporaryDirectory() as folder:
-            row = run(case, Path(folder))
+            row = run(case, Path(folder), args.baseline)
         rows.append(row)
         mark = "right" if row["right"] else "WRONG"
+        against = (
+            f" (baseline {row['baseline_wall_time_s']:.1f} s, selected "
+            f"{row['baseline_effects_selected'] or '-'})"
+            if args.baseline
+            else ""
+        )
         print(
             f"[{i:>3}/{len(todo)}] {mark:<5} {row['wall_time_s']:>6.1f} s  exit {row['exit_code']}"
-            f"  {case.name}: selected {row['effects_selected'] or '-'} ({row['outcome']})",
+            f"  {case.name}: selected {row['effects_selected'] or '-'} ({row['outcome']})"
+            f"{against}",
             flush=True,
         )
         files.write_csv(args.output, pd.DataFrame(rows))
