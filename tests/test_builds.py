@@ -150,9 +150,10 @@ def test_identical_jumpers_have_no_measured_scatter_and_the_nominal_design(tmp_p
     from tmpopt.design.scatter import draw, nominal_value
 
     batch_of_builds(NONLINEAR, tmp_path / "files", 8, Population(0.0, 0.0, 0.0), seed=5)
+    # Only the rest angle is tried: the other effects would cost time and test nothing here.
     code = main(["scatter", str(PROBLEM), *sorted(map(str, (tmp_path / "files").glob("*.csv"))),
                  "--out", str(tmp_path / "out"), "--write-problem", str(tmp_path / "new.yaml"),
-                 "--candidates", "rest_angle"])  # fmt: skip  (the other effects: time only)
+                 "--candidates", "rest_angle"])  # fmt: skip
     assert code == 0
     summary = json.loads((tmp_path / "out" / "scatter.json").read_text())
     assert all(not p["distinguishable"] for p in summary["population"] if "sd" in p)

@@ -162,8 +162,8 @@ def test_cuts_at_kinks_keep_the_solution_and_always_progress():
     # points.
     import casadi as ca
 
-    from tmpopt.numerics.dense_output import Dense
-    from tmpopt.numerics.integrate import Step, dop853_stepper, integrate
+    from tmpopt.numerics.integrator import Step, dop853_stepper, integrate
+    from tmpopt.numerics.integrator.dense_output import Dense
 
     x, p = ca.SX.sym("x", 2), ca.SX.sym("p", 4)
     rhs = ca.Function("oscillator", [x, p], [ca.vertcat(x[1], -x[0])])
@@ -216,8 +216,8 @@ def test_compiled_batches_take_the_same_steps_as_the_python_loop():
     import casadi as ca
 
     from tmpopt.numerics.compiled_cache import native
-    from tmpopt.numerics.integrate import EventSpec, Step, dop853_stepper, integrate
-    from tmpopt.numerics.step_batch import Batch, batch_stepper, event_locator
+    from tmpopt.numerics.integrator import EventSpec, Step, dop853_stepper, integrate
+    from tmpopt.numerics.integrator.compiled_loop import Batch, batch_stepper, event_locator
 
     x, p = ca.SX.sym("x", 2), ca.SX.sym("p", 4)
     rhs = ca.Function("oscillator", [x, p], [ca.vertcat(x[1], -x[0])])
@@ -300,7 +300,7 @@ def test_continuous_extension_is_of_order_seven_on_the_harmonic_oscillator():
     order 7), against the exact cos/sin."""
     import casadi as ca
 
-    from tmpopt.numerics.dense_output import dop853_interpolant
+    from tmpopt.numerics.integrator.dense_output import dop853_interpolant
 
     x, p = ca.SX.sym("x", 2), ca.SX.sym("p")
     coefficients = dop853_interpolant(ca.Function("oscillator", [x, p], [ca.vertcat(x[1], -x[0])]),

@@ -109,3 +109,21 @@ def test_readme_is_at_most_12_kb_and_its_links_exist():
     assert targets
     missing = [t for t in targets if not t.startswith("http") and not (ROOT / t).exists()]
     assert missing == []
+
+
+def test_no_import_cycles_not_even_for_type_checking():
+    """No module imports, through any chain, a module that imports it: grimp's graph counts
+    every import, those inside functions and under ``TYPE_CHECKING`` too (the integrator's
+    loop and its compiled batches imported each other that way)."""
+    import grimp
+
+    graph = grimp.build_graph("tmpopt")
+    cycles = sorted(
+        {
+            tuple(sorted((a, b)))
+            for a in graph.modules
+            for b in graph.find_modules_directly_imported_by(a)
+            if graph.chain_exists(importer=b, imported=a)
+        }
+    )
+    assert cycles == []

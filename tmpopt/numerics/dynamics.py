@@ -5,7 +5,7 @@ the energy dissipated by the damper [J] (Eq. 2.10-2.12, 3.3-3.5). The parameter 
 is :meth:`tmpopt.numerics.jumpmodel.JumpModel.parameters`. Each phase has an event
 vector, the functions whose zeros the simulator watches (:data:`PREJUMP_EVENTS`,
 :data:`FLIGHT_EVENTS`, then the kinks), and a DOP853 step
-(:func:`tmpopt.numerics.integrate.dop853_stepper`), compiled to C where a compiler is
+(:func:`tmpopt.numerics.integrator.dop853_stepper`), compiled to C where a compiler is
 at hand (:mod:`tmpopt.numerics.compiled_cache`). Everything is built once per process
 and per stiffening switch.
 """
@@ -20,10 +20,10 @@ import casadi as ca
 from tmpopt.model import compiled, forcelaw
 from tmpopt.model import geometry as geo
 from tmpopt.numerics.compiled_cache import native_all
-from tmpopt.numerics.dense_output import dop853_interpolant
-from tmpopt.numerics.integrate import EventSpec, dop853_stepper
+from tmpopt.numerics.integrator import EventSpec, dop853_stepper
+from tmpopt.numerics.integrator.compiled_loop import batch_stepper, event_locator
+from tmpopt.numerics.integrator.dense_output import dop853_interpolant
 from tmpopt.numerics.jumpmodel import EXTRA_PARAMETERS, MAX_KINKS
-from tmpopt.numerics.step_batch import batch_stepper, event_locator
 
 #: Fold state treated as full extension (theta_M = 90 deg) by the simulator's event.
 FULL_EXTENSION_S = 1.0 - 1e-9
@@ -62,19 +62,20 @@ class Phase:
         ``(x, p) -> (dx/dt, F, s, V[, R])``: the right-hand side, the bellow force, the
         fold state, the stored energy (and the ground reaction before lift-off).
     stepper : casadi.Function
-        One DOP853 step (see :mod:`tmpopt.numerics.integrate`).
+        One DOP853 step (see :mod:`tmpopt.numerics.integrator.loop`).
     events : tuple of EventSpec
     kinks : tuple of int
         The event vector's entries ``s - kink``.
     batch : casadi.Function
-        The same step, up to :data:`~tmpopt.numerics.step_batch.BATCH_ATTEMPTS` times in
-        one call (:func:`~tmpopt.numerics.step_batch.batch_stepper`).
+        The same step, up to
+        :data:`~tmpopt.numerics.integrator.compiled_loop.BATCH_ATTEMPTS` times in one call
+        (:func:`~tmpopt.numerics.integrator.batch_stepper`).
     locator : casadi.Function
         The location of an event crossed in a step
-        (:func:`~tmpopt.numerics.step_batch.event_locator`).
+        (:func:`~tmpopt.numerics.integrator.compiled_loop.event_locator`).
     interpolant : casadi.Function
         The continuous extension's coefficients over a step
-        (:func:`~tmpopt.numerics.dense_output.dop853_interpolant`).
+        (:func:`~tmpopt.numerics.integrator.dense_output.dop853_interpolant`).
     """
 
     rhs: ca.Function
@@ -88,7 +89,7 @@ class Phase:
 
 def stepper_of(stiffening: bool, index: int):
     """The compiled step of phase ``index`` (0 pre-jump, 1 flight): what a
-    :class:`tmpopt.numerics.dense_output.Dense` output asks for after a pickle."""
+    :class:`tmpopt.numerics.integrator.dense_output.Dense` output asks for after a pickle."""
     return phases(stiffening)[index].stepper
 
 

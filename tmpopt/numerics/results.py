@@ -104,7 +104,8 @@ class JumpResult:
     sampler : callable
         Makes the trajectory.
     dense : tuple
-        The pre-jump and flight dense outputs (:class:`tmpopt.numerics.dense_output.Dense`).
+        The pre-jump and flight dense outputs
+        (:class:`tmpopt.numerics.integrator.dense_output.Dense`).
     """
 
     success: bool

@@ -1,7 +1,7 @@
 """The event-detecting two-phase jump simulator (Eq. 2.10-2.12, 3.3-3.5).
 
 This is the reference every optimisation result is checked against, so it favours
-accuracy: DOP853 at tight tolerances (:mod:`tmpopt.numerics.integrate`, its steps
+accuracy: DOP853 at tight tolerances (:mod:`tmpopt.numerics.integrator.loop`, its steps
 compiled by CasADi), with lift-off, landing, the apex of each mass and the bellow's
 domain limits located as events on the steps themselves, and never a step across a
 kink of the force law.
@@ -34,9 +34,10 @@ from tmpopt.model import compiled
 from tmpopt.model.problem import Problem
 from tmpopt.numerics.batch import jump_kernel
 from tmpopt.numerics.compiled_cache import compiler
-from tmpopt.numerics.dense_output import Dense
 from tmpopt.numerics.dynamics import FOLDED_FLAT_S, Phase, interpolant_of, phases, stepper_of
-from tmpopt.numerics.integrate import Step, integrate
+from tmpopt.numerics.integrator import Step, integrate
+from tmpopt.numerics.integrator.compiled_loop import Batch
+from tmpopt.numerics.integrator.dense_output import Dense
 from tmpopt.numerics.jump_outcomes import (
     failed_jump,
     flight_stop,
@@ -46,7 +47,6 @@ from tmpopt.numerics.jump_outcomes import (
 from tmpopt.numerics.jumpmodel import JumpModel, SimulationSettings
 from tmpopt.numerics.per_thread import PerThread
 from tmpopt.numerics.results import EnergyLedger, JumpResult, Trajectory
-from tmpopt.numerics.step_batch import Batch
 
 __all__ = [
     "JumpModel",

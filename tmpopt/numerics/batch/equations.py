@@ -21,7 +21,7 @@ from tmpopt.numerics.dynamics import (
     ground_reaction,
     jump_symbols,
 )
-from tmpopt.numerics.integrate import dop853_error, dop853_stages
+from tmpopt.numerics.integrator import dop853_error, dop853_stages
 from tmpopt.numerics.jumpmodel import MAX_KINKS
 
 #: Events closer than this to lift-off are the lift-off itself (as in the simulator) [s].
@@ -111,7 +111,7 @@ class JumpEquations:
 
 
 def dop853_step(model: JumpEquations, x, h, phase, rtol, atol):
-    """A DOP853 step: ``(x_new, error_norm)`` as :func:`~tmpopt.numerics.integrate.
+    """A DOP853 step: ``(x_new, error_norm)`` as :func:`~tmpopt.numerics.integrator.loop.
     dop853_stepper` computes them (the norm over three states before lift-off)."""
     stages, x_new = dop853_stages(lambda state: model.rhs(state, phase), x, h)
     n = ca.if_else(phase > 0, NX, NX - 2)
@@ -119,7 +119,7 @@ def dop853_step(model: JumpEquations, x, h, phase, rtol, atol):
 
 
 def first_step(model: JumpEquations, x, phase, rtol, atol, span):
-    """Hairer's first step, as :func:`tmpopt.numerics.integrate._initial_step` (norms over
+    """Hairer's first step, as :func:`~tmpopt.numerics.integrator.initial_step` (norms over
     three states before lift-off, where y1 and v1 and their rates are 0)."""
     root_n = ca.sqrt(ca.if_else(phase > 0, NX, NX - 2))
     scale = atol + ca.fabs(x) * rtol

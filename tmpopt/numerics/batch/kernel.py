@@ -52,16 +52,16 @@ from tmpopt.numerics.batch.equations import (
     side_of,
 )
 from tmpopt.numerics.compiled_cache import native_all
-from tmpopt.numerics.integrate import (
+from tmpopt.numerics.integrator import (
     sx_function,
 )
-from tmpopt.numerics.step_expressions import illinois_trial, illinois_update, step_sizes
+from tmpopt.numerics.integrator.step_expressions import illinois_trial, illinois_update, step_sizes
 
 #: Step attempts per call of the kernel (a screening jump takes about 300; the jumps of
 #: a batch that have ended skip theirs).
 KERNEL_ATTEMPTS = 64
 #: Illinois passes per located event or kink (the simulator's Python loop allows 200;
-#: they converge to :data:`~tmpopt.numerics.integrate.EVENT_TIME_TOL` in about 8).
+#: they converge to :data:`~tmpopt.numerics.integrator.loop.EVENT_TIME_TOL` in about 8).
 LOCATE_PASSES = 60
 #: The ways on from an attempt: the step taken (or retried) plainly, events to resolve,
 #: a kink to cut at first.
@@ -121,7 +121,7 @@ def _attempt(model: JumpEquations) -> ca.Function:
 
 
 def _illinois(model: JumpEquations) -> ca.Function:
-    """One pass of :func:`tmpopt.numerics.integrate._locate`'s loop on entry ``which`` of
+    """One pass of :func:`~tmpopt.numerics.integrator.locate_event`'s loop on entry ``which`` of
     the event vector: ``(state, x, phase, which, h, constants) -> state``, ``state =
     [lo, hi, f_lo, f_hi, side, done]``, each trial point a DOP853 step of length tau."""
     S = KernelSymbols(model)

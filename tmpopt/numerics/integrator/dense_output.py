@@ -7,8 +7,9 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from tmpopt.numerics import dop853_tableau as tableau
-from tmpopt.numerics.integrate import Path, dop853_stages, sx_function
+from tmpopt.numerics.integrator import dop853_tableau as tableau
+from tmpopt.numerics.integrator.dop853 import dop853_stages
+from tmpopt.numerics.integrator.steps import Path, sx_function
 from tmpopt.numerics.per_thread import PerThread
 
 #: Requested times evaluated per mapped call of the dense output.

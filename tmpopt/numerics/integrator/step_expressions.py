@@ -1,7 +1,7 @@
 """The integrator's step control and the Illinois pass as CasADi expressions.
 
-:func:`tmpopt.numerics.integrate.integrate` runs them in Python; the simulator's compiled
-batch (:mod:`tmpopt.numerics.step_batch`) and the batch kernel
+:func:`tmpopt.numerics.integrator.loop.integrate` runs them in Python; the simulator's compiled
+batch (:mod:`tmpopt.numerics.integrator.compiled_loop`) and the batch kernel
 (:mod:`tmpopt.numerics.batch.kernel`) run them compiled, operation for operation, each
 with its own state and its own way of evaluating an event at a trial point, and both build
 them from these functions.
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from tmpopt.numerics.integrate import (
+from tmpopt.numerics.integrator.steps import (
     ERROR_EXPONENT,
     EVENT_TIME_TOL,
     MAX_FACTOR,
@@ -22,7 +22,7 @@ from tmpopt.numerics.integrate import (
 
 def step_sizes(h, error, rejected):
     """``(h_next, h_shrunk)`` after a step of length ``h`` with error norm ``error``:
-    Hairer's control as :func:`~tmpopt.numerics.integrate.integrate` has it, the next
+    Hairer's control as :func:`~tmpopt.numerics.integrator.loop.integrate` has it, the next
     step after an acceptance (no growth right after a rejection) and the retry after a
     rejection."""
     grow = ca.if_else(error == 0, MAX_FACTOR, ca.fmin(MAX_FACTOR, SAFETY * error**ERROR_EXPONENT))
@@ -34,7 +34,7 @@ def step_sizes(h, error, rejected):
 
 
 def illinois_trial(state, h):
-    """The trial fraction of an Illinois pass of :func:`_locate`'s loop over ``state =
+    """The trial fraction of an Illinois pass of ``steps.locate_event``'s loop over ``state =
     [lo, hi, f_lo, f_hi, side, done]`` (CasADi expressions), and whether the bracket has
     converged to :data:`EVENT_TIME_TOL` of the step ``h``: ``(tau, converged)``."""
     lo, hi, f_lo, f_hi = (state[i] for i in range(4))
@@ -45,7 +45,7 @@ def illinois_trial(state, h):
 
 def illinois_update(state, tau, converged, f):
     """The state after an Illinois pass with the event's value ``f`` at the trial ``tau``
-    (:func:`illinois_trial`), operation for operation as :func:`_locate` does it; a
+    (:func:`illinois_trial`), operation for operation as ``steps.locate_event`` does it; a
     converged or finished state is kept."""
     lo, hi, f_lo, f_hi, side, done = (state[i] for i in range(6))
     same = (f > 0) == (f_lo > 0)

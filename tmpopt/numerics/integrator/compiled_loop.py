@@ -1,6 +1,6 @@
 """The integrator's loop as compiled batches of step attempts.
 
-:func:`tmpopt.numerics.integrate.integrate` runs one Python pass per step: a compiled
+:func:`tmpopt.numerics.integrator.loop.integrate` runs one Python pass per step: a compiled
 DOP853 step (a few microseconds) wrapped in as many microseconds of Python. Between
 terminal events, nothing needs Python, so :func:`batch_stepper` compiles the loop's pass
 itself, step control and the cut of a step at a kink included, and runs up to
@@ -16,20 +16,20 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from tmpopt.numerics.integrate import (
+from tmpopt.numerics.integrator.step_expressions import illinois_trial, illinois_update, step_sizes
+from tmpopt.numerics.integrator.steps import (
     Path,
     Step,
     crossed_symbolic,
     record_events,
     sx_function,
 )
-from tmpopt.numerics.step_expressions import illinois_trial, illinois_update, step_sizes
 
 #: Step attempts per call of a compiled batch. A screening jump takes about 370 steps;
 #: with 32 attempts a call it made 11.5 calls, each with its Python around it (128:
 #: about 10 % less time a screening jump, measured; the code is the same size).
 BATCH_ATTEMPTS = 128
-#: Illinois passes a kink cut may take inside the batch (``integrate._locate`` allows
+#: Illinois passes a kink cut may take inside the batch (``steps.locate_event`` allows
 #: 200; a cut that needs more is left to Python, which repeats it).
 ILLINOIS_PASSES = 40
 
@@ -119,7 +119,7 @@ def _attempt(stepper: ca.Function, events, kinks) -> ca.Function:
 
 
 def _illinois_iteration(stepper: ca.Function, kinks) -> ca.Function:
-    """One pass of ``integrate._locate``'s loop for the kink ``which``: ``(state, carry,
+    """One pass of ``steps.locate_event``'s loop for the kink ``which``: ``(state, carry,
     constants, which, h) -> state`` with ``state = [lo, hi, f_lo, f_hi, side, done]``."""
     L = _Layout(stepper)
     state, which, h = ca.SX.sym("state", 6), ca.SX.sym("which"), ca.SX.sym("h")
@@ -162,7 +162,7 @@ def _finish_cut(stepper: ca.Function, events, kinks) -> ca.Function:
 def batch_stepper(stepper: ca.Function, events, kinks, attempts: int = BATCH_ATTEMPTS):
     """Up to ``attempts`` steps of the integrator's loop in one compiled call.
 
-    Each attempt is what one pass of :func:`~tmpopt.numerics.integrate.integrate`'s
+    Each attempt is what one pass of :func:`~tmpopt.numerics.integrator.loop.integrate`'s
     Python loop does: clip the step to the end time, take it, accept it (``error < 1``)
     and grow the step, or reject it and shrink the step; a step across one kink is cut
     to end on it (located by the same Illinois iterations). The batch stops, and lets
@@ -173,7 +173,7 @@ def batch_stepper(stepper: ca.Function, events, kinks, attempts: int = BATCH_ATT
     Parameters
     ----------
     stepper : casadi.Function
-        The SX step of :func:`~tmpopt.numerics.integrate.dop853_stepper` (inlined, so the
+        The SX step of :func:`~tmpopt.numerics.integrator.dop853_stepper` (inlined, so the
         batch compiles to loops around it).
     events : sequence of EventSpec
     kinks : sequence of int
@@ -218,7 +218,7 @@ def batch_stepper(stepper: ca.Function, events, kinks, attempts: int = BATCH_ATT
 
 
 def event_locator(stepper: ca.Function) -> ca.Function:
-    """``integrate._locate`` compiled: the Illinois iterations on one entry of the event
+    """``steps.locate_event`` compiled: the Illinois iterations on one entry of the event
     vector, as in :func:`batch_stepper`'s kink cuts.
 
     Returns
@@ -242,7 +242,7 @@ def event_locator(stepper: ca.Function) -> ca.Function:
 
 
 def _located(stepper: ca.Function, entries, name: str, carry, constants, info) -> ca.MX:
-    """``integrate._locate``'s loop as :data:`ILLINOIS_PASSES` compiled passes on entry
+    """``steps.locate_event``'s loop as :data:`ILLINOIS_PASSES` compiled passes on entry
     number ``info[0]`` of ``entries`` (of the event vector), crossing from ``info[1]`` to
     ``info[2]`` in the step of length ``info[3]`` from the carry's state: the final
     ``[lo, hi, f_lo, f_hi, side, done]`` (MX). A pass after convergence is a switch to the
@@ -319,7 +319,7 @@ class Batch:
         return carries[-1].copy(), records.copy()
 
     def locate(self, x, h: float, index: int, g0: float, g1: float):
-        """``integrate._locate`` compiled, for the event vector's entry ``index`` crossing
+        """``steps.locate_event`` compiled, for the event vector's entry ``index`` crossing
         from ``g0`` to ``g1`` in the step of length ``h`` from ``x`` (the constants of the
         last call): ``(tau, state at tau)``, or None if its passes did not locate it (or
         the batch has no locator)."""
