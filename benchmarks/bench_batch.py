@@ -34,9 +34,9 @@ import numpy as np
 import pandas as pd
 
 import tmpopt
-from tmpopt.design.probes import SCREEN_SETTINGS
-from tmpopt.design.scatter import draw, scattered
-from tmpopt.design.starts import sample_feasible
+from tmpopt.design.robust.scatter import draw, scattered
+from tmpopt.design.search.samples import SCREEN_SETTINGS
+from tmpopt.design.search.starts import sample_feasible
 from tmpopt.model.design import Design
 from tmpopt.numerics.batch import simulate_batch
 from tmpopt.numerics.simulate import JumpModel, SimulationSettings, prepare, simulate_model

@@ -20,7 +20,7 @@ For every problem file in ``benchmarks/design_problems/`` (and the thesis's
 
 Every simulator-based method counts a design only if its jump completes within the
 extension limit (``solver.max_fold_state`` on the simulated peak fold state) that the
-design NLP enforces: :func:`tmpopt.design.probes.within_extension_limit` says why.
+design NLP enforces: :func:`tmpopt.design.search.samples.within_extension_limit` says why.
 
 Prints a table and writes results/benchmarks/design_global.csv: per problem, each method's
 best value, N and wall time, the margins, the local check and the stages of the solve.
@@ -43,7 +43,7 @@ import pandas as pd
 
 import tmpopt
 from tmpopt.design.nsga2 import run_nsga2
-from tmpopt.design.probes import perturbations, within_extension_limit
+from tmpopt.design.search.samples import perturbations, within_extension_limit
 from tmpopt.model.design import Design, bounds_arrays
 from tmpopt.numerics.simulate import simulate_design
 from tmpopt.runtime import files

@@ -33,10 +33,10 @@ import numpy as np
 import pandas as pd
 
 import tmpopt
-from tmpopt.design import epsilon as eps_method
-from tmpopt.design.epsilon import distinct_count
+from tmpopt.design.front import epsilon as eps_method
+from tmpopt.design.front.epsilon import distinct_count
+from tmpopt.design.front.trace import seed_front
 from tmpopt.design.nsga2 import run_nsga2
-from tmpopt.design.pareto import seed_front
 from tmpopt.runtime import files
 from tmpopt.runtime.parallel import default_workers
 

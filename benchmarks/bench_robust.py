@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 import tmpopt
-from tmpopt.design.scatter import monte_carlo
+from tmpopt.design.robust.scatter import monte_carlo
 from tmpopt.model.design import Design
 from tmpopt.runtime import files
 

@@ -80,7 +80,7 @@ def tmpopt(*arguments: str) -> None:
 def end_to_end(folder: Path) -> None:
     """Measured scatter -> robust design -> checked on the true population."""
     import tmpopt as api
-    from tmpopt.design.scatter import monte_carlo, paired_quantile_difference
+    from tmpopt.design.robust.scatter import monte_carlo, paired_quantile_difference
     from tmpopt.model.design import Design
 
     builds = sorted(map(str, (ROOT / "problems" / "data" / "builds").glob("jumper_0*")))

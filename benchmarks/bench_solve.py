@@ -46,11 +46,11 @@ import pandas as pd
 
 import tmpopt
 from tmpopt.design.nsga2 import run_nsga2
-from tmpopt.design.optimum import solve_design
-from tmpopt.design.solve import solve_point
-from tmpopt.design.starts import screened_starts, start_designs
+from tmpopt.design.search.optimum import solve_design
+from tmpopt.design.search.solve import solve_point
+from tmpopt.design.search.starts import screened_starts, start_designs
 from tmpopt.model.design import Design
-from tmpopt.numerics.jump_nlp import Grid, build_jump_nlp, problem_jump_nlp
+from tmpopt.numerics.nlp.jump_nlp import Grid, build_jump_nlp, problem_jump_nlp
 from tmpopt.numerics.simulate import simulate_design
 from tmpopt.runtime import files
 

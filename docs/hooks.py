@@ -39,12 +39,20 @@ def module_tables() -> str:
     """One table per layer: each module and the first paragraph of its docstring."""
     parts = []
     for layer in LAYERS:
+        base = ROOT / "tmpopt" / layer
         parts.append(f"## `tmpopt/{layer}/`\n\n| module | its job |\n|---|---|")
-        for path in sorted((ROOT / "tmpopt" / layer).glob("*.py")):
-            if path.name == "__init__.py":
+        # The layer's own modules first, then each folder (a family) with its modules.
+        paths = sorted(base.rglob("*.py"), key=lambda q: (len(q.relative_to(base).parts), q))
+        for path in paths:
+            relative = path.relative_to(base)
+            if path.name == "__init__.py" and len(relative.parts) == 1:
                 continue
-            doc = ast.get_docstring(ast.parse(path.read_text())) or ""
-            first = " ".join(doc.strip().split("\n\n")[0].split()).replace("|", "/")
-            parts.append(f"| `{path.name}` | {first} |")
+            name = f"{relative.parent.as_posix()}/" if path.name == "__init__.py" else relative
+            parts.append(f"| `{name}` | {_first_paragraph(path)} |")
         parts.append("")
     return "\n".join(parts)
+
+
+def _first_paragraph(path: Path) -> str:
+    doc = ast.get_docstring(ast.parse(path.read_text())) or ""
+    return " ".join(doc.strip().split("\n\n")[0].split()).replace("|", "/")

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 import tmpopt
-from tmpopt.design.probes import SCREEN_SETTINGS
-from tmpopt.design.starts import sample_feasible
+from tmpopt.design.search.samples import SCREEN_SETTINGS
+from tmpopt.design.search.starts import sample_feasible
 from tmpopt.numerics.batch import simulate_batch
 from tmpopt.numerics.simulate import JumpModel, SimulationSettings, simulate_model
 

@@ -16,9 +16,9 @@ import pytest
 import tmpopt
 from tmpopt.design import buildability
 from tmpopt.design.nsga2 import evaluate_design
-from tmpopt.design.probes import within_slenderness_limit
+from tmpopt.design.search.samples import within_slenderness_limit
+from tmpopt.design.search.solve import solve_point
 from tmpopt.design.sensitivity import sensitivities
-from tmpopt.design.solve import solve_point
 from tmpopt.errors import ProblemError
 from tmpopt.model import geometry as geo
 from tmpopt.model.design import Design

@@ -147,7 +147,7 @@ def test_identical_jumpers_have_no_measured_scatter_and_the_nominal_design(tmp_p
     """Eight bellows built exactly to the design (only the bench's noise differs): every sd
     is not told apart from zero and written as 0, so every robust scenario is the nominal
     jumper (the robust design is then the nominal one)."""
-    from tmpopt.design.scatter import draw, nominal_value
+    from tmpopt.design.robust.scatter import draw, nominal_value
 
     batch_of_builds(NONLINEAR, tmp_path / "files", 8, Population(0.0, 0.0, 0.0), seed=5)
     # Only the rest angle is tried: the other effects would cost time and test nothing here.

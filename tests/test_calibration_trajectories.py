@@ -13,7 +13,7 @@ import tmpopt
 from tmpopt.calibration.data import read_measurements
 from tmpopt.calibration.fitters import fitter_for
 from tmpopt.calibration.selection import select_effects
-from tmpopt.calibration.shooting import SUBSTEPS
+from tmpopt.calibration.trajectory.shooting import SUBSTEPS
 
 from .calibration_checks import assert_recovered, assert_selected, video_truth
 from .conftest import PROBLEMS
@@ -139,13 +139,13 @@ def test_a_held_out_trial_is_predicted_from_its_own_rest(nonlinear, tmp_path, mo
     # few millimetres, not the metres of a model that does not know the trial.
     assert abs(predicted[~(predicted != predicted)]).max() < 0.015
     # The fold's warm solver reuses the cold solver's assembled derivative functions
-    # (tmpopt.calibration.shooting_points); one that derives its own from the NLP with the
-    # steps written in (nlpsol's default) must give the same fold: the same to rounding,
+    # (tmpopt.calibration.trajectory.shooting_points); one that derives its own from the NLP
+    # with the steps written in (nlpsol's default) must give the same fold: the same to rounding,
     # since the two are the same derivatives summed in another order (measured: 2.9e-16 m
     # on residuals of 1.2e-2 m; a wrong entry moves the optimum by far more).
     import casadi as ca
 
-    from tmpopt.calibration.shooting import ShootingNLP
+    from tmpopt.calibration.trajectory.shooting import ShootingNLP
     from tmpopt.numerics import ipopt
 
     def own_derivatives(nlp):
@@ -170,14 +170,14 @@ def test_the_compiled_fit_step_and_its_hessian_are_the_written_out_runge_kutta(n
     import casadi as ca
 
     from tmpopt.calibration.effects import LIBRARY
-    from tmpopt.calibration.jump_dynamics import JumpDynamics, _rk4
+    from tmpopt.calibration.trajectory.jump_dynamics import JumpDynamics, rk4_step
 
     dynamics = JumpDynamics(nonlinear, [LIBRARY["viscous_damping"]])
     n_q = len(dynamics.layout)
     for phase in ("prejump", "flight"):
         step = dynamics.step_tau(phase, 8)
         z, q, length = ca.SX.sym("z", 3), ca.SX.sym("q", n_q), ca.SX.sym("L")
-        written = _rk4(dynamics.rhs_tau[phase], z, q, length / 8, 8)
+        written = rk4_step(dynamics.rhs_tau[phase], z, q, length / 8, 8)
         zm, qm, lm = ca.MX.sym("z", 3), ca.MX.sym("q", n_q), ca.MX.sym("L")
         weights = np.array([0.3, -1.7, 2.1])  # a multiplier of the three defects
         stepped = step(zm, qm, lm)
@@ -203,10 +203,10 @@ def test_the_assembled_fit_derivatives_equal_casadis_of_the_nlp_with_the_steps_w
     Lagrangian, gradient and constraints equal CasADi's derivatives of the same NLP with
     every frame interval's steps written into its MX graph, to rounding; and the assembled
     sparsity holds every nonzero of CasADi's."""
-    from tmpopt.calibration import shooting_points
     from tmpopt.calibration.effects import LIBRARY
-    from tmpopt.calibration.jump_dynamics import JumpDynamics
-    from tmpopt.calibration.shooting import ShootingNLP, TrialFrames
+    from tmpopt.calibration.trajectory import shooting_points
+    from tmpopt.calibration.trajectory.jump_dynamics import JumpDynamics
+    from tmpopt.calibration.trajectory.shooting import ShootingNLP, TrialFrames
 
     dynamics = JumpDynamics(wide, [LIBRARY["viscous_damping"], LIBRARY["distributed_mass"]])
     two_trials = [
@@ -217,10 +217,10 @@ def test_the_assembled_fit_derivatives_equal_casadis_of_the_nlp_with_the_steps_w
     # frame interval, other events): its derivatives must be its own.
     one_trial = [TrialFrames(np.arange(28) / 300.0, rest=3, liftoff=7)]
     for trials in (two_trials, one_trial):
-        hits = shooting_points._template.cache_info().hits
+        hits = shooting_points.template.cache_info().hits
         nlp = ShootingNLP(dynamics, trials, NOISE_M, substeps=4)
         if trials is one_trial:
-            assert shooting_points._template.cache_info().hits == hits + 2
+            assert shooting_points.template.cache_info().hits == hits + 2
         _check_assembled_derivatives(nlp, dynamics, trials)
 
 
@@ -243,8 +243,8 @@ def _check_assembled_derivatives(nlp, dynamics, trials):
 
     reference_g = assert_assembled_equal_casadis(nlp.pointwise, nlp.problem, x0, p0, lam_g)
 
-    # The constraints as the docstring of tmpopt.calibration.shooting states them, step by
-    # step from the model's own compiled steps: the check that every interval's point
+    # The constraints as the docstring of tmpopt.calibration.trajectory.shooting states them,
+    # step by step from the model's own compiled steps: the check that every interval's point
     # reads its own node, length and parameters (which the written-in NLP shares).
     steps = {ph: dynamics.step_tau(ph, 4) for ph in ("prejump", "flight")}
     q0, full = x0[: nlp.n_q], dynamics.full_height
@@ -310,7 +310,7 @@ def test_a_second_pass_never_repeats_a_start_already_solved(monkeypatch):
     solve is deterministic, so it could only repeat the first one)."""
     from types import SimpleNamespace
 
-    from tmpopt.calibration import trajectories
+    from tmpopt.calibration.trajectory import fit as trajectories
 
     layout = SimpleNamespace(lower=np.array([0.5, 0.0]), upper=np.array([2.0, 1.0]))
     declared = np.array([1.0, 0.0])  # kM_scale 1, an effect parameter at its bound 0
@@ -326,7 +326,7 @@ def test_a_second_pass_never_repeats_a_start_already_solved(monkeypatch):
             return (float(len(solved_from)), SimpleNamespace(n_q=2), np.array(optimum))
 
         monkeypatch.setattr(trajectories, "solve_from_start", solve)
-        best = trajectories._best_of_starts(None, (), None, layout, [], None, 1e-3, starts)
+        best = trajectories.best_of_starts(None, (), None, layout, [], None, 1e-3, starts)
         assert best[0] == 1.0
         return solved_from
 
@@ -341,7 +341,7 @@ def test_only_a_fit_of_its_own_gets_the_patient_last_start(monkeypatch):
     PATIENT_ITERATIONS, a fold of cross-validation (started from the full fit) does not."""
     from types import SimpleNamespace
 
-    from tmpopt.calibration import trajectories
+    from tmpopt.calibration.trajectory import fit as trajectories
     from tmpopt.errors import SolveError
 
     layout = SimpleNamespace(lower=np.zeros(1), upper=np.ones(1))
@@ -358,7 +358,7 @@ def test_only_a_fit_of_its_own_gets_the_patient_last_start(monkeypatch):
 
         monkeypatch.setattr(trajectories, "solve_from_start", solve)
         with pytest.raises(SolveError, match="from the measured heights"):
-            trajectories._best_of_starts(None, (), None, layout, [], None, 1e-3, starts)
+            trajectories.best_of_starts(None, (), None, layout, [], None, 1e-3, starts)
         return asked
 
     assert patience(whole) == [False, True]
@@ -372,8 +372,8 @@ def test_an_event_ipopt_left_a_tolerance_short_of_its_frame_is_moved(nonlinear):
     its bound; a release a thousandth of the interval inside stays; a lift-off on the
     start of its interval moves one frame back."""
     from tmpopt.calibration.effects import LIBRARY
-    from tmpopt.calibration.jump_dynamics import JumpDynamics
-    from tmpopt.calibration.shooting import ShootingNLP, TrialFrames
+    from tmpopt.calibration.trajectory.jump_dynamics import JumpDynamics
+    from tmpopt.calibration.trajectory.shooting import ShootingNLP, TrialFrames
     from tmpopt.numerics.estimation import BOUND_TOLERANCE
 
     dynamics = JumpDynamics(nonlinear, [LIBRARY["viscous_damping"]])
@@ -420,9 +420,9 @@ def test_a_candidate_started_from_the_smaller_model_starts_on_its_jump_and_fits_
     jump exactly (the same residual and the same constraint values), and the fit from it
     must reach the optimum a cold fit reaches."""
     from tmpopt.calibration.effects import LIBRARY
-    from tmpopt.calibration.trajectories import _extended, fit_trajectories
-    from tmpopt.calibration.trajectory_solve import jump_dynamics, trajectory_nlp
-    from tmpopt.calibration.video_trials import tracking_noise
+    from tmpopt.calibration.trajectory.fit import extended_start, fit_trajectories
+    from tmpopt.calibration.trajectory.solve import jump_dynamics, trajectory_nlp
+    from tmpopt.calibration.trajectory.trials import tracking_noise
 
     bench.video_trajectories(
         NONLINEAR, tmp_path / "video.csv", effects=Effects(viscous=0.0657), seed=4
@@ -431,7 +431,7 @@ def test_a_candidate_started_from_the_smaller_model_starts_on_its_jump_and_fits_
     smaller = fit_trajectories(nonlinear, data, covariance=False).solution
     names = ("viscous_damping",)
     layout = jump_dynamics(nonlinear, names).layout
-    start = _extended(smaller, names, layout)
+    start = extended_start(smaller, names, layout)
     noise = tracking_noise(data)
     old = trajectory_nlp(nonlinear, (), smaller["keys"], noise, smaller["substeps"])
     new = trajectory_nlp(nonlinear, names, start["keys"], noise, start["substeps"])

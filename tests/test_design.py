@@ -12,13 +12,13 @@ import pytest
 
 import tmpopt
 from tmpopt.cli import main
-from tmpopt.design.nlp_inputs import guess_from_simulation, nlp_parameters
-from tmpopt.design.optimum import solve_design
-from tmpopt.design.points import NO_EPSILON
-from tmpopt.design.solve import solve_point
+from tmpopt.design.search.nlp_inputs import guess_from_simulation, nlp_parameters
+from tmpopt.design.search.optimum import solve_design
+from tmpopt.design.search.results import NO_EPSILON
+from tmpopt.design.search.solve import solve_point
 from tmpopt.model import geometry as geo
 from tmpopt.model.design import Design
-from tmpopt.numerics.jump_nlp import MM, Grid, build_jump_nlp
+from tmpopt.numerics.nlp.jump_nlp import MM, Grid, build_jump_nlp
 
 from .conftest import PROBLEMS
 from .independent.closed_form import ClosedFormJump, LinearSpring
@@ -277,7 +277,7 @@ def test_multistart_reports_every_local_optimum(thesis_problem):
 def test_solve_design_resumes_from_its_journal_without_solving_again(
     thesis_problem, tmp_path, monkeypatch
 ):
-    from tmpopt.design import optimum as design_module
+    from tmpopt.design.search import optimum as design_module
     from tmpopt.runtime.journal import Journal
 
     problem = thesis_problem.with_updates({"design.N": [10, 10]})
@@ -301,7 +301,7 @@ def test_a_search_screened_for_both_objectives_starts_the_other_objectives_searc
 ):
     # As tmpopt pareto's ends: the air-time search screens for both objectives, and the
     # clearance search starts from its screenings instead of screening again.
-    from tmpopt.design import optimum as design_module
+    from tmpopt.design.search import optimum as design_module
 
     problem = thesis_problem.with_updates({"design.N": [10, 10]})
     options = dict(starts=1, screen=20, evolution=30, workers=1)

@@ -9,16 +9,16 @@ import numpy as np
 import pytest
 
 import tmpopt
-from tmpopt.design.branches import hop
-from tmpopt.design.certificate import certify
-from tmpopt.design.probes import (
+from tmpopt.design.search.branches import hop
+from tmpopt.design.search.certificate import certify
+from tmpopt.design.search.samples import (
     Sample,
     local_check,
     perturbations,
     simulate_samples,
     within_extension_limit,
 )
-from tmpopt.design.solve import solve_point
+from tmpopt.design.search.solve import solve_point
 from tmpopt.model.design import Design, bounds_arrays
 from tmpopt.numerics.simulate import simulate_design
 
@@ -136,7 +136,7 @@ def test_the_latin_hypercube_is_scipys_to_the_bit():
     feasible samples are the scaled rows of scipy's in order."""
     from scipy.stats import qmc
 
-    from tmpopt.design.starts import latin_hypercube, sample_feasible
+    from tmpopt.design.search.starts import latin_hypercube, sample_feasible
 
     for seed in (0, 3, 7919):
         reference, rng = qmc.LatinHypercube(d=5, seed=seed), np.random.default_rng(seed)

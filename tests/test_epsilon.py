@@ -10,7 +10,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from tmpopt.design import epsilon as eps_method
+from tmpopt.design.front import epsilon as eps_method
 
 
 def _toy_solver():

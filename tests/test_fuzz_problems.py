@@ -175,7 +175,7 @@ table_mutations = st.one_of(
 )
 @given(mutation=table_mutations)
 def test_corrupted_linear_fit_tables_name_the_column(mutation, tmp_path):
-    from tmpopt.design.linear_reference import read_fitted_design
+    from tmpopt.design.linear.reference import read_fitted_design
     from tmpopt.errors import DataError
 
     kind, column, value = mutation

@@ -13,7 +13,7 @@ import casadi as ca
 import numpy as np
 
 import tmpopt
-from tmpopt.design.solve import solve_point
+from tmpopt.design.search.solve import solve_point
 from tmpopt.model.design import Design
 from tmpopt.numerics import ipopt
 

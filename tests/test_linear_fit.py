@@ -12,7 +12,7 @@ import pytest
 
 import tmpopt
 from tmpopt.cli import main
-from tmpopt.design.linear_fit import (
+from tmpopt.design.linear.fit import (
     THESIS_DESIGNS,
     energy_ratio,
     evaluate_fit,
@@ -124,7 +124,7 @@ def test_fit_linear_command_beats_the_thesis_designs(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_solve_with_linear_reference_simulates_the_fitted_tmp(tmp_path):
-    from tmpopt.design.linear_reference import linear_reference_problem
+    from tmpopt.design.linear.reference import linear_reference_problem
 
     fit_out, solve_out = tmp_path / "fit", tmp_path / "solve"
     narrow = ["--set", "design.N=[8, 8]"]

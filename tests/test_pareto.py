@@ -11,11 +11,11 @@ import pytest
 
 import tmpopt
 from tmpopt.cli import main
-from tmpopt.design import epsilon as eps_method
-from tmpopt.design.optimum import solve_design
-from tmpopt.design.pareto import trace_front
-from tmpopt.design.pareto_result import FRONT_COLUMNS
-from tmpopt.design.pareto_robust import robust_front
+from tmpopt.design.front import epsilon as eps_method
+from tmpopt.design.front.results import FRONT_COLUMNS
+from tmpopt.design.front.trace import trace_front
+from tmpopt.design.robust.front import robust_front
+from tmpopt.design.search.optimum import solve_design
 from tmpopt.numerics.ipopt import converged as ipopt_converged
 
 from .conftest import PROBLEMS
@@ -303,11 +303,11 @@ def test_a_chain_point_in_a_local_optimum_is_re_solved_from_the_design_dominatin
     (0.6261 s at clearance = epsilon), while the run has seen the air-time optimum
     (0.6278 s at 511.8 mm), which dominates it. The repair re-solves it from that design
     and the point it reports is no longer dominated."""
-    from tmpopt.design import front_repair as repair
-    from tmpopt.design import pareto
-    from tmpopt.design.epsilon_solve import outcome_of
-    from tmpopt.design.pareto_result import SweepEntry
-    from tmpopt.design.solve import solve_point
+    from tmpopt.design.front import repair
+    from tmpopt.design.front import trace as pareto
+    from tmpopt.design.front.epsilon_solve import outcome_of
+    from tmpopt.design.front.results import SweepEntry
+    from tmpopt.design.search.solve import solve_point
     from tmpopt.model.design import Design
 
     epsilon = 0.5022
@@ -329,8 +329,8 @@ def test_a_chain_point_in_a_local_optimum_is_re_solved_from_the_design_dominatin
 
 
 def test_dominance_uses_the_issue_tolerances():
-    from tmpopt.design.epsilon import distinct_count
-    from tmpopt.design.front_repair import dominates
+    from tmpopt.design.front.epsilon import distinct_count
+    from tmpopt.design.front.repair import dominates
 
     assert dominates((0.6, 0.5 + 2e-5), (0.6, 0.5))  # better by more than 1e-5 in one
     assert not dominates((0.6, 0.5 + 5e-6), (0.6, 0.5))  # better by less than 1e-5

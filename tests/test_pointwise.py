@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import tmpopt
-from tmpopt.design.nlp_inputs import GUESS_SETTINGS, guess_from_simulation, nlp_parameters
+from tmpopt.design.search.nlp_inputs import GUESS_SETTINGS, guess_from_simulation, nlp_parameters
 from tmpopt.model.design import Design
-from tmpopt.numerics.jump_nlp import Grid, build_jump_nlp
+from tmpopt.numerics.nlp.jump_nlp import Grid, build_jump_nlp
 from tmpopt.numerics.pointwise import PointFunction, pointwise_nlp
 from tmpopt.numerics.simulate import JumpModel, simulate_model
 

@@ -16,9 +16,8 @@ from scipy.optimize import minimize_scalar
 
 import tmpopt
 from tmpopt.cli import main
-from tmpopt.design.nlp_inputs import nlp_parameters
-from tmpopt.design.robust import solve_robust
-from tmpopt.design.scatter import (
+from tmpopt.design.robust.nlp import solve_robust
+from tmpopt.design.robust.scatter import (
     TRUNCATE_SD,
     MonteCarlo,
     draw,
@@ -27,7 +26,8 @@ from tmpopt.design.scatter import (
     paired_quantile_difference,
     sample_statistic,
 )
-from tmpopt.design.solve import solve_point
+from tmpopt.design.search.nlp_inputs import nlp_parameters
+from tmpopt.design.search.solve import solve_point
 from tmpopt.model.design import Design
 from tmpopt.numerics.ipopt import converged as ipopt_converged
 from tmpopt.numerics.simulate import simulate_design
@@ -77,17 +77,17 @@ def test_the_assembled_hessian_is_casadis_own(scatter_problem, statistic, front)
     (three scattered scenarios, unequal weights) and random multipliers."""
     import casadi as ca
 
-    from tmpopt.design import robust
-    from tmpopt.numerics.jump_nlp import Grid, problem_jump_nlp
+    from tmpopt.design.robust import nlp as robust
+    from tmpopt.numerics.nlp.jump_nlp import Grid, problem_jump_nlp
 
     base = problem_jump_nlp(scatter_problem, Grid.from_problem(scatter_problem))
     scenarios = robust.scenarios_of(scatter_problem, 3)
-    assembled = robust._build(base, 3, statistic, 0.1, front=front)
-    by_casadi = robust._build(base, 3, statistic, 0.1, assembled=False, front=front)
+    assembled = robust.build_scenarios_nlp(base, 3, statistic, 0.1, front=front)
+    by_casadi = robust.build_scenarios_nlp(base, 3, statistic, 0.1, assembled=False, front=front)
     # The air-time is linear in the decision variables, its Hessian zero: the clearance is
     # the objective, or for a front the priced second objective.
     objective = "airtime" if front else "clearance"
-    start = robust._start(assembled, base, scatter_problem, 10, OPTIMUM, scenarios,
+    start = robust.scenarios_start(assembled, base, scatter_problem, 10, OPTIMUM, scenarios,
                           objective, 0.1, 0)  # fmt: skip
     weights = np.array([1.0, 0.5, 2.0])
     p = assembled.parameters(start.columns, weights, 3.0)
@@ -153,14 +153,14 @@ def test_after_a_solve_the_kept_scenario_priced_highest_at_the_limit_is_discarde
     are candidates; of those, the one whose fold angles' upper-bound multipliers sum
     highest goes (lower-bound multipliers, negative, do not count). Discarding it zeroes
     its weight and moves its fold-angle bounds, and only those, to the model's own."""
-    from tmpopt.design.robust import build_robust_nlp
-    from tmpopt.design.robust_discard import (
+    from tmpopt.design.robust.discard import (
         AT_LIMIT,
         DISCARDED_FOLD_STATE,
         discard_scenario,
         scenario_to_discard,
     )
-    from tmpopt.numerics.jump_nlp import Grid, problem_jump_nlp
+    from tmpopt.design.robust.nlp import build_robust_nlp
+    from tmpopt.numerics.nlp.jump_nlp import Grid, problem_jump_nlp
 
     problem = tmpopt.load_problem("problems/thesis_optimum.yaml")
     grid = Grid.from_problem(problem)
@@ -206,11 +206,11 @@ def test_the_scenario_nlp_of_linear_spring_jumps_has_their_closed_form_mean(stat
     (to 1e-6 s), and a scenario of weight zero leaves the mean of the others. The CVaR NLP
     at level 1/3 gives the lowest of them: one scenario in three is the tail (of the two
     kept ones, the tail is 2/3 of a scenario, the lowest again)."""
-    from tmpopt.design.nlp_inputs import guess_from_simulation
-    from tmpopt.design.points import NO_EPSILON
-    from tmpopt.design.robust import build_robust_nlp
+    from tmpopt.design.robust.nlp import build_robust_nlp
+    from tmpopt.design.search.nlp_inputs import guess_from_simulation
+    from tmpopt.design.search.results import NO_EPSILON
     from tmpopt.model import geometry as geo
-    from tmpopt.numerics.jump_nlp import Grid, build_jump_nlp
+    from tmpopt.numerics.nlp.jump_nlp import Grid, build_jump_nlp
 
     from .conftest import PROBLEMS
     from .independent.closed_form import ClosedFormJump, LinearSpring
@@ -417,7 +417,8 @@ def test_the_robust_front_restarts_an_end_from_the_other_ends_design(monkeypatch
     points the tracing stops, the points in order of clearance."""
     from types import SimpleNamespace
 
-    from tmpopt.design import robust, robust_front
+    from tmpopt.design.robust import nlp as robust
+    from tmpopt.design.robust import nlp_front as robust_front
     from tmpopt.errors import ProblemError
     from tmpopt.runtime.progress import silent
 
@@ -440,7 +441,7 @@ def test_the_robust_front_restarts_an_end_from_the_other_ends_design(monkeypatch
         return point("M", 0.62, 0.515, objective, price)
 
     monkeypatch.setattr(robust, "solve_robust", solve)
-    traced = robust_front._trace_N(None, 10, "A", "B", 3, silent("solves", 7))
+    traced = robust_front.trace_one_N(None, 10, "A", "B", 3, silent("solves", 7))
     assert [p.design for p in traced] == ["B2", "M", "B"]
     assert calls[:3] == [("A", "airtime", None), ("B", "clearance", None), ("B", "airtime", None)]
     assert calls[3][:2] == ("B2", "airtime") and calls[3][2] == pytest.approx(1.5)

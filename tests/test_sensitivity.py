@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 import tmpopt
-from tmpopt.design.nlp_inputs import design_bounds
+from tmpopt.design.search.nlp_inputs import design_bounds
+from tmpopt.design.search.solve import solve_point
+from tmpopt.design.search.starts import screened_starts
 from tmpopt.design.sensitivity import resolve_with_multipliers, sensitivities
-from tmpopt.design.solve import solve_point
-from tmpopt.design.starts import screened_starts
 
 from .conftest import PROBLEMS
 

@@ -260,7 +260,7 @@ def test_batched_jumps_equal_the_python_loop_across_the_design_bounds(settings):
     """Latin-hypercube designs of the Table 2.2 bounds at N = 6..10, damped, simulated at
     the verification, calibration and screening tolerances (with and without the kink
     restarts): the batched integrator's jumps are the Python loop's, bit for bit."""
-    from tmpopt.design.starts import start_designs
+    from tmpopt.design.search.starts import start_designs
     from tmpopt.numerics import simulate as sim
     from tmpopt.numerics.jumpmodel import SimulationSettings
 
@@ -333,8 +333,8 @@ def test_interpolated_states_agree_with_the_step_dense_output(nonlinear_result):
     for key in ("v1_m_s", "v2_m_s"):
         np.testing.assert_allclose(interpolated[key], stepped[key], rtol=0, atol=1e-5)
     flight = result.dense[1]
-    at_points = flight.interpolate(flight._times[:-1])
-    np.testing.assert_allclose(at_points, flight._states[:-1].T, rtol=1e-14, atol=1e-14)
+    at_points = flight.interpolate(flight.times[:-1])
+    np.testing.assert_allclose(at_points, flight.states[:-1].T, rtol=1e-14, atol=1e-14)
 
 
 def test_a_failed_compilation_leaves_the_function_as_it_is_and_nothing_in_the_cache(

@@ -76,13 +76,16 @@ def test_no_module_imports_another_modules_private_names():
     assert private == []
 
 
-def test_the_layers_contract_holds():
+def test_the_layers_contracts_hold():
+    """The package's layers, and inside design/ the robust design above the front above the
+    optimum search (both contracts of pyproject.toml, each reported kept)."""
     lint = shutil.which("lint-imports") or str(Path(sys.executable).parent / "lint-imports")
     if not Path(lint).exists():
         pytest.skip("import-linter is not installed (pip install -e '.[test]')")
     done = subprocess.run([lint], cwd=ROOT, capture_output=True, text=True)
     assert done.returncode == 0, done.stdout + done.stderr
-    assert "1 kept, 0 broken" in done.stdout
+    assert "2 kept, 0 broken" in done.stdout
+    assert "Design: the robust design above the front above the optimum search KEPT" in done.stdout
 
 
 def test_every_effect_is_one_class_listed_once():

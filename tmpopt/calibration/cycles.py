@@ -26,7 +26,7 @@ import numpy as np
 from tmpopt.calibration.effects import CYCLES, LIBRARY, SCALES, check_applicable
 from tmpopt.calibration.fit import ModelFit, assess, bounded_least_squares
 from tmpopt.calibration.layout import NUISANCE, ParameterLayout, Slot, effect_slices, model_layout
-from tmpopt.calibration.shooting import noise_floor
+from tmpopt.calibration.trajectory.shooting import noise_floor
 from tmpopt.errors import DataError, SolveError
 from tmpopt.model import forcelaw
 

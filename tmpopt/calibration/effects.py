@@ -69,7 +69,7 @@ class Effect:
         return declared
 
     def design_parameters(self, values, problem) -> dict:
-        """The design NLP's parameters (:mod:`tmpopt.numerics.jump_nlp`) this effect sets,
+        """The design NLP's parameters (:mod:`tmpopt.numerics.nlp.jump_nlp`) this effect sets,
         as expressions of ``values`` (jump summaries are fitted through that NLP)."""
         return {}
 

@@ -137,14 +137,14 @@ class CyclesFitter(Fitter):
 
 
 class TrajectoriesFitter(Fitter):
-    """Jump trajectories (:mod:`tmpopt.calibration.trajectories`)."""
+    """Jump trajectories (:mod:`tmpopt.calibration.trajectory.fit`)."""
 
     kind, label, unit, group_column = TRAJECTORIES, "trajectory", "m", "trial"
     nested_warm_start = True
 
     def fit(self, problem, data, effects=(), *, fit_rows=None, covariance=True, start=None,
             held=None, warm=None):  # fmt: skip
-        from tmpopt.calibration.trajectories import fit_trajectories
+        from tmpopt.calibration.trajectory.fit import fit_trajectories
 
         return fit_trajectories(problem, data, effects, fit_rows, covariance, start, held, warm)
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from tmpopt.calibration.effects import LIBRARY, SCALES
 from tmpopt.calibration.fit import ModelFit
 from tmpopt.calibration.summaries import DECLARED_CANNOT_SIMULATE
-from tmpopt.calibration.trajectory_solve import MODEL_MISTIMES
+from tmpopt.calibration.trajectory.solve import MODEL_MISTIMES
 
 #: Evidence needed to add an effect: AICc lower by at least this much (decisive on the usual
 #: scale, a likelihood ratio above e^5) and a held-out RMSE lower by this fraction.

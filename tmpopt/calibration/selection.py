@@ -260,7 +260,7 @@ def _round(problem, data, pool, chosen, current, current_cv, round_, workers, ba
     )
     names = tuple(e.name for e in chosen)
     # Every candidate extends the current model: its fit may start from the current one's
-    # solution, the added effect at its null value (tmpopt.calibration.trajectories).
+    # solution, the added effect at its null value (tmpopt.calibration.trajectory.fit).
     smaller = current.solution
     tasks = [(problem, data, (*names, effect.name), start, smaller) for effect in todo]
     # The opt-in nuisances not yet on, each tried on the chosen effects (nothing added).

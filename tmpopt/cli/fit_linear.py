@@ -20,7 +20,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     """Fit every N and write linear_fit.csv, the figure and run.json."""
-    from tmpopt.design.linear_fit import THESIS_DESIGNS, fit_linear, linear_crease
+    from tmpopt.design.linear.fit import THESIS_DESIGNS, fit_linear, linear_crease
     from tmpopt.report import plot
     from tmpopt.runtime import files
 

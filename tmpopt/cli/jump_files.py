@@ -24,14 +24,14 @@ def write_selected_jump(out: Path, problem, N: int, design, simulation) -> None:
 def check_linear_reference(args) -> None:
     """Read a --linear-reference table now, so that a bad file fails before the long run."""
     if args.linear_reference:
-        from tmpopt.design.linear_reference import read_fitted_design
+        from tmpopt.design.linear.reference import read_fitted_design
 
         read_fitted_design(args.linear_reference)
 
 
 def write_linear_reference(out: Path, problem, N: int, design, simulation, label: str, fit_csv):
     """``linear_reference.csv`` and ``.png``: the fitted linear TMP's jump beside a design."""
-    from tmpopt.design.linear_reference import compare_with_linear
+    from tmpopt.design.linear.reference import compare_with_linear
     from tmpopt.report import plot
     from tmpopt.runtime import files
 

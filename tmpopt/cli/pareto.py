@@ -71,7 +71,7 @@ def run(args) -> int:
     import time
 
     from tmpopt.design.buildability import with_buildability
-    from tmpopt.design.pareto import trace_front
+    from tmpopt.design.front.trace import trace_front
     from tmpopt.errors import SolveError
     from tmpopt.numerics.simulate import simulate_design
     from tmpopt.report import plot
@@ -146,7 +146,7 @@ def run(args) -> int:
 
 def _check_robust(problem, args) -> None:
     """Refuse --robust before the front is traced, not after."""
-    from tmpopt.design.scatter import require_scatter
+    from tmpopt.design.robust.scatter import require_scatter
     from tmpopt.errors import ProblemError
 
     require_scatter(problem)
@@ -159,8 +159,8 @@ def _check_robust(problem, args) -> None:
 def _write_robust_front(out, problem, result, args) -> None:
     """robust_front.csv, robust_nlp_front.csv and robust_front.png: the front's designs
     under scatter, and the robust front traced by the robust NLP."""
-    from tmpopt.design.pareto_robust import robust_front
-    from tmpopt.design.robust_front import robust_nlp_front
+    from tmpopt.design.robust.front import robust_front
+    from tmpopt.design.robust.nlp_front import robust_nlp_front
     from tmpopt.report import plot
     from tmpopt.runtime import files
 

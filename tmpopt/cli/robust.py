@@ -9,8 +9,8 @@ def run_robust(args, problem, objective: str) -> int:
     """Write robust.csv, montecarlo.csv, robust_solves.csv, robust_selection.csv,
     robust.png and run.json."""
     from tmpopt.design.buildability import with_buildability
-    from tmpopt.design.robust_search import robust_design
-    from tmpopt.design.scatter import paired_quantile_difference
+    from tmpopt.design.robust.scatter import paired_quantile_difference
+    from tmpopt.design.robust.search import robust_design
     from tmpopt.report import plot
     from tmpopt.runtime import files
 

@@ -102,7 +102,7 @@ def run(args) -> int:
 def _collocation(args, problem, objective, out) -> _Outcome:
     """The global search by collocation + IPOPT: design.csv and its record."""
     from tmpopt.design.buildability import with_buildability
-    from tmpopt.design.optimum import solve_design
+    from tmpopt.design.search.optimum import solve_design
     from tmpopt.errors import SolveError
     from tmpopt.runtime import files
 
@@ -214,7 +214,7 @@ def _finish(args, problem, out, outcome: _Outcome) -> int:
 def _print_search(problem, objective, result, quick) -> None:
     """The search's stages, the best design of each N and every solve that failed."""
     times = result.stage_times_s
-    # The NLP is built inside the screen stage (tmpopt.design.optimum): while its workers
+    # The NLP is built inside the screen stage (tmpopt.design.search.optimum): while its workers
     # run, or before its tasks when they run in this process. Its time is in the screen's;
     # the screen, solve and hop stages overlap across N (each time is first task to last).
     within = " (within the screen)" if any(k.startswith("screen") for k in times) else ""

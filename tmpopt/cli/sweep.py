@@ -45,7 +45,7 @@ def run(args) -> int:
     if args.robust and args.response != "jump":
         raise ProblemError("--robust bands the jump: give --response jump")
     if args.robust:
-        from tmpopt.design.scatter import require_scatter
+        from tmpopt.design.robust.scatter import require_scatter
 
         require_scatter(problem)  # before the sweep, not after it
     out = output_folder(problem, args.out, "sweep")

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from tmpopt.design.probes import within_extension_limit
+from tmpopt.design.search.samples import within_extension_limit
 from tmpopt.model import geometry as geo
 from tmpopt.model.design import Design
 from tmpopt.model.problem import Problem
@@ -80,7 +80,7 @@ def evaluate_designs(
         if not result.success:
             out[i] = Evaluation(N, design, math.nan, math.nan, False, result.status)
         elif not within_extension_limit(problem, result):
-            # The limit every method shares (tmpopt.design.probes.within_extension_limit).
+            # The limit every method shares (tmpopt.design.search.samples.within_extension_limit).
             out[i] = Evaluation(N, design, math.nan, math.nan, False, "beyond_extension_limit")
         else:
             out[i] = Evaluation(N, design, result.airtime_s, result.clearance_m, True, "landed")

@@ -17,10 +17,10 @@ import math
 import numpy as np
 import pandas as pd
 
-from tmpopt.design.nlp_inputs import constraint_bounds, design_bounds, nlp_parameters
-from tmpopt.design.points import DesignPoint
+from tmpopt.design.search.nlp_inputs import constraint_bounds, design_bounds, nlp_parameters
+from tmpopt.design.search.results import DesignPoint
 from tmpopt.model.problem import Problem
-from tmpopt.numerics.jump_nlp import LENGTHS, problem_jump_nlp
+from tmpopt.numerics.nlp.jump_nlp import LENGTHS, problem_jump_nlp
 
 #: Model parameters reported, with their units (the NLP's own units: SI, radians).
 MODEL_PARAMETERS = {

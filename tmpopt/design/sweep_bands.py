@@ -1,7 +1,7 @@
 """``tmpopt sweep --robust``: the jump of every swept design under fabrication scatter.
 
 Each design of a jump sweep is simulated for ``scatter.samples`` fresh draws of the
-problem's ``scatter:`` section (:func:`tmpopt.design.scatter.monte_carlo`, the same seed
+problem's ``scatter:`` section (:func:`tmpopt.design.robust.scatter.monte_carlo`, the same seed
 for every design, so that neighbouring values are compared on the same jumpers). The
 response gets bands: the 10, 50 and 90 % quantiles of the air-time and the clearance over
 the jumps that landed, the mean, and the share of jumps that failed.
@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from tmpopt.design.scatter import MonteCarlo, monte_carlo, require_scatter
+from tmpopt.design.robust.scatter import MonteCarlo, monte_carlo, require_scatter
 from tmpopt.design.sweep import SweepPoint
 from tmpopt.model.problem import Problem
 

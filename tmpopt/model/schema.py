@@ -228,7 +228,7 @@ class ScatterSpec(Spec):
     """Fabrication scatter for robust design (``tmpopt solve --robust``): ``scenarios``
     jumps side by side in the robust NLP, ``samples`` fresh Monte Carlo jumps per design
     for its check, drawn with ``seed``; up to ``discard`` scenarios held at the extension
-    limit may be dropped from the robust statistic (:mod:`tmpopt.design.robust`). Without
+    limit may be dropped from the robust statistic (:mod:`tmpopt.design.robust.nlp`). Without
     ``--robust`` nothing here changes a result."""
 
     scenarios: Annotated[int, BeforeValidator(not_bool), AfterValidator(interval_count)] = 16

@@ -20,7 +20,7 @@ outputs, linear in them, and the pointwise function once, on a template point
 (The objective is written without placeholders: the design NLP's is a few global terms.)
 
 The NLP may also be MX, its pointwise function a chain of calls of an SX function (the
-trajectory fit's Runge-Kutta substeps, :mod:`tmpopt.calibration.shooting`): its
+trajectory fit's Runge-Kutta substeps, :mod:`tmpopt.calibration.trajectory.shooting`): its
 Jacobian and Hessian are then generated as C with the SX function's multi-direction
 derivatives inside, which share the primal sweep (measured on a fit's 140 frame
 intervals: 3.3 ms a Hessian instead of 6.8 ms through CasADi's colouring of the NLP).

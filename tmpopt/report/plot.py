@@ -145,7 +145,7 @@ def plot_linear_fit(ax, result, problem, title: str = ""):
         The fit problem (its ``tmp`` design is the nonlinear reference).
     title : str
     """
-    from tmpopt.design.linear_fit import THESIS_DESIGNS, linear_crease, tmp_forces
+    from tmpopt.design.linear.fit import THESIS_DESIGNS, linear_crease, tmp_forces
 
     ideal = result.ideal
     u = ideal.displacements_m
@@ -400,7 +400,7 @@ def plot_robust_front(axes, table, title: str = "", traced=None):
     """The front's designs (``tmpopt pareto --robust``): left at their nominal values,
     right at their robust statistics, the robust front (non-dominated in the statistics)
     filled in both; and on the right the robust NLP's front (``traced``, the table of
-    :func:`tmpopt.design.robust_front.robust_nlp_front`) at its Monte Carlo statistics."""
+    :func:`tmpopt.design.robust.nlp_front.robust_nlp_front`) at its Monte Carlo statistics."""
     statistic = table.statistic.iloc[0] if len(table) else "mean"
     kept = table.robust_nondominated.to_numpy(bool)
     panels = (

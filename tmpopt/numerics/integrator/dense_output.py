@@ -67,6 +67,16 @@ class Dense:
         self._states = np.asarray(path.states, float)
 
     @property
+    def times(self) -> np.ndarray:
+        """The path's accepted times [s] (a view: not to be written)."""
+        return self._times
+
+    @property
+    def states(self) -> np.ndarray:
+        """The states there, one row per time."""
+        return self._states
+
+    @property
     def t_min(self) -> float:
         """The first time of the path [s]."""
         return float(self._times[0])
