@@ -193,3 +193,31 @@ def test_bad_batches_are_refused_naming_the_file(tmp_path, capsys):
         same = tmp_path / "same_design.csv"
         same.write_text(text + (tmp_path / "jumper_02.csv").read_text())
         check_design(tmpopt.load_problem(PROBLEM), read_measurements(same))
+
+
+def test_the_batch_takes_the_best_pooled_effect_and_names_a_rival_as_good(monkeypatch):
+    """The pooled choice on made-up fits: per file, rest_angle lowers the AICc by 100 and
+    fold_limit by 98 (three files: -300 against -294, within the margin of 10), the rest
+    raise it; the batch takes rest_angle, says fold_limit was as good, and stops when no
+    second effect is decisive."""
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    from tmpopt.calibration.builds import pooled
+
+    gains = {"rest_angle": -100.0, "fold_limit": -98.0}
+
+    def fake(problem, datasets, effects, smaller, workers, bar):
+        aicc = sum(gains.get(e, 2.0) if i == 0 else 2.0 for i, e in enumerate(effects))
+        fit = SimpleNamespace(aicc=aicc, effects=tuple(effects))
+        return [(fit, "") for _ in datasets]
+
+    monkeypatch.setattr(pooled, "_fit_all", fake)
+    files = [SimpleNamespace(kind="tester_cycles", path=Path(f"j{i}.csv")) for i in range(3)]
+    batch = pooled.fit_batch(None, files)
+    assert batch.effects == ("rest_angle",)
+    first = {c.effect: c for c in batch.candidates if c.round == 1}
+    assert first["rest_angle"].delta_aicc == -300.0 and first["fold_limit"].decisive
+    assert first["viscous_damping"].per_file == (2.0, 2.0, 2.0)
+    assert not any(c.decisive for c in batch.candidates if c.round == 2)
+    assert len(batch.notes) == 1 and "fold_limit" in batch.notes[0]

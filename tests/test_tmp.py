@@ -260,3 +260,18 @@ def test_the_sub_fold_kink_is_the_root_of_eq_2_4_across_the_alpha_range():
         kinks = compiled.kink_fold_states(geometry, crease)
         assert kinks.size == 4
         assert np.min(np.abs(kinks - root)) < 1e-14
+
+
+def test_a_crease_is_its_vector_in_one_order_everywhere():
+    """Crease.to_vector/from_vector round-trip, and the compiled force law's parameter
+    vector holds the crease in that order after the geometry."""
+    from tmpopt.model import compiled
+    from tmpopt.model.forcelaw import Crease, Geometry
+
+    crease = Crease(0.0186, 0.0946, 1.05, 0.66, 1.22, 0.4, stiffening=False)
+    assert Crease.from_vector(crease.to_vector(), stiffening=False) == crease
+    assert crease.to_vector() == [0.0186, 0.0946, 1.05, 0.66, 1.22, 0.4]
+    geometry = Geometry(8, 0.02, 0.03, 0.04, 0.02, 0.5)
+    packed = compiled.pack_parameters(geometry, crease)
+    assert packed[6:] == crease.to_vector()
+    assert compiled.PARAMETER_NAMES[6:] == Crease.FIELDS

@@ -23,7 +23,7 @@ import math
 import casadi as ca
 import numpy as np
 
-from tmpopt.calibration.effects import CYCLES, LIBRARY, SCALES, check_applicable
+from tmpopt.calibration.effects import CYCLES, LIBRARY, SCALES, check_applicable, fitted_crease
 from tmpopt.calibration.fit import ModelFit, assess, bounded_least_squares
 from tmpopt.calibration.layout import NUISANCE, ParameterLayout, Slot, effect_slices, model_layout
 from tmpopt.calibration.trajectory.shooting import noise_floor
@@ -58,25 +58,16 @@ class _TesterModel:
         n_q = len(base) + len(nuisances)
         p = ca.SX.sym("p", n_q)
         u, rate = ca.SX.sym("u"), ca.SX.sym("rate")
-        theta_M0, theta_1, theta_2 = crease.theta_M0, crease.theta_1, crease.theta_2
         slices = effect_slices(base, effects)
-        for effect, where in zip(effects, slices, strict=True):
-            theta_M0, theta_1, theta_2 = effect.crease_angles(p[where], theta_M0, theta_1, theta_2)
-        scaled = forcelaw.Crease(
-            kM_hat=crease.kM_hat * p[SCALES.index("kM_scale")],
-            kS_hat=crease.kS_hat * p[SCALES.index("kS_scale")],
-            theta_M0=theta_M0,
-            theta_1=theta_1,
-            theta_2=theta_2,
-            main_fold_factor=crease.main_fold_factor,
-            stiffening=crease.stiffening,
-        )
+        scaled = fitted_crease(crease, p, effects, slices)
         offsets = dict(
             zip(nuisances, (p[len(base) + i] for i in range(len(nuisances))), strict=True)
         )
         true_u = u - offsets.get("displacement_offset_m", 0.0)
         # fmax/fmin keep s inside (0, 1) while a rest-angle shift is being explored.
-        s = ca.fmin(ca.fmax(ca.sin(theta_M0) - true_u / (geometry.N * geometry.d), 1e-3), 1 - 1e-9)
+        s = ca.fmin(
+            ca.fmax(ca.sin(scaled.theta_M0) - true_u / (geometry.N * geometry.d), 1e-3), 1 - 1e-9
+        )
         elastic = forcelaw.ForceLaw(geometry, scaled).force(s)
         force = elastic
         for effect, where in zip(effects, slices, strict=True):

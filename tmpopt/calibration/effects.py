@@ -226,6 +226,30 @@ LIBRARY: dict[str, Effect] = {
 }
 
 
+def fitted_crease(crease, values, effects, slices):
+    """The declared crease with a fit's parameters in: the scales (``values`` at
+    :data:`SCALES`) multiply kM_hat and kS_hat, each effect moves the angles it moves
+    (:meth:`Effect.crease_angles`, its parameters at ``values[slice]``). Symbolic or numeric.
+
+    Returns
+    -------
+    tmpopt.model.forcelaw.Crease
+    """
+    from dataclasses import replace
+
+    angles = (crease.theta_M0, crease.theta_1, crease.theta_2)
+    for effect, where in zip(effects, slices, strict=True):
+        angles = effect.crease_angles(values[where], *angles)
+    return replace(
+        crease,
+        kM_hat=crease.kM_hat * values[SCALES.index("kM_scale")],
+        kS_hat=crease.kS_hat * values[SCALES.index("kS_scale")],
+        theta_M0=angles[0],
+        theta_1=angles[1],
+        theta_2=angles[2],
+    )
+
+
 def check_applicable(data, kind: str, what: str, effects) -> tuple[Effect, ...]:
     """The effects as a tuple, once the data are of ``kind`` and every effect applies.
 

@@ -99,6 +99,8 @@ def _print_batch(batch, populations) -> None:
         print(f"  round {c.round}  {c.effect:<18s} batch delta AICc {delta:>10}  {verdict}")
     print(f"  the batch's model: declared + {', '.join(batch.effects) or 'nothing'}")
     print(f"  ({batch.rule})")
+    for note in batch.notes:
+        print(f"  note: {note}")
     print("  population (95 % intervals; sd: between jumpers, estimation error removed):")
     for pop in populations:
         e = pop.estimate
@@ -132,6 +134,7 @@ def _summary(problem, batch, populations, correlation) -> dict:
         "files": [str(p) for p in batch.paths],
         "effects": list(batch.effects),
         "selection_rule": batch.rule,
+        "notes": list(batch.notes),
         "candidates": [
             {
                 "round": c.round,

@@ -51,20 +51,7 @@ def kink_fold_states(geometry: Geometry, crease: Crease) -> np.ndarray:
 
 
 #: Order of the entries of the parameter vector of :func:`force_function`.
-PARAMETER_NAMES = (
-    "N",
-    "c",
-    "d",
-    "l",
-    "m",
-    "alpha",
-    "kM_hat",
-    "kS_hat",
-    "theta_M0",
-    "theta_1",
-    "theta_2",
-    "main_fold_factor",
-)
+PARAMETER_NAMES = ("N", "c", "d", "l", "m", "alpha", *Crease.FIELDS)
 
 
 def pack_parameters(geometry: Geometry, crease: Crease) -> list:
@@ -76,12 +63,7 @@ def pack_parameters(geometry: Geometry, crease: Crease) -> list:
         geometry.l,
         geometry.m,
         geometry.alpha,
-        crease.kM_hat,
-        crease.kS_hat,
-        crease.theta_M0,
-        crease.theta_1,
-        crease.theta_2,
-        crease.main_fold_factor,
+        *crease.to_vector(),
     ]
 
 
@@ -89,13 +71,7 @@ def unpack_parameters(p, stiffening: bool = True) -> tuple[Geometry, Crease]:
     """Inverse of :func:`pack_parameters` for a CasADi vector ``p``."""
     values = {name: p[i] for i, name in enumerate(PARAMETER_NAMES)}
     geometry = Geometry(**{k: values[k] for k in ("N", "c", "d", "l", "m", "alpha")})
-    crease = Crease(
-        **{
-            k: values[k]
-            for k in ("kM_hat", "kS_hat", "theta_M0", "theta_1", "theta_2", "main_fold_factor")
-        },
-        stiffening=stiffening,
-    )
+    crease = Crease.from_vector([values[k] for k in Crease.FIELDS], stiffening)
     return geometry, crease
 
 

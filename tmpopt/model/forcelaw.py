@@ -80,6 +80,19 @@ class Crease:
     main_fold_factor: Any = 1.0
     stiffening: bool = True
 
+    #: The order of the crease's numbers in every parameter vector that holds them (the
+    #: compiled force law, the design NLP, the linear fit): :meth:`to_vector`.
+    FIELDS = ("kM_hat", "kS_hat", "theta_M0", "theta_1", "theta_2", "main_fold_factor")
+
+    def to_vector(self) -> list:
+        """The crease's numbers in the order of :attr:`FIELDS` (``stiffening`` is not one)."""
+        return [getattr(self, name) for name in self.FIELDS]
+
+    @classmethod
+    def from_vector(cls, values, stiffening: bool = True) -> Crease:
+        """The crease of :meth:`to_vector`'s ``values`` (numbers or CasADi symbols)."""
+        return cls(*values, stiffening=stiffening)
+
 
 @dataclass(frozen=True)
 class FoldAngles:

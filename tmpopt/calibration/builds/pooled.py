@@ -82,6 +82,8 @@ class BatchFit:
         Every effect tried, round by round.
     rule : str
         How the effects were chosen, as the report says it.
+    notes : tuple of str
+        What the choice could not settle: a rival effect nearly as good as the one chosen.
     """
 
     paths: tuple[Path, ...]
@@ -90,6 +92,7 @@ class BatchFit:
     baselines: tuple[ModelFit, ...]
     candidates: tuple[PooledCandidate, ...]
     rule: str
+    notes: tuple[str, ...] = ()
 
 
 class BatchFileError(DataError):
@@ -141,6 +144,7 @@ def fit_batch(problem, datasets, candidates=None, max_effects=MAX_EFFECTS, worke
     current = [fit for fit, _ in baselines]
     chosen: list[str] = []
     tried: list[PooledCandidate] = []
+    notes: list[str] = []
     for round_ in range(1, max_effects + 1):
         bar.set_postfix_str(f"round {round_}")
         results = {}
@@ -152,6 +156,13 @@ def fit_batch(problem, datasets, candidates=None, max_effects=MAX_EFFECTS, worke
         if not this_round:
             break
         best = min(this_round, key=lambda c: c.delta_aicc)
+        notes += [
+            f"round {round_}: {c.effect} explains the batch nearly as well as {best.effect} "
+            f"(batch AICc {c.delta_aicc:.1f} against {best.delta_aicc:.1f}): the batch cannot "
+            f"tell them apart, and the population is that of the model with {best.effect}"
+            for c in this_round
+            if c is not best and c.delta_aicc - best.delta_aicc < AICC_MARGIN
+        ]
         chosen.append(best.effect)
         current = [fit for fit, _ in results[best.effect]]
     bar.close()
@@ -167,6 +178,7 @@ def fit_batch(problem, datasets, candidates=None, max_effects=MAX_EFFECTS, worke
         baselines=tuple(fit for fit, _ in baselines),
         candidates=tuple(tried),
         rule=rule,
+        notes=tuple(notes),
     )
 
 

@@ -27,7 +27,7 @@ import functools
 
 import casadi as ca
 
-from tmpopt.calibration.effects import SCALES
+from tmpopt.calibration.effects import fitted_crease
 from tmpopt.calibration.layout import effect_slices, model_layout
 from tmpopt.model import forcelaw
 from tmpopt.model import geometry as geo
@@ -55,21 +55,11 @@ class JumpDynamics:
         self.layout = model_layout(problem, self.effects)
         geometry, crease, jumper = problem.geometry(), problem.crease_model(), problem.jumper
         q = ca.SX.sym("q", len(self.layout))
-        theta_M0, theta_1, theta_2 = crease.theta_M0, crease.theta_1, crease.theta_2
         share = jumper.sheet.mass_share
         slices = effect_slices(self.layout, self.effects)
         for effect, where in zip(self.effects, slices, strict=True):
-            theta_M0, theta_1, theta_2 = effect.crease_angles(q[where], theta_M0, theta_1, theta_2)
             share = effect.mass_share(q[where], share)
-        scaled = forcelaw.Crease(
-            kM_hat=crease.kM_hat * q[SCALES.index("kM_scale")],
-            kS_hat=crease.kS_hat * q[SCALES.index("kS_scale")],
-            theta_M0=theta_M0,
-            theta_1=theta_1,
-            theta_2=theta_2,
-            main_fold_factor=crease.main_fold_factor,
-            stiffening=crease.stiffening,
-        )
+        scaled = fitted_crease(crease, q, self.effects, slices)
         m1, m2 = geo.end_masses(
             geometry,
             jumper.attached_mass_kg,

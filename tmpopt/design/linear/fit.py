@@ -170,19 +170,20 @@ def build_fit_nlp(n_samples: int, norm: str, stiffening: bool, tol: float = 1e-1
 
     Variables: c, d, l, m [mm], alpha [rad], then the slacks (``l1``: one per sample,
     ``linf``: one, ``l2``: none). Parameters: N, kM_hat, kS_hat, theta_M0, theta_1,
-    theta_2, main_fold_factor, u_f [m], min_fold_state, then the target force at each
-    sample [N] (the ideal line, or any curve).
+    theta_2, main_fold_factor (:meth:`Crease.to_vector`), u_f [m], min_fold_state, then the
+    target force at each sample [N] (the ideal line, or any curve).
     """
     if norm not in NORMS:
         raise ProblemError(f"norm must be one of {', '.join(NORMS)}, got {norm!r}")
     lengths = ca.SX.sym("lengths_mm", 4)
     alpha = ca.SX.sym("alpha")
     P = ca.SX.sym("p", 9 + n_samples)
-    N, kM, kS, theta_M0, theta_1, theta_2, mff, u_f, s_min = ca.vertsplit(P[:9])
+    N, *crease_values, u_f, s_min = ca.vertsplit(P[:9])
     target = P[9:]
     c, d, l, m = ca.vertsplit(lengths / MM)
     geometry = forcelaw.Geometry(N=N, c=c, d=d, l=l, m=m, alpha=alpha)
-    crease = forcelaw.Crease(kM, kS, theta_M0, theta_1, theta_2, mff, stiffening)
+    crease = forcelaw.Crease.from_vector(crease_values, stiffening)
+    theta_M0 = crease.theta_M0
     fraction = np.linspace(0.0, 1.0, n_samples)
     s = ca.sin(theta_M0) - u_f * ca.DM(fraction) / (N * d)
     law = forcelaw.ForceLaw(geometry, crease)
@@ -238,12 +239,7 @@ def _parameters(problem: Problem, N: int, ideal: IdealSpring) -> np.ndarray:
     return np.array(
         [
             N,
-            crease.kM_hat,
-            crease.kS_hat,
-            crease.theta_M0,
-            crease.theta_1,
-            crease.theta_2,
-            crease.main_fold_factor,
+            *crease.to_vector(),
             ideal.final_displacement_m,
             problem.linear_fit.min_fold_state,
             *ideal.forces_N,

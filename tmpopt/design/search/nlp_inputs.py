@@ -13,6 +13,7 @@ import numpy as np
 
 from tmpopt.design.search.results import NO_EPSILON
 from tmpopt.model.design import Design, bounds_arrays
+from tmpopt.model.forcelaw import Crease
 from tmpopt.model.problem import Problem
 from tmpopt.numerics.nlp.jump_nlp import (
     LENGTHS,
@@ -57,12 +58,7 @@ def nlp_parameters(
     margin = problem.solver.min_ground_margin_m if ground_margin_m is None else ground_margin_m
     values = {
         "N": N,
-        "kM_hat": crease.kM_hat,
-        "kS_hat": crease.kS_hat,
-        "theta_M0": crease.theta_M0,
-        "theta_1": crease.theta_1,
-        "theta_2": crease.theta_2,
-        "main_fold_factor": crease.main_fold_factor,
+        **dict(zip(Crease.FIELDS, crease.to_vector(), strict=True)),
         "attached_m1": jumper.attached_mass_kg[0],
         "attached_m2": jumper.attached_mass_kg[1],
         "sheet_thickness": jumper.sheet.thickness_m,

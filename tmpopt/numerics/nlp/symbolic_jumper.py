@@ -28,15 +28,7 @@ def symbolic_jumper(P: Blocks, V: Blocks, stiffening: bool):
         m=lengths[3] / MM,
         alpha=alpha,
     )
-    crease = forcelaw.Crease(
-        kM_hat=P.symbol("kM_hat"),
-        kS_hat=P.symbol("kS_hat"),
-        theta_M0=P.symbol("theta_M0"),
-        theta_1=P.symbol("theta_1"),
-        theta_2=P.symbol("theta_2"),
-        main_fold_factor=P.symbol("main_fold_factor"),
-        stiffening=stiffening,
-    )
+    crease = forcelaw.Crease.from_vector([P.symbol(n) for n in forcelaw.Crease.FIELDS], stiffening)
     attached = (P.symbol("attached_m1"), P.symbol("attached_m2"))
     m1, m2 = geo.end_masses(
         geometry,
