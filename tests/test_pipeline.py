@@ -9,8 +9,11 @@ from pathlib import Path
 
 import pytest
 
+import tmpopt
 from tmpopt.runtime.journal import Journal
 from tmpopt.runtime.pipeline import Stage, run_stages
+
+from .conftest import PROBLEMS
 
 #: Set by ``meanwhile`` in the parent; read by the later stage's forked workers.
 BUILT = {"value": False}
@@ -177,3 +180,27 @@ def test_a_stage_forks_no_more_workers_than_it_has_tasks():
     results = run_stages([stage], ["a", "b"], workers=8)
     for (children,) in results["count"].values():
         assert 1 <= len(children - before) <= 2
+
+
+def test_a_task_object_built_twice_has_one_journal_key_and_hashes():
+    """The search's tasks are frozen dataclasses: two built from equal values (the second
+    from the problem file loaded again, as a resumed run builds it) have the same journal
+    key and hash, and a task that differs in one field gets another key."""
+    from tmpopt.design.search import ScreenTask, SolveTask
+    from tmpopt.model.design import Design
+    from tmpopt.runtime.journal import Journal
+
+    problem = tmpopt.load_problem(PROBLEMS / "thesis_optimum.yaml")
+    design = Design(0.02, 0.037, 0.04, 0.02, 31.6)
+    one = SolveTask(problem, 10, "airtime", 0, design, (design,), "screened start")
+    again = tmpopt.load_problem(PROBLEMS / "thesis_optimum.yaml")
+    fresh = Design(0.02, 0.037, 0.04, 0.02, 31.6)
+    two = SolveTask(again, 10, "airtime", 0, fresh, (fresh,), "screened start")
+    assert Journal.key("solve", one) == Journal.key("solve", two)
+    assert hash(one) == hash(two) and one == two
+    other = SolveTask(problem, 10, "airtime", 1, design, (design,), "screened start")
+    assert Journal.key("solve", other) != Journal.key("solve", one)
+    screen = ScreenTask(problem, 10, ("airtime",), 3, 300, 0, 300)
+    assert Journal.key("screen", screen) == Journal.key(
+        "screen", ScreenTask(again, 10, ("airtime",), 3, 300, 0, 300)
+    )

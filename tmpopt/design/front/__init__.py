@@ -25,6 +25,8 @@ from tmpopt.design.front.epsilon import (
     run_chain,
 )
 from tmpopt.design.front.epsilon_solve import (
+    ChainTask,
+    ResolveTask,
     chain_task,
     nearest_seed,
     outcome_of,
@@ -53,8 +55,10 @@ from tmpopt.design.front.trace import (
 
 __all__ = [
     "Chain",
+    "ChainTask",
     "Outcome",
     "ParetoResult",
+    "ResolveTask",
     "Run",
     "SeedFront",
     "Seen",

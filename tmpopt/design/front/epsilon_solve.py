@@ -10,7 +10,8 @@ point of the front that a design the run has seen dominates, or that failed.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import dataclass, replace
+from typing import Any
 
 from tmpopt.design.front import epsilon as eps_method
 from tmpopt.design.search.results import DesignPoint
@@ -51,9 +52,32 @@ def nearest_seed(seeds, epsilon: float) -> Design | None:
     return max(reaching, key=lambda s: s[1])[0] if reaching else None
 
 
-def chain_task(task) -> list[eps_method.Outcome]:
+@dataclass(frozen=True)
+class ChainTask:
+    """One chain of epsilons at one N (a task; its pickle is its journal key), with the
+    NSGA-II seeds ``(design, airtime, clearance)`` at that N to start from."""
+
+    problem: Any
+    N: int
+    chain: Any  # an epsilon_method Chain
+    seeds: tuple
+
+
+@dataclass(frozen=True)
+class ResolveTask:
+    """One epsilon re-solved from every start given: ``warm_starts`` are ``(N, design,
+    WarmStart)`` of the neighbouring epsilons' optima, ``cold_starts`` ``(N, design)`` of
+    designs the run has seen (solved from their simulated jump)."""
+
+    problem: Any
+    epsilon: float
+    warm_starts: tuple
+    cold_starts: tuple
+
+
+def chain_task(task: ChainTask) -> list[eps_method.Outcome]:
     """Solve one chain of epsilons at one N, each from the last optimum."""
-    problem, N, chain, seeds = task
+    problem, N, chain, seeds = task.problem, task.N, task.chain, task.seeds
 
     def solve(epsilon, warm):
         design, warm_start = warm
@@ -66,15 +90,10 @@ def chain_task(task) -> list[eps_method.Outcome]:
     return eps_method.run_chain(solve, chain)
 
 
-def resolve_task(task) -> list[tuple[int, eps_method.Outcome]]:
-    """Re-solve one epsilon from every start given.
-
-    The task is ``(problem, epsilon, warm_starts, cold_starts)``: ``warm_starts`` are
-    ``(N, design, WarmStart)`` of the neighbouring epsilons' optima at an N, and
-    ``cold_starts`` are ``(N, design)`` of designs the run has seen (solved from their
-    simulated jump). Returns ``(N, outcome)`` for each.
-    """
-    problem, epsilon, warm_starts, cold_starts = task
+def resolve_task(task: ResolveTask) -> list[tuple[int, eps_method.Outcome]]:
+    """Re-solve one epsilon from every start of the task; ``(N, outcome)`` for each."""
+    problem, epsilon = task.problem, task.epsilon
+    warm_starts, cold_starts = task.warm_starts, task.cold_starts
     outcomes = []
     for N, design, warm in warm_starts:
         point = solve_point(problem, N, "airtime", design, epsilon=epsilon, warm=warm)

@@ -18,7 +18,7 @@ import numpy as np
 
 from tmpopt.design.front import epsilon as eps_method
 from tmpopt.design.front.epsilon import distinct_count
-from tmpopt.design.front.epsilon_solve import resolve_task
+from tmpopt.design.front.epsilon_solve import ResolveTask, resolve_task
 from tmpopt.design.front.results import SweepEntry
 from tmpopt.design.search.samples import Sample, verify
 from tmpopt.model.design import Design
@@ -175,7 +175,7 @@ def resolve_dominated(problem, sweep, seen, anchors, run) -> tuple[list[SweepEnt
                 if e is not None and e.outcome.warm is not None
             )
             cold = ((over.N, over.design),) if over is not None else ()
-            tasks.append((problem, float(epsilon), warm, cold))
+            tasks.append(ResolveTask(problem, float(epsilon), tuple(warm), tuple(cold)))
         results = run.tasks(resolve_task, tasks, f"repair-{round_}", "front repairs")
         for outcomes in results:
             resolved += 1
@@ -212,7 +212,7 @@ def fill_gaps(problem, sweep, points, run) -> tuple[list[SweepEntry], int]:
                 for e in (left, right)
                 if e.outcome.warm is not None
             )
-            tasks.append((problem, float(epsilon), warm, ()))
+            tasks.append(ResolveTask(problem, float(epsilon), tuple(warm), ()))
         results = run.tasks(resolve_task, tasks, f"fill-{round_}", "front gaps")
         for outcomes in results:
             filled += 1

@@ -29,7 +29,7 @@ import numpy as np
 
 from tmpopt.design.front import epsilon as eps_method
 from tmpopt.design.front import repair
-from tmpopt.design.front.epsilon_solve import chain_task, outcome_of
+from tmpopt.design.front.epsilon_solve import ChainTask, chain_task, outcome_of
 from tmpopt.design.front.results import ParetoResult, SeedFront, SweepEntry
 from tmpopt.design.nsga2 import SEEDING_SETTINGS, NSGA2Result, run_nsga2
 from tmpopt.design.search.optimum import solve_design
@@ -304,12 +304,12 @@ def _sweep(problem, N_list, anchors, epsilons, nsga2, run) -> list[SweepEntry]:
             for e in nsga2.evaluations
             if e.feasible and e.N == N
         ]
-        tasks.extend((problem, N, chain, seeds) for chain in chains)
+        tasks.extend(ChainTask(problem, N, chain, tuple(seeds)) for chain in chains)
     if tasks:  # the chains warm-start: build that solver once, before any fork
         problem_jump_nlp(problem, Grid.from_problem(problem)).warm_solver  # noqa: B018
     chained = run.tasks(chain_task, tasks, "chain", "epsilon chains")
-    for (_, N, _, _), outcomes in zip(tasks, chained, strict=True):
-        sweep.extend(SweepEntry(N, o) for o in outcomes)
+    for task, outcomes in zip(tasks, chained, strict=True):
+        sweep.extend(SweepEntry(task.N, o) for o in outcomes)
     return sorted(sweep, key=lambda entry: (entry.N, entry.outcome.epsilon))
 
 

@@ -23,6 +23,7 @@ certificate (``tmpopt solve``).
 
 from tmpopt.design.search.branches import (
     HopOutcome,
+    HopTask,
     hop,
     hop_task,
     improvement_tolerance,
@@ -36,7 +37,12 @@ from tmpopt.design.search.nlp_inputs import (
     guess_from_simulation,
     nlp_parameters,
 )
-from tmpopt.design.search.optimum import solve_design
+from tmpopt.design.search.optimum import (
+    BallisticTask,
+    ScreenTask,
+    SolveTask,
+    solve_design,
+)
 from tmpopt.design.search.results import DesignPoint, DesignResult, WarmStart
 from tmpopt.design.search.samples import (
     Sample,
@@ -66,12 +72,16 @@ from tmpopt.design.search.starts import (
 )
 
 __all__ = [
+    "BallisticTask",
     "Certificate",
     "DesignPoint",
     "DesignResult",
     "HopOutcome",
+    "HopTask",
     "Sample",
+    "ScreenTask",
     "Screening",
+    "SolveTask",
     "WarmStart",
     "ballistic_of",
     "certify",

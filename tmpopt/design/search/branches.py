@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 from tmpopt.design.search.results import HOPPED, DesignPoint
 from tmpopt.design.search.samples import Sample, probe
@@ -88,7 +89,17 @@ def hop(problem, point: DesignPoint, objective: str, seen: Sequence[Sample] = ()
     return HopOutcome(current, tuple(points), tuple(samples))
 
 
-def hop_task(task) -> HopOutcome:
+@dataclass(frozen=True)
+class HopTask:
+    """Branch hopping from one N's best optimum (a task; its pickle is its journal key):
+    the optimum without its arrays, and the N's screening samples to hop to."""
+
+    problem: Any
+    objective: str
+    point: Any
+    seen: tuple
+
+
+def hop_task(task: HopTask) -> HopOutcome:
     """:func:`hop` as a task of :func:`tmpopt.runtime.parallel.run_tasks`."""
-    problem, objective, point, seen = task
-    return hop(problem, point, objective, seen)
+    return hop(task.problem, task.point, task.objective, task.seen)

@@ -28,9 +28,9 @@ from __future__ import annotations
 import functools
 import time
 from collections.abc import Iterable, Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
-from tmpopt.design.search.branches import hop_task
+from tmpopt.design.search.branches import HopTask, hop_task
 from tmpopt.design.search.certificate import certify
 from tmpopt.design.search.results import EXTRA, SCREENED, SIMULATED, DesignPoint, DesignResult
 from tmpopt.design.search.solve import NOT_SOLVED, solve_point
@@ -53,10 +53,51 @@ from tmpopt.runtime.pipeline import Stage, run_stages
 QUICK_RESERVES = 6
 
 
-def _solve_task(task) -> DesignPoint:
+@dataclass(frozen=True)
+class SolveTask:
+    """One start's NLP solve at one N (a task for the workers; its pickle is its journal
+    key, so equal tasks are one entry across ``--resume``)."""
+
+    problem: Problem
+    N: int
+    objective: str
+    index: int  # the start's number within the N
+    start: Design
+    reserves: tuple[Design, ...]  # replacements for a start whose jump is not completed
+    origin: str
+
+
+@dataclass(frozen=True)
+class ScreenTask:
+    """The screening of one N by simulation (:func:`screen_by_simulation`'s arguments)."""
+
+    problem: Problem
+    N: int
+    objectives: tuple[str, ...]
+    count: int
+    samples: int
+    seed: int
+    evolution: int
+
+
+@dataclass(frozen=True)
+class BallisticTask:
+    """The quick search's screening of one N by the ballistic stand-in."""
+
+    problem: Problem
+    N: int
+    objective: str
+    count: int
+    samples: int
+    seed: int
+
+
+def _solve_task(task: SolveTask) -> DesignPoint:
     """One start's NLP solve; a start whose jump the NLP's own simulation does not
     complete is replaced by the next reserve, never counted as a start."""
-    problem, N, objective, index, start, reserves, origin = task
+    problem, N, objective, index, origin = (task.problem, task.N, task.objective, task.index,
+                                            task.origin)  # fmt: skip
+    start, reserves = task.start, task.reserves
     point = None
     for design in (start, *reserves):
         point = replace(
@@ -67,16 +108,18 @@ def _solve_task(task) -> DesignPoint:
     return point
 
 
-def _screen_task(task) -> Screening:
-    problem, N, objectives, count, samples, seed, evolution = task
-    return screen_by_simulation(problem, N, objectives, count, samples, seed, evolution)
+def _screen_task(task: ScreenTask) -> Screening:
+    t = task
+    return screen_by_simulation(t.problem, t.N, t.objectives, t.count, t.samples, t.seed,
+                                t.evolution)  # fmt: skip
 
 
-def _ballistic_task(task) -> tuple[list[Design], list[Design]]:
+def _ballistic_task(task: BallisticTask) -> tuple[list[Design], list[Design]]:
     """The quick search's starts by the ballistic stand-in, and reserves after them."""
-    problem, N, objective, count, samples, seed = task
-    ranked = screened_starts(problem, N, objective, count + QUICK_RESERVES, samples, seed)
-    return ranked[:count], ranked[count:]
+    t = task
+    ranked = screened_starts(t.problem, t.N, t.objective, t.count + QUICK_RESERVES, t.samples,
+                             t.seed)  # fmt: skip
+    return ranked[: t.count], ranked[t.count :]
 
 
 def solve_design(
@@ -231,12 +274,12 @@ class _Search:
         if quick:
             self.screened = "screen-ballistic"
             return self._stage(self.screened, _ballistic_task, lambda N, done: [
-                (problem, N, objective, self.starts, self.screen, self.seed)
+                BallisticTask(problem, N, objective, self.starts, self.screen, self.seed)
             ], remote=False)  # fmt: skip
         self.screened = "screen"
         return self._stage(self.screened, _screen_task, lambda N, done: [
-            (problem, N, self.screen_objectives, self.starts, self.screen, self.seed,
-             self.evolution)
+            ScreenTask(problem, N, tuple(self.screen_objectives), self.starts, self.screen,
+                       self.seed, self.evolution)
         ], remote=False)  # fmt: skip
 
     def starts_of(self, N: int, done: dict) -> tuple[list, list, list]:
@@ -285,15 +328,15 @@ class _Search:
         a start the NLP cannot solve), then its extra starts."""
         return self._stage("solve", _solve_task, self._solve_tasks, f"{self.objective} solves")
 
-    def _solve_tasks(self, N: int, done: dict) -> list[tuple]:
+    def _solve_tasks(self, N: int, done: dict) -> list[SolveTask]:
         problem, objective = self.problem, self.objective
         designs, spare, _ = self.starts_of(N, done)
         tasks = [
-            (problem, N, objective, k, design, tuple(spare[k :: len(designs)]), SCREENED)
+            SolveTask(problem, N, objective, k, design, tuple(spare[k :: len(designs)]), SCREENED)
             for k, design in enumerate(designs)
         ]
         for k, design in enumerate(self.extra_starts.get(N, ()), start=len(designs)):
-            tasks.append((problem, N, objective, k, design, (), EXTRA))
+            tasks.append(SolveTask(problem, N, objective, k, design, (), EXTRA))
         return tasks
 
     def _hop_stage(self) -> Stage:
@@ -301,7 +344,7 @@ class _Search:
         samples as further branches to hop to."""
         return self._stage("hop", hop_task, self._hop_tasks, f"{self.objective} branch hops")
 
-    def _hop_tasks(self, N: int, done: dict) -> list[tuple]:
+    def _hop_tasks(self, N: int, done: dict) -> list[HopTask]:
         verified = [p for p in done["solve"] if p.success]
         if not verified:
             return []
@@ -309,4 +352,5 @@ class _Search:
         # The task carries the optimum without its arrays (the journal keys hash the task);
         # the samples are the N's screening's, all at N.
         samples = tuple(self.starts_of(N, done)[2])
-        return [(self.problem, self.objective, replace(best, warm=None, simulation=None), samples)]
+        point = replace(best, warm=None, simulation=None)
+        return [HopTask(self.problem, self.objective, point, samples)]
