@@ -319,3 +319,21 @@ def test_a_search_screened_for_both_objectives_starts_the_other_objectives_searc
     assert given.screenings == airtime.screenings
     assert given.selected.design == screened_itself.selected.design
     assert given.selected.clearance_m == screened_itself.selected.clearance_m
+
+
+def test_search_options_as_an_object_or_as_keywords_give_the_same_search():
+    """solve_design takes one SearchOptions or its fields as keywords over it: the two give
+    the same optimum; an unknown option is refused by name."""
+    from tmpopt.design.search import SearchOptions
+
+    problem = tmpopt.load_problem(PROBLEMS / "thesis_optimum.yaml")
+    options = SearchOptions(starts=1, screen=20, N_values=(8,), workers=1)
+    by_object = solve_design(problem, "airtime", options)
+    by_keywords = solve_design(problem, "airtime", starts=1, screen=20, N_values=[8], workers=1)
+    overridden = solve_design(problem, "airtime", SearchOptions(starts=5), starts=1, screen=20,
+                              N_values=[8], workers=1)  # fmt: skip
+    values = [r.selected.airtime_s for r in (by_object, by_keywords, overridden)]
+    assert values[0] == values[1] == values[2]
+    assert by_object.selected.design == by_keywords.selected.design
+    with pytest.raises(TypeError, match="unknown search option"):
+        options.with_overrides(stars=2)

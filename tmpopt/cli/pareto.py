@@ -72,6 +72,7 @@ def run(args) -> int:
 
     from tmpopt.design.buildability import with_buildability
     from tmpopt.design.front.trace import trace_front
+    from tmpopt.design.search import SearchOptions
     from tmpopt.errors import SolveError
     from tmpopt.numerics.simulate import simulate_design
     from tmpopt.report import plot
@@ -84,21 +85,12 @@ def run(args) -> int:
     # Its own folder: tmpopt solve writes run.json and the jump beside its design.csv.
     out = output_folder(problem, args.out, "pareto")
     journal = open_journal(out, args.resume)
-    result = trace_front(
-        problem,
-        journal=journal,
-        points=args.points,
-        seed=args.seed,
-        population=args.population,
-        generations=args.generations,
-        starts=args.starts,
-        screen=args.screen,
-        evolution=args.evolution,
-        reference=args.reference,
-        workers=args.workers,
-        scheduler=args.scheduler,
-        progress=progress_bar,
-    )
+    options = SearchOptions(starts=args.starts, screen=args.screen, seed=args.seed,
+                            evolution=args.evolution, workers=args.workers,
+                            scheduler=args.scheduler, progress=progress_bar,
+                            journal=journal)  # fmt: skip
+    result = trace_front(problem, options, points=args.points, population=args.population,
+                         generations=args.generations, reference=args.reference)  # fmt: skip
     summary = result.summary_frame()
     _print_front(problem, result, summary, args.seed)
     marker = _tmp_marker(problem)

@@ -102,23 +102,15 @@ def run(args) -> int:
 def _collocation(args, problem, objective, out) -> _Outcome:
     """The global search by collocation + IPOPT: design.csv and its record."""
     from tmpopt.design.buildability import with_buildability
-    from tmpopt.design.search.optimum import solve_design
+    from tmpopt.design.search import SearchOptions, solve_design
     from tmpopt.errors import SolveError
     from tmpopt.runtime import files
 
     journal = open_journal(out, args.resume)
-    result = solve_design(
-        problem,
-        objective,
-        starts=args.starts,
-        screen=args.screen,
-        seed=args.seed,
-        workers=args.workers,
-        progress=progress_bar,
-        journal=journal,
-        quick=args.quick,
-        evolution=args.evolution,
-    )
+    options = SearchOptions(starts=args.starts, screen=args.screen, seed=args.seed,
+                            evolution=args.evolution, quick=args.quick, workers=args.workers,
+                            progress=progress_bar, journal=journal)  # fmt: skip
+    result = solve_design(problem, objective, options)
     _print_search(problem, objective, result, args.quick)
     files.write_csv(out / "design.csv", with_buildability(result.to_frame(), problem))
     record = files.run_record(

@@ -22,7 +22,6 @@ from __future__ import annotations
 import contextlib
 import math
 import time
-from collections.abc import Iterable
 from dataclasses import replace
 
 import numpy as np
@@ -33,6 +32,7 @@ from tmpopt.design.front.epsilon_solve import ChainTask, chain_task, outcome_of
 from tmpopt.design.front.results import ParetoResult, SeedFront, SweepEntry
 from tmpopt.design.nsga2 import SEEDING_SETTINGS, NSGA2Result, run_nsga2
 from tmpopt.design.search.optimum import solve_design
+from tmpopt.design.search.options import SearchOptions
 from tmpopt.errors import ProblemError, SolveError
 from tmpopt.model.problem import Problem
 from tmpopt.numerics.nlp.jump_nlp import Grid, problem_jump_nlp
@@ -97,22 +97,19 @@ class Run:
             self.times[stage] = self.times.get(stage, 0.0) + time.perf_counter() - began
 
 
+#: A front's search options unless given: two starts per N and objective for each end.
+FRONT_OPTIONS = SearchOptions(starts=2)
+
+
 def trace_front(
     problem: Problem,
+    options: SearchOptions | None = None,
     *,
     points: int = 21,
-    seed: int = 0,
     population: int = 40,
     generations: int = 20,
-    starts: int = 2,
-    screen: int = 300,
-    evolution: int = 300,
-    workers: int | None = None,
-    scheduler: str | None = None,
-    N_values: Iterable[int] | None = None,
-    progress=None,
-    journal=None,
     reference: tuple[float, float] | None = None,
+    **overrides,
 ) -> ParetoResult:
     """Trace the air-time / clearance front of a problem.
 
@@ -123,25 +120,17 @@ def trace_front(
         Distinct front points wanted: the epsilon grid from the clearance of the best
         air-time end to the best clearance has this many values, and gaps are filled
         while the front has fewer distinct points.
-    seed : int
-        Seed of NSGA-II and of the screening: the same seed gives the same front.
+    options : SearchOptions, optional
+        The seed (of NSGA-II and of the screening: the same seed gives the same front),
+        the ends' starts per N and objective, screening and evolution, the N, workers,
+        scheduler (for the NLP solves), bars and journal (every finished task, the
+        seeding, each screening, solve, hop, chain and re-solve, is stored as it arrives;
+        with the journal of an interrupted run only what is missing is computed,
+        ``--resume``, and the front is the same). Default :data:`FRONT_OPTIONS`.
     population, generations : int
         NSGA-II budget of the seeding run.
-    starts, screen, evolution : int
-        Start designs per N and objective for the ends, Latin-hypercube designs
-        screened per N, and simulations of the evolution per N and objective (see
-        :func:`tmpopt.design.solve_design`).
-    workers, scheduler : optional
-        Local processes (default: the cores), or a Dask scheduler address for the NLP
-        solves.
-    N_values : iterable of int, optional
-        Defaults to every N within ``design.N``.
-    progress : tmpopt.runtime.progress.ProgressFactory, optional
-        One bar per stage.
-    journal : tmpopt.journal.Journal, optional
-        Every finished task (the seeding, each screening, solve, hop, chain and
-        re-solve) is stored as it arrives; with the journal of an interrupted run only
-        what is missing is computed (``--resume``), and the front is the same.
+    **overrides
+        Any field of the options as a keyword, over ``options``.
     reference : tuple of float, optional
         Hypervolume reference point (air-time [s], clearance [m]); default from the
         fronts (:func:`hypervolume_reference`).
@@ -155,15 +144,16 @@ def trace_front(
     SolveError
         When no air-time optimum verifies for any N.
     """
-    _check_options(points, population, generations, scheduler)
-    workers = default_workers() if workers is None else workers
+    o = (options or FRONT_OPTIONS).with_overrides(**overrides)
+    _check_options(points, population, generations, o.scheduler)
+    workers = default_workers() if o.workers is None else o.workers
     low, high = problem.design.N
-    N_list = list(range(low, high + 1)) if N_values is None else sorted(set(N_values))
-    run = Run(workers, scheduler, journal, progress)
+    N_list = list(range(low, high + 1)) if o.N_values is None else sorted(set(o.N_values))
+    run = Run(workers, o.scheduler, o.journal, o.progress)
     with run.timed("seeding"):
-        nsga2 = _seeding(problem, N_list, population, generations, seed, run)
+        nsga2 = _seeding(problem, N_list, population, generations, o.seed, run)
     with run.timed("ends"):
-        ends = _ends(problem, N_list, nsga2, starts, screen, evolution, seed, run)
+        ends = _ends(problem, N_list, nsga2, o, run)
         anchors = _anchors(ends, N_list)
     if not anchors:
         raise SolveError(f"{problem.name}: no air-time optimum verified for any N")
@@ -239,7 +229,7 @@ def _seeding(problem, N_list, population, generations, seed, run) -> NSGA2Result
     return nsga2
 
 
-def _ends(problem, N_list, nsga2, starts, screen, evolution, seed, run) -> dict:
+def _ends(problem, N_list, nsga2, options, run) -> dict:
     """Both single-objective optima by the global search, from one screening per N: the
     air-time search screens for both objectives (its solves start as each N's screening
     ends), and the clearance search starts from those screenings."""
@@ -253,10 +243,8 @@ def _ends(problem, N_list, nsga2, starts, screen, evolution, seed, run) -> dict:
                 extra[N] += [p.design for p in ends["airtime"].points if p.N == N and p.success][:1]
         screenings = ends["airtime"].screenings if objective == "clearance" else None
         ends[objective] = solve_design(
-            problem, objective, starts=starts, screen=screen, seed=seed, workers=run.workers,
-            N_values=N_list, progress=run.progress, scheduler=run.scheduler,
-            journal=run.journal, extra_starts=extra, evolution=evolution,
-            screenings=screenings, screen_objectives=("airtime", "clearance"),
+            problem, objective, options.with_overrides(workers=run.workers, N_values=N_list),
+            extra_starts=extra, screenings=screenings, screen_objectives=("airtime", "clearance"),
         )  # fmt: skip
     return ends
 

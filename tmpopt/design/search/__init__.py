@@ -11,6 +11,9 @@ certificate (``tmpopt solve``).
   vector, its bounds, its initial guess.
 * :mod:`~tmpopt.design.search.optimum`: the design optimum over every N: screening, solves,
   branch hops, a certificate.
+* :mod:`~tmpopt.design.search.options`: how a design search runs: what it tries (starts,
+  screening, seed, evolution) and where it runs (workers, a Dask scheduler, the progress
+  bars, the journal).
 * :mod:`~tmpopt.design.search.results`: the outcome of a design solve: one (N, start)
   optimum, and a whole run over N.
 * :mod:`~tmpopt.design.search.samples`: designs judged by the simulator alone: screening
@@ -43,6 +46,7 @@ from tmpopt.design.search.optimum import (
     SolveTask,
     solve_design,
 )
+from tmpopt.design.search.options import SearchOptions
 from tmpopt.design.search.results import DesignPoint, DesignResult, WarmStart
 from tmpopt.design.search.samples import (
     Sample,
@@ -81,6 +85,7 @@ __all__ = [
     "Sample",
     "ScreenTask",
     "Screening",
+    "SearchOptions",
     "SolveTask",
     "WarmStart",
     "ballistic_of",

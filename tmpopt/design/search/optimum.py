@@ -27,11 +27,12 @@ from __future__ import annotations
 
 import functools
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 from tmpopt.design.search.branches import HopTask, hop_task
 from tmpopt.design.search.certificate import certify
+from tmpopt.design.search.options import SearchOptions
 from tmpopt.design.search.results import EXTRA, SCREENED, SIMULATED, DesignPoint, DesignResult
 from tmpopt.design.search.solve import NOT_SOLVED, solve_point
 from tmpopt.design.search.starts import (
@@ -125,21 +126,13 @@ def _ballistic_task(task: BallisticTask) -> tuple[list[Design], list[Design]]:
 def solve_design(
     problem: Problem,
     objective: str | None = None,
+    options: SearchOptions | None = None,
     *,
-    starts: int = 3,
-    screen: int = 300,
-    seed: int = 0,
-    workers: int | None = None,
-    N_values: Iterable[int] | None = None,
-    progress=None,
     extra_starts: dict[int, Sequence[Design]] | None = None,
-    scheduler: str | None = None,
     starts_per_N: dict[int, Sequence[Design]] | None = None,
-    journal=None,
-    quick: bool = False,
-    evolution: int = 300,
     screenings: Sequence[Screening] | None = None,
     screen_objectives: Sequence[str] | None = None,
+    **overrides,
 ) -> DesignResult:
     """Maximise air-time or clearance over the design bounds, N by enumeration.
 
@@ -151,23 +144,14 @@ def solve_design(
     problem : Problem
     objective : {"airtime", "clearance"}, optional
         Defaults to the problem's ``objective``.
-    starts, screen, evolution : int
-        NLP start designs per N; designs screened per N (0: the middle of the bounds
-        and a plain Latin hypercube); simulations of the differential evolution per N.
-    seed : int
-        Seed of the samples.
-    workers, scheduler : optional
-        Worker processes (default: the cores), or a Dask scheduler address to solve on.
-    progress, journal : optional
-        A ``ProgressFactory`` for the bars; a ``Journal`` that stores each finished task
-        and skips those it holds (``--resume``).
-    N_values : iterable of int, optional
-        Defaults to every N within ``design.N``.
+    options : SearchOptions, optional
+        The starts, screening, seed, evolution, N, workers, scheduler, bars and journal
+        (:class:`~tmpopt.design.search.options.SearchOptions`; default its defaults).
+    **overrides
+        Any of those fields as a keyword (``starts=2, workers=1``), over ``options``.
     extra_starts, starts_per_N : dict, optional
         More start designs per N, solved after the screened ones (e.g. NSGA-II's
         best); or the start designs of each N, given instead of screening for them.
-    quick : bool
-        The one-branch search.
     screenings : sequence of Screening, optional
         The screenings of every N made before (e.g. once for both objectives of a front).
     screen_objectives : sequence of str, optional
@@ -183,18 +167,20 @@ def solve_design(
         the times add up to more than the whole).
     """
     began = time.perf_counter()
+    o = (options or SearchOptions()).with_overrides(**overrides)
     objective = objective or problem.objective
-    _check_options(objective, starts)
-    N_list = N_values_of(problem) if N_values is None else list(N_values)
+    _check_options(objective, o.starts)
+    N_list = N_values_of(problem) if o.N_values is None else list(o.N_values)
     check_bounds_feasible(problem)
     times: dict[str, float] = {}
     build = functools.partial(_build, problem, times)
-    search = _Search(problem, objective, starts, screen, seed, evolution, extra_starts or {},
-                     tuple(screen_objectives or (objective,)))  # fmt: skip
-    stages = search.stages(quick, starts_per_N, screenings, build, times)
+    search = _Search(problem, objective, o.starts, o.screen, o.seed, o.evolution,
+                     extra_starts or {}, tuple(screen_objectives or (objective,)))  # fmt: skip
+    stages = search.stages(o.quick, starts_per_N, screenings, build, times)
     # The NLP is built while the screening's workers run (the solves fork after it).
     meanwhile = build if search.screened else None
-    results = run_stages(stages, N_list, workers, progress, scheduler, journal, meanwhile, times)
+    results = run_stages(stages, N_list, o.workers, o.progress, o.scheduler, o.journal,
+                         meanwhile, times)  # fmt: skip
     points, samples = search.collected(N_list, results)
     selected, certificate, extra = _certify(problem, objective, points, samples, times)
     points += extra
