@@ -221,3 +221,23 @@ def test_the_batch_takes_the_best_pooled_effect_and_names_a_rival_as_good(monkey
     assert first["viscous_damping"].per_file == (2.0, 2.0, 2.0)
     assert not any(c.decisive for c in batch.candidates if c.round == 2)
     assert len(batch.notes) == 1 and "fold_limit" in batch.notes[0]
+
+
+def test_a_batch_softer_than_declared_moves_the_declared_stiffness(tmp_path):
+    """Six bellows whose sub-fold creases are all 20 % softer than declared (kS 0.8, little
+    scatter): the population mean's interval excludes 1, so the written problem's kS_hat is
+    the declared one times the mean, and the file says it moved."""
+    softer = Population(kM_sd=0.0, kS_sd=0.02, rest_sd_deg=0.0, kS_mean=0.8)
+    batch_of_builds(NONLINEAR, tmp_path / "files", 6, softer, seed=9)
+    new = tmp_path / "new.yaml"
+    code = main(["scatter", str(PROBLEM), *sorted(map(str, (tmp_path / "files").glob("*.csv"))),
+                 "--out", str(tmp_path / "out"), "--write-problem", str(new),
+                 "--candidates", "rest_angle"])  # fmt: skip
+    assert code == 0
+    population = {p["parameter"]: p for p in json.loads((tmp_path / "out" / "scatter.json")
+                                                        .read_text())["population"]}  # fmt: skip
+    kS = population["kS_scale"]
+    assert kS["mean_differs"] and abs(kS["mean"] - 0.8) <= kS["mean_half_width"]
+    declared = tmpopt.load_problem(PROBLEM).crease.kS_hat
+    assert tmpopt.load_problem(new).crease.kS_hat == pytest.approx(declared * kS["mean"], rel=1e-9)
+    assert "crease.kS_hat: the batch's mean kS_scale" in new.read_text()
