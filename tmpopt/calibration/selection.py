@@ -197,7 +197,8 @@ def _backward(problem, data, chosen, current, current_cv, workers, bar, tried, n
     stand-in for an effect whose own fit had not yet found its basin (measured: Coulomb
     friction chosen first on a video with a shifted rest angle, at 12 mm, then the rest
     angle on top of it, at the noise, with F_c = 0.0006 N). Each model without one of the
-    chosen effects is refitted from the full model's optimum; an effect goes when the
+    chosen effects is refitted from the full model's optimum (a trajectory fit first from
+    the full model's solution, the dropped effect left out); an effect goes when the
     full model is not decisively better (AICc by
     :data:`~tmpopt.calibration.notes.AICC_MARGIN`) than the model
     without it. Repeated until none goes.
@@ -207,7 +208,7 @@ def _backward(problem, data, chosen, current, current_cv, workers, bar, tried, n
         reduced = [tuple(e.name for e in chosen if e is not dropped) for dropped in chosen]
         outcomes = run_tasks(
             _candidate_task,
-            [(problem, data, names, start, None) for names in reduced],
+            [(problem, data, names, start, current.solution) for names in reduced],
             workers=workers,
             progress=_CandidateBar(bar, round_, len(reduced)),
             longest_first=_parameter_count,

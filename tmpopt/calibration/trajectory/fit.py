@@ -35,6 +35,13 @@ from tmpopt.numerics.estimation import as_scipy_sparse, total_jacobian
 SECOND_PASS_NOISES = 1.2
 #: The label of a fold's start from the full fit's solution.
 FULL_FIT = "the full fit"
+#: A candidate's start from the model it extends (the selection's forward rounds).
+SMALLER_FIT = "the smaller model's fit"
+#: A model's start from one with an effect more (backward elimination): tried first, then
+#: the usual starts, and the best kept.
+LARGER_FIT = "the larger model's fit"
+#: The warm starts after which no other start is tried once they converge.
+FINAL_WARM_STARTS = (FULL_FIT, SMALLER_FIT)
 
 
 def fit_trajectories(
@@ -110,15 +117,22 @@ def _starts(layout, effects, start, warm, held) -> list[tuple[str, object]]:
     if warm is not None and warm["effects"] == names and not held:
         starts.insert(0, (FULL_FIT, warm))
     elif warm is not None and set(warm["effects"]) < set(names) and not held:
-        starts.insert(0, ("the smaller model's fit", extended_start(warm, names, layout)))
+        starts.insert(0, (SMALLER_FIT, extended_start(warm, names, layout)))
+    elif warm is not None and set(warm["effects"]) > set(names) and not held:
+        # Backward elimination: where the dropped effect sits at its null value, the larger
+        # model's solution is this model's optimum already (measured: a light jumper's
+        # video fitted to the noise by distributed mass with C at 0, whose model without
+        # the damping, refitted from cold, ended at 18 mm and kept the damping).
+        starts.insert(0, (LARGER_FIT, extended_start(warm, names, layout)))
     return starts
 
 
 def extended_start(smaller: dict, names: tuple[str, ...], layout) -> dict:
-    """The ``solution`` of a model with fewer effects as a warm start of this one: its
+    """The ``solution`` of a model with other effects as a warm start of this one: its
     trajectory, nuisances, events and multipliers as they are, the parameters it shares
     with this model at its values, the added effects' at their starts (every effect of the
-    library starts at its null value, where the two models' jumps are the same)."""
+    library starts at its null value, where the two models' jumps are the same), a dropped
+    effect's left out (the same jump where it sat at its null value)."""
     old = smaller["names"]
     n_old = len(old)
 
@@ -159,13 +173,13 @@ def best_of_starts(problem, effects, dynamics, layout, trials, rows, noise, star
             continue
         if best is None or solved[0] < best[0]:
             best = solved
-        if isinstance(q, dict):
+        if isinstance(q, dict) and label in FINAL_WARM_STARTS:
             break  # a warm start that converged: the fold starts where the full fit ended
     if best is None:
         label = ", ".join(e.name for e in effects) or "baseline"
         raise SolveError(f"the trajectory fit ({label}) did not converge: " + "; ".join(failures))
     q_start = next(q for _, q in starts if isinstance(q, np.ndarray))
-    warm = any(isinstance(q, dict) for _, q in starts)
+    warm = any(label in FINAL_WARM_STARTS for label, _ in starts)
     if not warm and _worth_a_second_pass(best, q_start, trials, rows):
         # The nuisances were placed with the model at its start; a fit that moved the
         # model's parameters and still misfits may owe it to that placement (measured: a
