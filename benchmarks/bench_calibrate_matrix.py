@@ -134,6 +134,16 @@ def cases(kinds, seeds) -> list[Case]:
                      ["displacement_offset"]}, label="displacement offset",
                      options={"displacement_offset_m": 0.002})
             )  # fmt: skip
+            # Issue 40's failure cases: a tester zeroed at a preload (the nuisance not
+            # declared), and viscous cycles with abrupt reversals (a stiff drive).
+            out.append(
+                Case("cycles", "nonlinear", (), Effects(), seed, {}, label="zeroed at a preload",
+                     options={"displacement_offset_m": 0.002})
+            )  # fmt: skip
+            out.append(
+                Case("cycles", "nonlinear", ("viscous_damping",), Effects(viscous=20.0), seed,
+                     label="abrupt reversals", options={"turn_s": 0.01})
+            )  # fmt: skip
         if "video" in kinds:
             for design in ("nonlinear", "wide"):
                 compression = JUMP_COMPRESSION[design]
@@ -145,6 +155,12 @@ def cases(kinds, seeds) -> list[Case]:
             out.append(
                 Case("video", "linear", (), Effects(), seed, {"free": []}, 0.090,
                      label="noise across full extension", options={"offsets_m": 0.0})
+            )  # fmt: skip
+            # Issue 40's light, fast jumper filmed near full extension: half its sheet mass
+            # rides with the ends.
+            out.append(
+                Case("video", "linear", ("distributed_mass",), Effects(mass_share=0.5), seed,
+                     {"free": []}, 0.100, label="light, near full extension")
             )  # fmt: skip
         if "summaries" in kinds:
             for design in ("nonlinear", "wide"):
@@ -323,6 +339,7 @@ def main() -> None:
     parser.add_argument("--kinds", default="cycles,video,summaries")
     parser.add_argument("--seeds", type=int, default=2, help="noise seeds per case")
     parser.add_argument("--output", type=Path, default=OUTPUT)
+    parser.add_argument("--only", help="run only the cases whose name contains this text")
     parser.add_argument(
         "--baseline", type=Path,
         help="a git worktree of older code: every case runs there too, right after this "
@@ -331,7 +348,7 @@ def main() -> None:
     )  # fmt: skip
     args = parser.parse_args()
     kinds = set(args.kinds.split(","))
-    todo = cases(kinds, range(args.seeds))
+    todo = [c for c in cases(kinds, range(args.seeds)) if not args.only or args.only in c.name]
     rows: list[dict] = []
     print(f"tmpopt calibrate robustness matrix: {len(todo)} cases")
     for i, case in enumerate(todo, 1):
