@@ -57,9 +57,12 @@ def run(args) -> int:
             f"a batch needs at least {MIN_JUMPERS} jumpers, one file each; got "
             f"{len(args.data)}: {', '.join(args.data)}"
         )
-    names = [Path(p).name for p in args.data]
-    if len(set(names)) < len(names):
-        raise DataError("two files of the batch have the same name: each names its jumper")
+    stems = [Path(p).stem for p in args.data]
+    if len(set(stems)) < len(stems):
+        raise DataError(
+            "two files of the batch have the same name (less its extension): each names its "
+            "jumper, in scatter.csv and jumpers/"
+        )
     spec = data_spec(args, problem)
     datasets = []
     for path in args.data:
@@ -79,8 +82,6 @@ def run(args) -> int:
     populations, correlation = population_of(batch)
     _print_batch(batch, populations)
     summary = _summary(problem, batch, populations, correlation)
-    if args.write_problem:
-        _write_problem(args, problem, batch, populations, summary)
     for path, fit in zip(args.data, batch.fits, strict=True):
         files.write_csv(out / "jumpers" / f"{Path(path).stem}.csv", fit.to_frame())
     files.write_csv(out / "scatter.csv", _table(batch, populations))
@@ -89,6 +90,9 @@ def run(args) -> int:
     files.write_json(out / "run.json", files.run_record(args.argv, problem, data=args.data,
                                                         effects=list(batch.effects)))  # fmt: skip
     print(f"wrote {out}/scatter.csv, scatter.json, scatter.png, jumpers/, run.json")
+    if args.write_problem:  # last: a problem that cannot be written loses none of the above
+        _write_problem(args, problem, batch, populations, summary)
+        files.write_json(out / "scatter.json", summary)
     return 0
 
 
