@@ -393,7 +393,12 @@ def test_an_event_ipopt_left_a_tolerance_short_of_its_frame_is_moved(nonlinear):
     assert (moved.rest, moved.liftoff) == (15, 23)
 
 
-def test_a_light_jumper_near_full_extension_gets_a_baseline_not_an_abort(tmp_path):
+# Seed 21406 is bench_calibrate_matrix's noise seed of that case: its declared model's own
+# jump folds the bellow through flat in flight, a start at defects of 8.8e30, and the
+# baseline failed from both starts (Restoration_Failed, then Maximum_Iterations_Exceeded)
+# until the start went on on the data and the first placement's last iterate was kept.
+@pytest.mark.parametrize("seed", [0, 21406])
+def test_a_light_jumper_near_full_extension_gets_a_baseline_not_an_abort(tmp_path, seed):
     # The issue's case: a linear-TMP video whose sheet mass rides half with the ends,
     # released from 0.100 m, so that the bellow bounces near full extension, with the
     # stiffness held. The declared model (the whole sheet mass at the ends) failed from
@@ -404,7 +409,7 @@ def test_a_light_jumper_near_full_extension_gets_a_baseline_not_an_abort(tmp_pat
 
     bench.video_trajectories(
         LINEAR, tmp_path / "light.csv", effects=Effects(mass_share=0.5),
-        compressions_m=(0.100,), seed=0,
+        compressions_m=(0.100,), seed=seed,
     )  # fmt: skip
     data = read_measurements(tmp_path / "light.csv")
     declared = _problem(LINEAR, **{"calibrate.free": [], "compression": {"displacement_m": 0.1}})
@@ -451,3 +456,25 @@ def test_a_candidate_started_from_the_smaller_model_starts_on_its_jump_and_fits_
     i = warm.names.index("C")
     assert abs(warm.values[i] - cold.values[i]) < 0.1 * warm.ci95[i]
     assert warm.rss == pytest.approx(cold.rss, rel=1e-6)
+
+
+def test_a_start_whose_jump_folds_through_flat_goes_on_on_the_data(monkeypatch):
+    """The model's own jump is a start up to where it leaves the model's domain (the bellow
+    through folded flat or past full extension, or not finite); the nodes from there on
+    are the measured heights, so the start stays inside the domain."""
+    from types import SimpleNamespace
+
+    from tmpopt.calibration.trajectory import solve as trajectory_solve
+
+    dynamics = SimpleNamespace(full_height=0.2)
+    frames = 12
+    measured = np.column_stack([np.linspace(0.05, 0.15, frames), np.full(frames, 0.3)])
+    monkeypatch.setattr(trajectory_solve, "measured_states", lambda trial: measured)
+    nodes = np.column_stack([np.linspace(0.05, 0.18, frames), np.ones(frames)])
+    assert trajectory_solve.within_domain(nodes, None, dynamics) is nodes  # all inside
+    broken = nodes.copy()
+    broken[7, 0] = -0.8  # through folded flat at frame 7
+    broken[9] = np.nan
+    mixed = trajectory_solve.within_domain(broken, None, dynamics)
+    np.testing.assert_array_equal(mixed[:7], nodes[:7])
+    np.testing.assert_array_equal(mixed[7:], measured[7:])

@@ -35,8 +35,10 @@ from tmpopt.calibration.trajectory.solve import (
     fold_angle,
     frames_for,
     jump_dynamics,
+    measured_states,
     solve_from_start,
     trajectory_nlp,
+    within_domain,
 )
 from tmpopt.calibration.trajectory.trials import (
     Trial,
@@ -62,6 +64,7 @@ __all__ = [
     "frames_for",
     "integration_error",
     "jump_dynamics",
+    "measured_states",
     "noise_floor",
     "release_guess",
     "rk4_step",
@@ -72,4 +75,5 @@ __all__ = [
     "trajectory_nlp",
     "transfer",
     "trials_of",
+    "within_domain",
 ]

@@ -34,6 +34,8 @@ EARLY_FLIGHT = 1.0
 #: 4e-5 and the force of Eq. 2.1 at 2e4 times its size, and the first defects at 1e31
 #: (measured on a linear jumper's video that reads 173.1 mm against N d = 172.8 mm).
 MAX_NODE_FOLD_STATE = 0.99
+#: The smallest fold state a node is started at (the bellow all but folded flat).
+MIN_NODE_FOLD_STATE = 1e-3
 #: A fit's integration steps must be accurate to this share of the tracking noise; a
 #: fit whose steps are not is solved again with twice as many.
 STEP_ERROR_NOISES = 0.1
@@ -69,10 +71,19 @@ def frames_for(trial: Trial, rows: np.ndarray) -> dict:
 
 def fold_angle(height, dynamics):
     """The main-fold angle of a bellow height (inside the model's domain)."""
-    s = np.clip(np.asarray(height, float) / dynamics.full_height, 1e-3, MAX_NODE_FOLD_STATE)
+    s = np.clip(np.asarray(height, float) / dynamics.full_height, MIN_NODE_FOLD_STATE,
+                MAX_NODE_FOLD_STATE)  # fmt: skip
     return np.arcsin(s)
 
 
+# A cold start fits the bench's nuisances first, with the model held at its start and only
+# the frames up to shortly after the lift-off weighted: with the release times and offsets
+# right, the model's parameters are fitted from inside their basin (measured: the linear
+# jumper's clean video otherwise ends in a local optimum trading kM_scale against kS_scale,
+# at twice the noise). The early frames are where a model that lacks an effect is still
+# close to the jump; fitted to the whole flight, the nuisances of a model short of 8 g of
+# moving sheet drifted the release 12 frames early and the offsets 30 mm off, a basin the
+# effect that explains the data could not leave.
 def solve_from_start(problem, effects, dynamics, layout, trials, rows, noise, q0, patient=False):
     """Solve from one start (a parameter vector, the measured heights, or a warm
     ``solution``), moving the release and lift-off frames until each event lies inside
@@ -87,14 +98,7 @@ def solve_from_start(problem, effects, dynamics, layout, trials, rows, noise, q0
     heights = [(t.h0, t.off1, t.off2)  # a trial without fitted frames keeps these guesses
                for t in trials]  # fmt: skip
     nlp, w, warm = _start(problem, names, dynamics, trials, noise, q0)
-    # A cold start fits the bench's nuisances first, with the model held at its start and
-    # only the frames up to shortly after the lift-off weighted: with the release times and
-    # offsets right, the model's parameters are fitted from inside their basin (measured:
-    # the linear jumper's clean video otherwise ends in a local optimum trading kM_scale
-    # against kS_scale, at twice the noise). The early frames are where a model that lacks
-    # an effect is still close to the jump; fitted to the whole flight, the nuisances of a
-    # model short of 8 g of moving sheet drifted the release 12 frames early and the
-    # offsets 30 mm off, a basin the effect that explains the data could not leave.
+    # A cold start is staged: the nuisances first (see the comment above the function).
     staged = warm is None
     max_moves = _moves_allowed(warm)
     q_start = w[: nlp.n_q].copy()
@@ -115,6 +119,13 @@ def solve_from_start(problem, effects, dynamics, layout, trials, rows, noise, q0
             continue
         if not ipopt.converged(status) and last is not None:
             break  # a move of the whole fit failed: the last fit, its event on an edge
+        if not ipopt.converged(status) and staged and _finite(solution):
+            # The first placement ran out of iterations: the whole fit goes on from where
+            # it stopped rather than failing (measured: the declared model of a light
+            # jumper's video, far from the data, whose start was rebuilt on the data past
+            # the model's fold-through).
+            w, staged = np.asarray(solution["x"]).ravel(), False
+            continue
         if not ipopt.converged(status):
             raise SolveError(status)
         w = np.asarray(solution["x"]).ravel()
@@ -161,6 +172,11 @@ def _moves_allowed(warm) -> int:
     (measured: a rest-angle candidate's folds, 7 s each of cold solves after a 5-iteration
     warm one), else :data:`MAX_EVENT_MOVES`."""
     return 0 if warm is not None and warm.get("mistimed") else MAX_EVENT_MOVES
+
+
+def _finite(solution) -> bool:
+    """Whether a solve's iterate is a point (every entry finite)."""
+    return bool(np.all(np.isfinite(np.asarray(solution["x"]).ravel())))
 
 
 def _keys(trials) -> tuple:
@@ -239,6 +255,7 @@ def _start_from_simulation(problem, names, dynamics, trials, noise, q0):
         times = trial.t[: trial.end]
         t_rel = release_guess(dynamics, trial, q0)
         nodes, r, a, t_lo = simulate_frames(dynamics, times, trial.h0, t_rel, q0)
+        nodes = within_domain(nodes, trial, dynamics)
         guesses.append((nodes, t_rel, t_lo))
         plan.append(TrialFrames(times, r, a))
     nlp = trajectory_nlp(problem, names, _keys(plan), noise)
@@ -255,9 +272,15 @@ def _start_from_simulation(problem, names, dynamics, trials, noise, q0):
 
 
 def _measured_nodes(trial: Trial, frames: TrialFrames) -> np.ndarray:
-    """Nodes on the measured bellow heights (less the guessed offsets), with rates by a
+    """Nodes on the measured bellow heights from the frame after the release on."""
+    return measured_states(trial)[frames.rest + 1 :]
+
+
+def measured_states(trial: Trial) -> np.ndarray:
+    """The measured bellow heights (less the guessed offsets) and their rates by a
     Savitzky-Golay derivative (a cubic over 9 frames, fewer in a short trial), which
-    differentiates video noise far less than a difference quotient."""
+    differentiates video noise far less than a difference quotient, at every frame up to
+    the landing."""
     # Imported here: scipy.signal imports scipy.stats, 0.7 s that a fit from a model start
     # (the usual case) does not need.
     from scipy.signal import savgol_filter
@@ -268,4 +291,23 @@ def _measured_nodes(trial: Trial, frames: TrialFrames) -> np.ndarray:
     rates = savgol_filter(
         heights, window, min(3, window - 1), deriv=1, delta=float(np.median(np.diff(times)))
     )
-    return np.column_stack([heights, rates])[frames.rest + 1 :]
+    return np.column_stack([heights, rates])
+
+
+def within_domain(nodes: np.ndarray, trial: Trial, dynamics) -> np.ndarray:
+    """The model's own jump up to where it leaves the model's domain, the measured heights
+    from there on.
+
+    A model far from the data can fold its bellow through flat in flight: the declared
+    model of a light jumper's video (half its sheet mass with the ends) bounced at full
+    extension, then went to a height of -3.96 N d, and the shooting NLP started there at
+    defects of 8.8e30. Nodes past that point on the data instead keep the start inside the
+    domain, where IPOPT can move it."""
+    s = nodes[:, 0] / dynamics.full_height
+    outside = ~np.all(np.isfinite(nodes), axis=1) | (s <= MIN_NODE_FOLD_STATE) | (s >= 1.0)
+    if not outside.any():
+        return nodes
+    first = int(np.argmax(outside))
+    nodes = nodes.copy()
+    nodes[first:] = measured_states(trial)[first:]
+    return nodes
