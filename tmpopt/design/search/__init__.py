@@ -62,7 +62,7 @@ from tmpopt.design.search.samples import (
     within_extension_limit,
     within_slenderness_limit,
 )
-from tmpopt.design.search.solve import solve_point
+from tmpopt.design.search.solve import GridProblem, solve_point
 from tmpopt.design.search.starts import (
     Screening,
     check_bounds_feasible,
@@ -80,6 +80,7 @@ __all__ = [
     "Certificate",
     "DesignPoint",
     "DesignResult",
+    "GridProblem",
     "HopOutcome",
     "HopTask",
     "Sample",

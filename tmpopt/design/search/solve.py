@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -39,6 +39,46 @@ NOT_SOLVED = "not_solved"
 GUESS_DEFECT_LIMIT = 1.0
 #: Re-solves with a tighter bound at the collocation points (see _within_extension_limit).
 MAX_CAP_TIGHTENINGS = 4
+
+
+@dataclass(frozen=True)
+class GridProblem:
+    """One grid's design NLP for one N, objective and epsilon: the NLP with its parameter
+    vector and constraint bounds, computed once for every solve and evaluation on the grid
+    (they were computed again for each).
+
+    Attributes
+    ----------
+    problem : Problem
+    nlp : JumpNLP
+    N : int
+    objective : str
+    epsilon : float
+    p : numpy.ndarray
+        :func:`~tmpopt.design.search.nlp_inputs.nlp_parameters`.
+    lbg, ubg : numpy.ndarray
+        :func:`~tmpopt.design.search.nlp_inputs.constraint_bounds`.
+    """
+
+    problem: Problem
+    nlp: JumpNLP
+    N: int
+    objective: str
+    epsilon: float
+    p: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+
+    @classmethod
+    def build(cls, problem, nlp, N, objective, epsilon) -> GridProblem:
+        """The grid problem of an NLP (its parameters and constraint bounds evaluated)."""
+        lbg, ubg = constraint_bounds(problem, nlp)
+        p = nlp_parameters(nlp, problem, N, objective, epsilon)
+        return cls(problem, nlp, N, objective, epsilon, p, lbg, ubg)
+
+    def bounds(self, cap=None):
+        """The variable bounds, with the fold-state bound at the points lowered to ``cap``."""
+        return design_bounds(self.problem, self.nlp, self.epsilon, cap)
 
 
 def solve_point(
@@ -84,12 +124,9 @@ def solve_point(
     point = None
     spent = _Spent()
     for refinements in range(settings.max_refinements + 1):
-        nlp = problem_jump_nlp(problem, grid)
+        G = GridProblem.build(problem, problem_jump_nlp(problem, grid), N, objective, epsilon)
         refinable = refinements < settings.max_refinements
-        seed, point, outcome = _solve_on_grid(
-            problem, nlp, N, objective, start_index, epsilon, start, warm, seed, refinable,
-            spent,
-        )  # fmt: skip
+        seed, point, outcome = _solve_on_grid(G, start_index, start, warm, seed, refinable, spent)
         if outcome == _NO_START:
             return spent.of(point)
         if outcome == _TOO_COARSE:
@@ -135,9 +172,7 @@ def _simulated_seed(problem, N, start):
     return (start, result) if result.success and within_extension_limit(problem, result) else None
 
 
-def _solve_on_grid(
-    problem, nlp, N, objective, start_index, epsilon, start, warm, seed, refinable, spent
-):
+def _solve_on_grid(G: GridProblem, start_index, start, warm, seed, refinable, spent):
     """One grid's solve: from the warm start when it is on this grid, else (or when IPOPT
     fails from it) from the simulated jump of ``seed`` (simulated from ``start`` if None);
     each solve's iterations and time are added to ``spent``.
@@ -146,6 +181,7 @@ def _solve_on_grid(
     ``_TOO_COARSE`` (the guess's collocation defect says refine first; only when
     ``refinable``) or ``_SOLVED``.
     """
+    problem, nlp, N, objective, epsilon = G.problem, G.nlp, G.N, G.objective, G.epsilon
     attempts = [warm] if warm is not None and warm.grid == nlp.grid else []
     attempts.append(None)  # None: start from the simulated trajectory
     point = None
@@ -160,19 +196,15 @@ def _solve_on_grid(
                 failed = _failed_point(N, objective, start_index, epsilon, nlp.grid, start, message)
                 return seed, failed, _NO_START
             x0 = guess_from_simulation(nlp, seed[1], N, seed[0])
-            too_coarse = refinable and (
-                _guess_defect(nlp, problem, N, objective, epsilon, x0) > GUESS_DEFECT_LIMIT
-            )
+            too_coarse = refinable and _guess_defect(G, x0) > GUESS_DEFECT_LIMIT
             if too_coarse:
                 return seed, point, _TOO_COARSE
         else:
             x0 = warm_start.x
-        solution, stats, elapsed = _solve(nlp, problem, N, objective, epsilon, x0, warm_start)
-        point = _evaluate(
-            problem, nlp, N, objective, start_index, epsilon, solution, stats, elapsed
-        )
+        solution, stats, elapsed = _solve(G, x0, warm_start)
+        point = _evaluate(G, start_index, solution, stats, elapsed)
         if point.converged:
-            point = _within_extension_limit(problem, nlp, N, objective, epsilon, point)
+            point = _within_extension_limit(G, point)
             spent.add(point)
             return seed, point, _SOLVED
         spent.add(point)
@@ -224,7 +256,7 @@ def _verify(problem, simulation, objective, epsilon, blocks, nlp_airtime, nlp_cl
     return verified, message, nlp_clearance
 
 
-def _guess_defect(nlp, problem, N, objective, epsilon, x0) -> float:
+def _guess_defect(G: GridProblem, x0) -> float:
     """The largest collocation defect of a simulated jump put on the NLP's grid.
 
     With the jump mapped accurately (:data:`tmpopt.design.search.nlp_inputs.GUESS_SAMPLES`) this
@@ -233,11 +265,10 @@ def _guess_defect(nlp, problem, N, objective, epsilon, x0) -> float:
     (benchmarks/design_problems/stiff_main_light_airtime.yaml), where IPOPT started there
     ran 600 s without converging, its linear systems ill-conditioned.
     """
-    out = nlp.outputs(x0, nlp_parameters(nlp, problem, N, objective, epsilon))
-    return float(out[3])
+    return float(G.nlp.outputs(x0, G.p)[3])
 
 
-def _within_extension_limit(problem, nlp, N, objective, epsilon, point) -> DesignPoint:
+def _within_extension_limit(G: GridProblem, point) -> DesignPoint:
     """The optimum with its simulated peak fold state at or below the extension limit.
 
     The NLP bounds the fold state s by ``solver.max_fold_state`` at its collocation
@@ -247,7 +278,7 @@ def _within_extension_limit(problem, nlp, N, objective, epsilon, point) -> Desig
     and the NLP re-solved warm, until the simulated peak is within
     :data:`EXTENSION_TOLERANCE` of the limit (or it fails to be: not verified).
     """
-    limit = problem.solver.max_fold_state
+    limit = G.problem.solver.max_fold_state
     cap, elapsed, iterations = limit, point.solve_time_s, point.iterations
     for _ in range(MAX_CAP_TIGHTENINGS):
         peak = point.simulation.max_fold_state if point.simulation is not None else math.nan
@@ -258,15 +289,10 @@ def _within_extension_limit(problem, nlp, N, objective, epsilon, point) -> Desig
         if not point.converged or not peak > limit + EXTENSION_TOLERANCE:
             return replace(point, solve_time_s=elapsed, iterations=iterations)
         cap -= 1.02 * (peak - limit)
-        solution, stats, seconds = _solve(
-            nlp, problem, N, objective, epsilon, point.warm.x, point.warm, cap
-        )
+        solution, stats, seconds = _solve(G, point.warm.x, point.warm, cap)
         elapsed += seconds
         iterations += int(stats.get("iter_count", 0))
-        point = _evaluate(
-            problem, nlp, N, objective, point.start_index, epsilon, solution, stats, seconds,
-            cap,
-        )  # fmt: skip
+        point = _evaluate(G, point.start_index, solution, stats, seconds, cap)
     peak = point.simulation.max_fold_state if point.simulation is not None else math.nan
     if point.verified and peak > limit + EXTENSION_TOLERANCE:
         point = replace(
@@ -278,14 +304,12 @@ def _within_extension_limit(problem, nlp, N, objective, epsilon, point) -> Desig
     return replace(point, solve_time_s=elapsed, iterations=iterations)
 
 
-def _solve(nlp: JumpNLP, problem, N, objective, epsilon, x0, warm: WarmStart | None, cap=None):
-    lbx, ubx = design_bounds(problem, nlp, epsilon, cap)
-    lbg, ubg = constraint_bounds(problem, nlp)
-    p = nlp_parameters(nlp, problem, N, objective, epsilon)
-    args = {"x0": x0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+def _solve(G: GridProblem, x0, warm: WarmStart | None, cap=None):
+    lbx, ubx = G.bounds(cap)
+    args = {"x0": x0, "p": G.p, "lbx": lbx, "ubx": ubx, "lbg": G.lbg, "ubg": G.ubg}
     if warm is not None:
         args.update(lam_x0=warm.lam_x, lam_g0=warm.lam_g)
-    solver = nlp.solver if warm is None else nlp.warm_solver
+    solver = G.nlp.solver if warm is None else G.nlp.warm_solver
     t0 = time.perf_counter()
     solution, stats = ipopt.solve(solver, **args)
     return solution, stats, time.perf_counter() - t0
@@ -316,18 +340,16 @@ def _failed_point(N, objective, start_index, epsilon, grid, design, message) -> 
     )
 
 
-def _evaluate(
-    problem, nlp, N, objective, start_index, epsilon, solution, stats, elapsed, cap=None
-) -> DesignPoint:
+def _evaluate(G: GridProblem, start_index, solution, stats, elapsed, cap=None) -> DesignPoint:
     # IPOPT relaxes bounds by 1e-8 relative while it iterates; project the answer back so a
     # reported design never sits outside its bounds (the shift is below a nanometre, and the
     # simulator verifies the projected design).
-    lbx, ubx = design_bounds(problem, nlp, epsilon, cap)
+    problem, nlp, N, objective, epsilon = G.problem, G.nlp, G.N, G.objective, G.epsilon
+    lbx, ubx = G.bounds(cap)
     x = np.clip(np.asarray(solution["x"]).ravel(), lbx, ubx)
-    p = nlp_parameters(nlp, problem, N, objective, epsilon)
     blocks = nlp.variables.unpack(x)
     design = design_from(blocks["lengths_mm"], blocks["alpha"])
-    out = nlp.outputs(x, p)
+    out = nlp.outputs(x, G.p)
     nlp_airtime, nlp_clearance = float(out[0]), float(out[1])
     max_defect = float(out[3])
     # The elastic epsilon bound's slack: how far the design falls short of epsilon.
