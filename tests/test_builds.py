@@ -207,10 +207,13 @@ def test_the_batch_takes_the_best_pooled_effect_and_names_a_rival_as_good(monkey
 
     gains = {"rest_angle": -100.0, "fold_limit": -98.0}
 
-    def fake(problem, datasets, effects, smaller, workers, bar):
-        aicc = sum(gains.get(e, 2.0) if i == 0 else 2.0 for i, e in enumerate(effects))
-        fit = SimpleNamespace(aicc=aicc, effects=tuple(effects))
-        return [(fit, "") for _ in datasets]
+    def fake(problem, datasets, effect_sets, smaller, workers, bar):
+        out = []
+        for effects in effect_sets:
+            aicc = sum(gains.get(e, 2.0) if i == 0 else 2.0 for i, e in enumerate(effects))
+            fit = SimpleNamespace(aicc=aicc, effects=tuple(effects))
+            out.append([(fit, "") for _ in datasets])
+        return out
 
     monkeypatch.setattr(pooled, "_fit_all", fake)
     files = [SimpleNamespace(kind="tester_cycles", path=Path(f"j{i}.csv")) for i in range(3)]

@@ -10,7 +10,7 @@ effect is one class in this file, listed in :data:`LIBRARY`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import ClassVar
 
 from typing_extensions import override
@@ -226,6 +226,15 @@ LIBRARY: dict[str, Effect] = {
 }
 
 
+def effect_of(parameter: str) -> str | None:
+    """The library effect a fitted parameter belongs to (``delta_theta_M0`` ->
+    ``rest_angle``), or None for a declared scale or a nuisance."""
+    for effect in LIBRARY.values():
+        if any(p.name == parameter for p in effect.parameters):
+            return effect.name
+    return None
+
+
 def fitted_crease(crease, values, effects, slices):
     """The declared crease with a fit's parameters in: the scales (``values`` at
     :data:`SCALES`) multiply kM_hat and kS_hat, each effect moves the angles it moves
@@ -235,8 +244,6 @@ def fitted_crease(crease, values, effects, slices):
     -------
     tmpopt.model.forcelaw.Crease
     """
-    from dataclasses import replace
-
     angles = (crease.theta_M0, crease.theta_1, crease.theta_2)
     for effect, where in zip(effects, slices, strict=True):
         angles = effect.crease_angles(values[where], *angles)

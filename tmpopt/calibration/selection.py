@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tmpopt.calibration.effects import LIBRARY, SCALES
+from tmpopt.calibration.effects import LIBRARY, SCALES, effect_of
 from tmpopt.calibration.fit import ModelFit
 from tmpopt.calibration.fitters import fitter_for
 from tmpopt.calibration.identified import cross_validation_rmse, fit_identified
@@ -183,13 +183,6 @@ def _confounded_with(fit: ModelFit, names) -> tuple[str, ...]:
     )
 
 
-def _effect_of(name: str) -> str:
-    for effect in LIBRARY.values():
-        if any(p.name == name for p in effect.parameters):
-            return effect.name
-    return name
-
-
 def _backward(problem, data, chosen, current, current_cv, workers, bar, tried, notes, round_):
     """Backward elimination: drop a chosen effect the others explain the data without.
 
@@ -348,7 +341,7 @@ def _forward(fitter, problem, data, pool, baseline, baseline_cv, max_effects, wo
             break
         best = decisive[0]
         if best.confounded_with and not _nuisance_stands(best, data):
-            others = sorted({_effect_of(n) for n in best.confounded_with} - set(SCALES))
+            others = sorted({(effect_of(n) or n) for n in best.confounded_with} - set(SCALES))
             rivals += [best.effect, *others]
             notes.append(confounded_note(best))
             break

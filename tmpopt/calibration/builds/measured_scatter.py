@@ -32,7 +32,12 @@ import numpy as np
 import yaml
 
 from tmpopt.calibration.builds.pooled import BatchFit
-from tmpopt.calibration.builds.population import RandomEffects, random_effects
+from tmpopt.calibration.builds.population import (
+    RandomEffects,
+    between_correlation,
+    random_effects,
+)
+from tmpopt.calibration.effects import effect_of, problem_updates
 from tmpopt.errors import ProblemError
 
 #: The scattering parameters with a ``scatter:`` key: (key, how the spread is written).
@@ -101,8 +106,6 @@ def population_of(batch: BatchFit) -> tuple[list[Population], np.ndarray]:
 
 def _correlation(batch: BatchFit, populations) -> np.ndarray:
     """The between-jumper correlations, from the jumpers every parameter used."""
-    from tmpopt.calibration.builds.population import between_correlation
-
     kept = [p for p in populations if p.estimate is not None]
     p = len(kept)
     common = sorted(set.intersection(*(set(q.used) for q in kept))) if kept else []
@@ -123,8 +126,6 @@ def _correlation(batch: BatchFit, populations) -> np.ndarray:
 
 def scatter_entries(populations, problem) -> tuple[dict, dict, list[str]]:
     """The ``scatter.parameters`` entries, the nominal updates and the file's comments."""
-    from tmpopt.calibration.effects import problem_updates
-
     parameters, nominal, comments = {}, {}, []
     for pop in populations:
         e = pop.estimate
@@ -135,7 +136,8 @@ def scatter_entries(populations, problem) -> tuple[dict, dict, list[str]]:
         key, kind = SCATTER_KEYS[pop.name]
         mean = e.mean if pop.mean_differs else pop.declared
         if pop.mean_differs:
-            nominal.update(problem_updates(problem, _effects_of(pop.name), {pop.name: mean}))
+            effects = tuple(e for e in (effect_of(pop.name),) if e is not None)
+            nominal.update(problem_updates(problem, effects, {pop.name: mean}))
             comments.append(f"{key}: the batch's mean {pop.name} = {e.mean:.6g} +- "
                             f"{e.mean_half_width:.2g} differs from the declared "
                             f"{pop.declared:g}: the declared value moved")  # fmt: skip
@@ -154,12 +156,6 @@ def _spread(kind: str, sd: float, mean: float) -> float:
     if kind == "degrees":
         return math.degrees(sd)
     return sd
-
-
-def _effects_of(name: str) -> tuple[str, ...]:
-    from tmpopt.calibration.effects import LIBRARY
-
-    return tuple(e for e, effect in LIBRARY.items() if name in [p.name for p in effect.parameters])
 
 
 def scatter_problem(source: Path, problem, populations, target: Path, batch_note: str) -> list:

@@ -16,6 +16,7 @@ does this bellow show) and is not run.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,19 +25,22 @@ from tmpopt.calibration.fit import ModelFit
 from tmpopt.calibration.fitters import fitter_for
 from tmpopt.calibration.identified import fit_identified
 from tmpopt.calibration.notes import AICC_MARGIN
+from tmpopt.calibration.reading.headers import parse_header
 from tmpopt.errors import DataError, SolveError
+from tmpopt.model import units
+from tmpopt.model.geometry import FABRICATION_ACCURACY_M
 from tmpopt.runtime.parallel import run_tasks
 from tmpopt.runtime.progress import silent
 
 #: At most this many effects are added to the batch's model.
 MAX_EFFECTS = 2
-#: A file's metadata line that names a design dimension: the key (lower case, its unit
-#: in brackets dropped) -> the ``tmp:`` field.
+#: A file's metadata line that names a design dimension: its name as the readers normalise
+#: a header (:func:`tmpopt.calibration.reading.headers.parse_header`) -> the ``tmp:`` field.
 DESIGN_KEYS = {"n": "N", "c": "c", "d": "d", "l": "l", "m": "m", "alpha": "alpha_deg",
-               "alpha_deg": "alpha_deg"}  # fmt: skip
-#: A length or angle in a file's metadata differs from the problem's beyond this [m, deg]:
-#: the fabrication accuracy of a given design (docs/problem-files.md).
-DESIGN_TOLERANCE = {"length": 1e-4, "angle": 0.1}
+               "alpha deg": "alpha_deg"}  # fmt: skip
+#: An angle in a file's metadata differs from the problem's beyond this [deg] (a length
+#: beyond :data:`tmpopt.model.geometry.FABRICATION_ACCURACY_M`).
+ANGLE_TOLERANCE_DEG = 0.1
 
 
 @dataclass(frozen=True)
@@ -133,7 +137,7 @@ def fit_batch(problem, datasets, candidates=None, max_effects=MAX_EFFECTS, worke
     pool = [n for n in names if all(d.kind in LIBRARY[n].applies_to for d in datasets)]
     bar = (progress or silent)("fits", None)
     bar.set_postfix_str("declared model")
-    baselines = _fit_all(problem, datasets, (), [None] * len(datasets), workers, bar)
+    [baselines] = _fit_all(problem, datasets, [()], [None] * len(datasets), workers, bar)
     if on_fitted is not None:  # before a failure is raised: what was fitted is kept
         for i, (fit, _) in enumerate(baselines):
             if fit is not None:
@@ -147,11 +151,12 @@ def fit_batch(problem, datasets, candidates=None, max_effects=MAX_EFFECTS, worke
     notes: list[str] = []
     for round_ in range(1, max_effects + 1):
         bar.set_postfix_str(f"round {round_}")
-        results = {}
-        for effect in (n for n in pool if n not in chosen):
-            outcomes = _fit_all(problem, datasets, (*chosen, effect), current, workers, bar)
-            results[effect] = outcomes
-            tried.append(_candidate(round_, effect, outcomes, current, datasets))
+        todo = [n for n in pool if n not in chosen]
+        # One set of tasks for the whole round, every file with every candidate: the
+        # workers stay busy across the candidates, and their pool is made once a round.
+        rounds = _fit_all(problem, datasets, [(*chosen, e) for e in todo], current, workers, bar)
+        results = dict(zip(todo, rounds, strict=True))
+        tried += [_candidate(round_, e, results[e], current, datasets) for e in todo]
         this_round = [c for c in tried if c.round == round_ and c.decisive]
         if not this_round:
             break
@@ -186,37 +191,38 @@ def check_design(problem, data) -> None:
     """Refuse a file whose metadata lines give a design other than the problem's.
 
     Instruments and notebooks often write the specimen above the header (``N, 8`` or
-    ``d (mm), 34.2``). Lengths are in metres unless a unit is given (``mm``, ``cm``, ``m``
-    after the value or in brackets after the key); a bare value above 1 is read as
-    millimetres, as no bellow dimension is a metre. Angles are in degrees.
+    ``d (mm), 34.2``). A key is read as a column header is (its unit in brackets, after an
+    underscore or as a last word), a value's unit may follow its number; lengths without a
+    unit are in metres, but a bare value above 1 is read as millimetres, as no bellow
+    dimension is a metre. Angles are in degrees.
 
     Raises
     ------
     BatchFileError
         Naming the file, the dimension, its value and the problem's.
     """
-    import re
-
     design = problem.tmp
     if data.reading is None or design is None:
         return
     for key, value in data.reading.metadata:
-        match = re.fullmatch(r"\s*([A-Za-z_]+)\s*(?:[\[(]\s*(\w+)\s*[\])])?\s*:?\s*", key)
-        number = re.match(r"\s*([-+]?[0-9]*[.,]?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*(\w*)", value)
-        if not match or not number or match.group(1).lower() not in DESIGN_KEYS:
+        header = parse_header(key.strip().rstrip(":"))
+        number = re.match(r"\s*([-+]?[0-9]*[.,]?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*(\S*)", value)
+        if not number or header.name not in DESIGN_KEYS:
             continue
-        field = DESIGN_KEYS[match.group(1).lower()]
+        field = DESIGN_KEYS[header.name]
         given = float(number.group(1).replace(",", "."))
-        unit = (match.group(2) or number.group(2) or "").lower()
+        unit = header.unit or units.canonical_unit(number.group(2))
         declared = float(getattr(design, field))
         if field == "N":
             differs = given != declared
         elif field == "alpha_deg":
-            differs = abs(given - declared) > DESIGN_TOLERANCE["angle"]
+            differs = abs(given - declared) > ANGLE_TOLERANCE_DEG
         else:
-            scale = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}.get(unit, 1e-3 if given > 1 else 1.0)
-            given *= scale
-            differs = abs(given - declared) > DESIGN_TOLERANCE["length"]
+            if unit is not None and units.dimension(unit) == "length":
+                given *= units.factor(unit)
+            elif given > 1:
+                given *= units.factor("mm")
+            differs = abs(given - declared) > FABRICATION_ACCURACY_M
         if differs:
             raise BatchFileError(
                 data.path,
@@ -239,16 +245,20 @@ def _candidate(round_, effect, outcomes, current, datasets) -> PooledCandidate:
     return PooledCandidate(round_, effect, delta, per_file, delta <= -AICC_MARGIN, failed)
 
 
-def _fit_all(problem, datasets, effects, smaller, workers, bar):
-    """Each file's fit with ``effects`` (``(fit, "")`` or ``(None, why)``), each started
-    from its fit of the smaller model in ``smaller``: its optimum, and where its fitter can,
-    its solution (so a candidate is never worse than the model it extends)."""
+def _fit_all(problem, datasets, effect_sets, smaller, workers, bar) -> list[list]:
+    """Each file's fit with each of ``effect_sets`` (``(fit, "")`` or ``(None, why)``), one
+    list per set, each started from the file's fit of the smaller model in ``smaller``: its
+    optimum, and where its fitter can, its solution (so a candidate is never worse than the
+    model it extends). One :func:`run_tasks` call for all of them."""
     tasks = [
-        (problem, data, tuple(effects), fit) for data, fit in zip(datasets, smaller, strict=True)
+        (problem, data, tuple(effects), fit)
+        for effects in effect_sets
+        for data, fit in zip(datasets, smaller, strict=True)
     ]
     outcomes = run_tasks(_fit_task, tasks, workers=workers)
     bar.update(len(tasks))
-    return outcomes
+    n = len(datasets)
+    return [outcomes[i * n : (i + 1) * n] for i in range(len(effect_sets))]
 
 
 def _fit_task(task):
