@@ -74,8 +74,9 @@ def fit_trajectories(
     held : dict, optional
         Model parameters held at a value (name -> value), e.g. ones not identified.
     warm : object, optional
-        The ``solution`` of a fit of the same model and data: the fit starts from it
-        (its events already placed), not from a simulation.
+        The ``solution`` of a fit of the same data: of the same model (a fold starts from
+        it, its events already placed, not from a simulation), or of a model with an
+        effect less or more (tried first, :func:`extended_start`).
 
     Raises
     ------
@@ -102,9 +103,9 @@ def fit_trajectories(
 
 def _starts(layout, effects, start, warm, held) -> list[tuple[str, object]]:
     """The starts of a fit, in the order they are tried, each with its label: a warm
-    start (the full fit's solution), a smaller model's optimum, the declared model, and
-    the measured heights (a tuple: nodes on the data, tried only when no model start
-    converged)."""
+    start (the full fit's, a smaller or a larger model's solution), a smaller model's
+    optimum, the declared model, and the measured heights (a tuple: nodes on the data,
+    tried only when no model start converged)."""
     starts = []
     if start:
         q0 = [start.get(n, v) for n, v in zip(layout.names, layout.start, strict=True)]

@@ -120,10 +120,10 @@ def solve_from_start(problem, effects, dynamics, layout, trials, rows, noise, q0
         if not ipopt.converged(status) and last is not None:
             break  # a move of the whole fit failed: the last fit, its event on an edge
         if not ipopt.converged(status) and staged and _finite(solution):
-            # The first placement ran out of iterations: the whole fit goes on from where
-            # it stopped rather than failing (measured: the declared model of a light
-            # jumper's video, far from the data, whose start was rebuilt on the data past
-            # the model's fold-through).
+            # The first placement did not converge (out of iterations, or stalled): the
+            # whole fit goes on from its last iterate rather than failing (measured: the
+            # declared model of a light jumper's video, far from the data, whose start was
+            # rebuilt on the data past the model's fold-through).
             w, staged = np.asarray(solution["x"]).ravel(), False
             continue
         if not ipopt.converged(status):
