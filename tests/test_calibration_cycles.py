@@ -110,6 +110,31 @@ def test_one_cycle_short_of_the_upper_limit_keeps_finite_intervals(tmp_path):
     )
 
 
+def test_one_cycle_pulled_beyond_rest_identifies_the_upper_limit(tmp_path):
+    """The same bellow pulled 20.5 mm beyond rest (past theta_2 = 70 deg at 15.5 mm) at
+    50 Hz: delta_theta_2 is estimated, its interval holds the true 0. The pull informs it
+    only in the last of the five blocks of the held-out error; before the folds started
+    from the full fit, the fold without that block moved the shift by 0.16 rad to fit the
+    noise of the rest, the held-out error came out 0.070 N against the declared model's
+    0.027, and the right effect was declined (seed 31)."""
+    # The pull's tension outweighs the compression: the signs are declared, not detected.
+    declared = _problem(WIDE, **{"calibrate.free": []})
+    raw = declared.model_dump(mode="json")
+    raw["data"] = {"tester": {"force_sign": 1, "displacement_sign": 1, "displacement_zero": 0}}
+    problem = type(declared).model_validate(raw)
+    bench.tester_cycles(WIDE, tmp_path / "pulled.csv", stroke_m=0.068, extension_m=0.0205,
+                        rates_m_s=(0.008,), sample_hz=50.0, one_cycle=True,
+                        effects=Effects(limit_shifts_deg=(-4.0, 0.0)), seed=31)  # fmt: skip
+    data = read_measurements(tmp_path / "pulled.csv", problem.data)
+    assert data.frame.displacement_m.min() == pytest.approx(-0.0205, abs=2e-4)
+    selection = select_effects(problem, data, workers=2)
+    assert selection.selected == ("fold_limit",)
+    final = selection.final
+    i = final.names.index("delta_theta_2")
+    assert final.identification[i] == "estimated" and abs(final.values[i]) < final.ci95[i]
+    assert_recovered(final, {"delta_theta_1": math.radians(-4.0)})
+
+
 def test_the_report_is_strict_json_with_nulls_and_reasons(tmp_path):
     from tmpopt.cli import main
 

@@ -95,6 +95,7 @@ def tester_cycles(
     seed: int = 0,
     one_cycle: bool = False,
     turn_s: float = TURN_S,
+    extension_m: float = 0.0,
 ):
     """A tester log: one loading-unloading cycle per rate, on one clock.
 
@@ -103,24 +104,32 @@ def tester_cycles(
     reverses it abruptly, as a stiff drive does); the log samples it at ``sample_hz``,
     starting at an arbitrary phase. The logged displacement is the crosshead's
     (``displacement_offset_m`` off the bellow's true compression), the force the load
-    cell's (``force_offset_N`` off, untared). Returns the DataFrame written to ``path``.
+    cell's (``force_offset_N`` off, untared). With ``extension_m`` each cycle goes on
+    from the top of its unloading through rest to that much extension (the bellow pulled
+    beyond its resting height) and back to rest, three runs with two turns between them.
+    Returns the DataFrame written to ``path``.
     """
     bellow = _actual(bellow, effects)
     rng = np.random.default_rng(seed)
     rates = rates_m_s[:1] if one_cycle else rates_m_s
     parts, clock = [], 3.7  # the tester's clock does not start at 0
     for cycle, rate in enumerate(rates):
-        duration = 2 * stroke_m / rate
+        duration = 2 * (stroke_m + extension_m) / rate
         t = float(rng.uniform(0, 1 / sample_hz)) + np.arange(0.0, duration, 1.0 / sample_hz)
-        # Speed +rate, then -rate, with smooth turns at the start, the top and the end.
+        # Speed +rate, then -rate (and +rate again after a pull), with smooth turns at the
+        # start, the top, the bottom of a pull and the end.
         fine = np.linspace(0.0, duration, 200001 if turn_s < TURN_S else 20001)
-        speed = rate * (
-            np.tanh(fine / turn_s)
-            * np.tanh((duration - fine) / turn_s)
-            * np.tanh((duration / 2 - fine) / turn_s)
-        )
+        top = stroke_m / rate
+        turns = [top] if extension_m == 0 else [top, top + (stroke_m + extension_m) / rate]
+        speed = rate * np.tanh(fine / turn_s) * np.tanh((duration - fine) / turn_s)
+        for turn in turns:
+            speed = speed * np.tanh((turn - fine) / turn_s)
         travel = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(fine))])
-        scale = stroke_m / travel.max()  # the turns shorten the travel: stretch it back
+        # The turns shorten the travel: stretch it back to the stroke, and the pull to its
+        # extension.
+        scale = np.where(travel >= 0, stroke_m / travel.max(), 1.0)
+        if extension_m:
+            scale = np.where(travel >= 0, scale, extension_m / -travel.min())
         u = np.interp(t, fine, travel * scale)
         velocity = np.interp(t, fine, speed * scale)
         F = np.array(

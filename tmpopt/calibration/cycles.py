@@ -225,4 +225,18 @@ def _result(layout, effects, values, outputs, measured, rows, status) -> ModelFi
         status=str(status),
         unit="N",
         notes=tuple(notes),
+        # A fold of cross-validation starts from these values (CyclesFitter.fit).
+        solution=dict(zip((fitted[i].name for i in free), map(float, values[free]), strict=True)),
     )
+
+
+def predicted_force(problem, effects, values, u, rate) -> np.ndarray:
+    """The model's force [N] at compressions ``u`` [m] and compression rates ``rate``
+    [m/s], with no load-cell offset: what a tester log of the model would read.
+
+    ``values`` is the full parameter vector of :func:`~tmpopt.calibration.layout.
+    model_layout` for ``effects`` (scales, then the effects' parameters).
+    """
+    model = _model(problem, tuple(e.name for e in effects), ("force_offset_N",))
+    force, _ = model.mapped(len(u))(u, rate, np.append(np.asarray(values, float), 0.0))
+    return np.asarray(force).ravel()

@@ -124,6 +124,10 @@ class CyclesFitter(Fitter):
             held=None, warm=None):  # fmt: skip
         from tmpopt.calibration.cycles import fit_cycles
 
+        # ``warm`` is the full fit's values (a fold of cross-validation): the fold starts
+        # there, so that a parameter its rows do not inform stays where the full data put
+        # it instead of being moved to fit the noise of the rows kept.
+        start = {**(warm or {}), **(start or {})}
         return fit_cycles(problem, data, effects, fit_rows, start=start, held=held)
 
     def value_rows(self, data, rows):

@@ -87,7 +87,17 @@ def _with_held(refit: ModelFit, first: ModelFit, order, held) -> ModelFit:
 def cross_validation_rmse(fitter, problem, data, effects, folds, full=None) -> float:
     """The RMSE of the held-out values when each fold is fitted to the rest [the data's
     unit]; NaN without folds or when a fold's fit fails. ``full`` is the fit to all the
-    data, whose optimum each fold starts from."""
+    data, whose optimum each fold starts from.
+
+    A one-cycle tester log pulled beyond rest informs the upper fold limit only in the
+    block of the pull. With that block held out, a fold fitted from the neutral start
+    moved the limit's shift by 0.16 rad to fit the noise of the rows kept (their sum of
+    squares fell by 0.05 %) and predicted the block 15x worse than the full fit, which
+    declined the right effect. So each fold starts from the full fit (its ``solution``),
+    and a parameter the fold's fit reports as not identified is held at its start, as in
+    :func:`fit_identified` (a tester fit always reports identification; the others skip
+    it in a fold).
+    """
     if not folds.available:
         return math.nan
     squared = []
@@ -97,6 +107,17 @@ def cross_validation_rmse(fitter, problem, data, effects, folds, full=None) -> f
             fit = fitter.fit(
                 problem, data, effects, fit_rows=~held_out, covariance=False, warm=warm
             )
+            loose = {
+                name: float(start)
+                for name, verdict, role, start in zip(
+                    fit.names, fit.identification, fit.roles, fit.starts, strict=True
+                )
+                if verdict == NOT_IDENTIFIED and role != "nuisance"
+            }
+            if loose:
+                fit = fitter.fit(
+                    problem, data, effects, fit_rows=~held_out, covariance=False, held=loose
+                )
         except SolveError:
             return math.nan
         values = fit.residual[fitter.value_rows(data, held_out)]
