@@ -10,6 +10,7 @@ from tmpopt.cli import (
     fit_linear,
     pareto,
     pattern,
+    plan,
     report,
     reproduce,
     scatter,
@@ -29,8 +30,8 @@ EXIT_CODES = {
 }
 #: The command modules, in the order ``tmpopt --help`` lists them.
 COMMANDS = (
-    check, simulate, solve, pareto, fit_linear, sweep, calibrate, scatter, reproduce, pattern,
-    report,
+    check, simulate, solve, pareto, fit_linear, sweep, calibrate, scatter, plan, reproduce,
+    pattern, report,
 )  # fmt: skip
 
 

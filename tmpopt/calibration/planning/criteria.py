@@ -1,0 +1,243 @@
+"""The two criteria of a plan, for one experiment and one true model.
+
+*Discrimination.* Every rival model (and the declared one) is fitted to the truth's
+noise-free prediction of the experiment, its free parameters by least squares and the
+bench's nuisances profiled out, as the calibration fits them: its misfit ``lambda`` is
+the chi-square it cannot remove, the noncentrality of the test that tells it from the
+truth. The calibration decides for the truth when every rival's AICc exceeds the
+truth's by :data:`~tmpopt.calibration.notes.AICC_MARGIN`; the probability that it does is
+estimated from :data:`REPLICATES` noisy replicates of the data, each model refitted in its
+linearisation about its fit (exact for the nuisances, which enter linearly, and to first
+order in the parameters). The calibration's second condition, a held-out error 10 % lower,
+is not modelled: the planning tests check it by calibrating the bench's files.
+
+*Precision.* The expected 95 % half-widths of the truth's free parameters are those of
+the Fisher information ``G'G`` of the weighted predictions (nuisance columns included, so
+that what they absorb is not counted as information), judged by the calibration's own
+:func:`~tmpopt.numerics.estimation.identify` and
+:func:`~tmpopt.numerics.estimation.intervals`. The D-criterion is the geometric mean of
+the half-widths, each relative to its parameter's range, of the joint region.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from tmpopt.calibration.effects import LIBRARY
+from tmpopt.calibration.layout import model_layout
+from tmpopt.calibration.notes import AICC_MARGIN
+from tmpopt.numerics.estimation import ESTIMATED, identify, intervals
+
+#: Noisy replicates of an experiment's data behind a probability of deciding.
+REPLICATES = 400
+#: The weighted residual of a value a model cannot predict (its jump does not land).
+FAILED_RESIDUAL = 1e3
+#: Relative forward-difference step of the sensitivities (the simulation's error, at
+#: rtol 1e-10, is far below it).
+DIFFERENCE_STEP = 1e-5
+
+
+@dataclass(frozen=True)
+class Model:
+    """A model the data may come from: its effects and its full parameter vector.
+
+    ``sd`` holds the standard deviations of the values (0 where a value is held or
+    unknown): the robust plan evaluates the criteria at values this far off.
+    """
+
+    effects: tuple[str, ...]
+    values: tuple[float, ...]
+    sd: tuple[float, ...]
+    #: Opt-in nuisances this model adds (the selection tries a tester's displacement
+    #: zero as a rival of the effects).
+    nuisances: tuple[str, ...] = ()
+
+    @property
+    def name(self) -> str:
+        """The model as reports name it."""
+        name = " + ".join(self.effects) if self.effects else "declared model"
+        return name + "".join(f" + {n}" for n in self.nuisances)
+
+    def layout(self, problem):
+        """Its parameters' layout (:func:`~tmpopt.calibration.layout.model_layout`)."""
+        return model_layout(problem, [LIBRARY[n] for n in self.effects])
+
+    def moved(self, deltas) -> Model:
+        """The model with its values moved by ``deltas``."""
+        return Model(self.effects, tuple(np.add(self.values, deltas)), self.sd, self.nuisances)
+
+
+@dataclass(frozen=True)
+class Fit:
+    """A model fitted to a truth's prediction: its misfit and its linearisation there."""
+
+    model: Model
+    x: np.ndarray  # the full parameter vector
+    predicted: np.ndarray  # its predictions
+    misfit: float  # lambda, the chi-square left [-]
+    residual: np.ndarray  # weighted, nuisances profiled out
+    basis: np.ndarray  # orthonormal basis of the weighted sensitivities and nuisances
+    k: int  # parameters the calibration would count (nuisances included)
+    sensitivities: np.ndarray  # G: weighted, free parameters then nuisances
+
+
+def _weighted(predictor, model, x, data):
+    y, nuisance = predictor(model, x)
+    r = np.where(np.isfinite(y), (data - y) / predictor.sigma, FAILED_RESIDUAL)
+    return r, nuisance / predictor.sigma[:, None], y
+
+
+def _profiled(r, nuisance):
+    if nuisance.shape[1] == 0:
+        return r
+    return r - nuisance @ np.linalg.lstsq(nuisance, r, rcond=None)[0]
+
+
+def _sensitivities(predictor, model, x, free, y):
+    columns = []
+    for i in np.flatnonzero(free):
+        h = DIFFERENCE_STEP * max(abs(x[i]), 1e-2)
+        step = x.copy()
+        step[i] += h
+        columns.append((predictor(model, step)[0] - y) / h / predictor.sigma)
+    return np.column_stack(columns) if columns else np.zeros((y.size, 0))
+
+
+def fit_to(predictor, model: Model, data: np.ndarray, problem, *, exact=False, at=None) -> Fit:
+    """``model`` fitted to ``data`` (a truth's noise-free prediction).
+
+    ``exact`` when ``model`` is the truth itself, which fits it with no misfit at its own
+    values; ``at``, a full parameter vector at which to take the fit as converged (the
+    optimum of the same model and truth on an experiment of the same shape).
+    """
+    layout = model.layout(problem)
+    free = layout.free
+    x = np.array(model.values if at is None else at, float)
+    if free.any() and not exact and at is None:
+        lower, upper = layout.lower[free], layout.upper[free]
+
+        def residual(z):
+            full = x.copy()
+            full[free] = z
+            r, nuisance, _ = _weighted(predictor, model, full, data)
+            return _profiled(r, nuisance)
+
+        solution = least_squares(
+            residual, np.clip(x[free], lower, upper), bounds=(lower, upper), method="trf",
+            x_scale="jac", diff_step=DIFFERENCE_STEP, ftol=1e-10, xtol=1e-10, max_nfev=200,
+        )  # fmt: skip
+        x[free] = solution.x
+    r, nuisance, y = _weighted(predictor, model, x, data)
+    if exact:
+        r = np.zeros_like(r)
+    profiled = _profiled(r, nuisance)
+    G = np.column_stack([_sensitivities(predictor, model, x, free, y), nuisance])
+    basis = np.linalg.qr(G)[0] if G.shape[1] else np.zeros((r.size, 0))
+    return Fit(model, x, y, float(profiled @ profiled), profiled, basis, G.shape[1], G)
+
+
+def _aicc(rss: np.ndarray, n: int, k: int, known_noise: bool) -> np.ndarray:
+    """The calibration's AICc (:attr:`tmpopt.calibration.fit.ModelFit.aicc`), from the
+    chi-square of weighted residuals (with unknown noise the unit cancels)."""
+    if known_noise:
+        return rss + 2 * k
+    return n * np.log(np.maximum(rss, 1e-300) / n) + 2 * k + 2 * k * (k + 1) / max(n - k - 1, 1)
+
+
+def decision(truth: Fit, rivals: list[Fit], known_noise: bool, shifted=None, seed=0) -> dict:
+    """How often the calibration would decide for ``truth`` over every rival.
+
+    Parameters
+    ----------
+    truth, rivals : Fit
+        The truth fitted to its own prediction, and each rival fitted to it.
+    known_noise : bool
+        Whether the AICc takes the noise as given.
+    shifted : list of numpy.ndarray, optional
+        Each rival's weighted residual at another truth (a robust draw), in place of its
+        own.
+    seed : int
+        Of the replicates' noise (the same noise for every rival, as in one experiment).
+
+    Returns
+    -------
+    dict
+        ``probability`` of deciding, and per rival ``expected_delta_aicc`` (the mean over
+        the replicates of its AICc less the truth's) and ``misfit`` (lambda).
+    """
+    n = truth.residual.size
+    noise = np.random.default_rng(seed).standard_normal((n, REPLICATES))
+    own = _rss(truth.basis, noise)
+    base = _aicc(own, n, truth.k, known_noise)
+    decides = np.ones(REPLICATES, bool)
+    per_rival = {}
+    for i, rival in enumerate(rivals):
+        d = rival.residual if shifted is None else shifted[i]
+        other = _aicc(_rss(rival.basis, noise + d[:, None]), n, rival.k, known_noise)
+        delta = other - base
+        decides &= delta >= AICC_MARGIN
+        per_rival[rival.model.name] = {
+            "expected_delta_aicc": float(np.mean(delta)),
+            "misfit": float(d @ d),
+        }
+    return {"probability": float(np.mean(decides)), "rivals": per_rival}
+
+
+def _rss(basis: np.ndarray, residuals: np.ndarray) -> np.ndarray:
+    """Residual sum of squares of each column once the basis' span is fitted out."""
+    projected = basis.T @ residuals
+    return np.sum(residuals**2, axis=0) - np.sum(projected**2, axis=0)
+
+
+def shifted_residual(rival: Fit, truth_prediction: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+    """A rival's weighted residual at another truth's prediction, refitted in its
+    linearisation about its fit to the first truth."""
+    d = np.where(np.isfinite(truth_prediction), (truth_prediction - rival.predicted) / sigma,
+                 FAILED_RESIDUAL)  # fmt: skip
+    d = np.nan_to_num(d, nan=FAILED_RESIDUAL)
+    return d - rival.basis @ (rival.basis.T @ d)
+
+
+@dataclass(frozen=True)
+class Precision:
+    """Expected 95 % half-widths of a model's free parameters (NaN: not identified)."""
+
+    names: tuple[str, ...]
+    half_widths: np.ndarray
+    identified: tuple[bool, ...]
+    #: Geometric mean of the half-widths relative to their parameters' ranges (of the
+    #: joint region); NaN when a parameter is not identified.
+    d_criterion: float
+
+
+def precision(fit: Fit, problem, known_noise: bool) -> Precision:
+    """The expected half-widths of ``fit``'s free parameters at its values."""
+    layout = fit.model.layout(problem)
+    free = np.flatnonzero(layout.free)
+    G = fit.sensitivities
+    n, k = G.shape
+    n_nuisance = k - free.size
+    values = np.concatenate([fit.x[free], np.zeros(n_nuisance)])
+    lower = np.concatenate([layout.lower[free], np.full(n_nuisance, -np.inf)])
+    upper = np.concatenate([layout.upper[free], np.full(n_nuisance, np.inf)])
+    status = identify(G, values, lower, upper)
+    # Known noise: G is in standard deviations. Unknown: the residual's expected sum of
+    # squares is n - k standard deviations, so s^2 = 1.
+    ci95, _ = intervals(G, status, float(n - k), n, k, known_noise)
+    names = tuple(layout.names[i] for i in free)
+    identified = tuple(s == ESTIMATED for s in status[: free.size])
+    widths = ci95[: free.size]
+    ranges = layout.upper[free] - layout.lower[free]
+    if not all(identified) or free.size == 0:
+        d = math.nan
+    else:
+        # The joint region of the physical parameters, the nuisances marginalised.
+        covariance = np.linalg.inv(G.T @ G)[: free.size, : free.size]
+        scaled = covariance / np.outer(ranges, ranges)
+        sign, logdet = np.linalg.slogdet(scaled)
+        d = float(1.96 * math.exp(logdet / (2 * free.size))) if sign > 0 else math.nan
+    return Precision(names, widths, identified, d)

@@ -1,0 +1,185 @@
+"""What a model predicts an experiment will record, weighted by the experiment's noise.
+
+A :class:`Predictor` is made once per experiment and truth: it fixes the samples the
+bench would record (the tester's path at its logging rate, the camera's frames from the
+release to the truth's landing, the summaries' compressions) and the standard deviation
+of each value. Called with a model (its effects and full parameter vector) it returns the
+predicted values and the columns of the bench's nuisances at them. The nuisances that
+enter linearly (a load cell's zero, a marker's offset) and the camera's time origin
+(linearised: a shift of ``dt`` moves a marker by ``-v dt``) are profiled out by
+:mod:`tmpopt.calibration.planning.criteria`, as the calibration estimates them.
+
+Every jump is simulated by the event-detecting simulator at the calibration's own
+tolerance (:data:`tmpopt.calibration.summaries.FIT_SETTINGS`) and cached, so that the
+frames of another camera rate, or another count of trials, cost no new simulation.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+
+import numpy as np
+
+from tmpopt.calibration.cycles import predicted_force
+from tmpopt.calibration.effects import CYCLES, LIBRARY, SUMMARIES, TRAJECTORIES
+from tmpopt.calibration.layout import model_layout
+from tmpopt.calibration.summaries import FIT_SETTINGS, changed_problem
+from tmpopt.numerics.simulate import JumpModel, simulate_model
+
+
+@dataclasses.dataclass(frozen=True)
+class Noise:
+    """The bench's noise: a tester's force [N], a tracked marker [m], and one jump's
+    air-time [s] and clearance [m] (a summary's standard error is these over the square
+    root of its jumps)."""
+
+    force_N: float = 0.01
+    marker_m: float = 0.5e-3
+    airtime_s: float = 0.010
+    clearance_m: float = 0.010
+
+
+#: Frames at rest before each release (a video's first frames show the compressed jumper).
+REST_FRAMES = 10
+#: Step of the release compression for its nuisance column [m].
+COMPRESSION_STEP = 1e-5
+
+
+@functools.lru_cache(maxsize=4096)
+def jump(problem, effects: tuple[str, ...], values: tuple[float, ...], compression: float):
+    """One simulated jump of a model from ``compression`` [m] (None when it does not land)."""
+    effect_list = [LIBRARY[n] for n in effects]
+    names = model_layout(problem, effect_list).names
+    model = JumpModel.from_problem(changed_problem(problem, effect_list, names, values))
+    result = simulate_model(
+        dataclasses.replace(model, compression=float(compression)), FIT_SETTINGS
+    )
+    return result if result.success else None
+
+
+def crosshead_path(depth_m: float, rate_m_s: float, sample_hz: float, extension_m: float = 0.0):
+    """One cycle at ``rate_m_s`` from rest to ``depth_m`` compression, back through rest
+    to ``extension_m`` pulled beyond it, and back to rest: compressions [m] and
+    compression rates [m/s] at the log's samples (half a sample in, off the turns)."""
+    first = depth_m / rate_m_s  # the turn at the deepest compression [s]
+    second = first + (depth_m + extension_m) / rate_m_s  # the turn at the extension
+    duration = second + extension_m / rate_m_s
+    t = (np.arange(math.floor(duration * sample_hz)) + 0.5) / sample_hz
+    u = np.where(t < first, rate_m_s * t, depth_m - rate_m_s * (t - first))
+    u = np.where(t < second, u, -extension_m + rate_m_s * (t - second))
+    rate = np.where((t < first) | (t >= second), rate_m_s, -rate_m_s)
+    return u, rate
+
+
+class Predictor:
+    """The values ``experiment`` records of any model, at the samples the ``truth``'s run
+    of it gives.
+
+    Parameters
+    ----------
+    problem : Problem
+    experiment : Experiment
+    noise : Noise
+    truth : tuple
+        ``(effects, values)`` of the model the data come from: a video's frames run from
+        the release to its landing.
+    """
+
+    def __init__(self, problem, experiment, noise: Noise, truth):
+        self.problem, self.experiment, self.kind = problem, experiment, experiment.kind
+        if self.kind == CYCLES:
+            paths = [crosshead_path(experiment.depth_m, r, experiment.sample_hz,
+                                 experiment.extension_m) for r in experiment.rates_m_s]  # fmt: skip
+            self.u = np.concatenate([p[0] for p in paths])
+            self.rate = np.concatenate([p[1] for p in paths])
+            self.sigma = np.full(self.u.size, noise.force_N)
+        elif self.kind == TRAJECTORIES:
+            self.frames = [self._frames(truth, c) for c in experiment.compressions_m]
+            n = 2 * sum(f.size for f in self.frames) * experiment.trials
+            self.sigma = np.full(n, noise.marker_m)
+        else:
+            k = len(experiment.compressions_m)
+            per = np.sqrt(experiment.jumps)
+            self.sigma = np.repeat([noise.airtime_s / per, noise.clearance_m / per], k)
+
+    def _frames(self, truth, compression) -> np.ndarray:
+        result = jump(self.problem, *truth, compression)
+        fps = self.experiment.fps
+        end = result.landing_time_s if result is not None else 0.0
+        # The release falls between two frames, after REST_FRAMES at rest.
+        return (np.arange(-REST_FRAMES, math.floor(end * fps)) + 0.5) / fps
+
+    @property
+    def known_noise(self) -> bool:
+        """Whether the calibration takes these values' noise as given (summaries)."""
+        return self.kind == SUMMARIES
+
+    def __call__(self, model, values=None) -> tuple[np.ndarray, np.ndarray]:
+        """Predicted values of ``model`` (a :class:`~tmpopt.calibration.planning.criteria.
+        Model`, at ``values`` or its own; NaN where it does not jump) and the nuisance
+        columns."""
+        values = tuple(float(v) for v in (model.values if values is None else values))
+        if self.kind == CYCLES:
+            return self._cycles(model, values)
+        if self.kind == TRAJECTORIES:
+            return self._video(model.effects, values)
+        return self._summaries(model.effects, values)
+
+    def _cycles(self, model, values):
+        effects = model.effects
+        force = predicted_force(
+            self.problem, [LIBRARY[n] for n in effects], values, self.u, self.rate
+        )
+        columns = [np.ones_like(force)]
+        nuisances = (*self.problem.calibrate.nuisance, *model.nuisances)
+        if "displacement_offset" in nuisances:
+            step = 1e-6  # the logged zero's column: minus the slope of the force
+            ahead = predicted_force(
+                self.problem, [LIBRARY[n] for n in effects], values, self.u + step, self.rate
+            )
+            columns.append(-(ahead - force) / step)
+        return force, np.column_stack(columns)
+
+    def _summaries(self, effects, values):
+        results = [jump(self.problem, effects, values, c) for c in self.experiment.compressions_m]
+        airtime = [r.airtime_s if r else np.nan for r in results]
+        clearance = [r.clearance_m if r else np.nan for r in results]
+        return np.array(airtime + clearance), np.zeros((2 * len(results), 0))
+
+    def _video(self, effects, values):
+        trials = self.experiment.trials
+        blocks = []
+        for compression, frames in zip(self.experiment.compressions_m, self.frames, strict=True):
+            y = self._markers(effects, values, compression, frames)
+            # The release height is a nuisance of the video fit: its column by a
+            # difference of two jumps (the frames at rest read it too).
+            ahead = self._markers(effects, values, compression + COMPRESSION_STEP, frames)
+            blocks += [(y, (ahead[:2] - y[:2]) / COMPRESSION_STEP)] * trials
+        n = sum(b[0].shape[1] for b in blocks)
+        values_out = np.concatenate([np.concatenate([y[0], y[1]]) for y, _ in blocks])
+        # Per trial: the two markers' offsets, the camera's time origin, the release height.
+        columns = np.zeros((2 * n, 4 * len(blocks)))
+        row = 0
+        for j, (y, by_compression) in enumerate(blocks):
+            m = y.shape[1]
+            columns[row : row + m, 4 * j] = 1.0
+            columns[row + m : row + 2 * m, 4 * j + 1] = 1.0
+            columns[row : row + 2 * m, 4 * j + 2] = -np.concatenate([y[2], y[3]])
+            columns[row : row + 2 * m, 4 * j + 3] = -np.concatenate(by_compression)
+            row += 2 * m
+        return values_out, np.nan_to_num(columns)
+
+    def _markers(self, effects, values, compression, frames) -> np.ndarray:
+        """Heights and speeds of both masses at the frames (4 rows; NaN: no landing)."""
+        result = jump(self.problem, effects, values, compression)
+        if result is None:
+            return np.full((4, frames.size), np.nan)
+        path = result.trajectory
+        # Before the release a model is at rest, as at its first sample; after its own
+        # landing it holds its last state (the truth's frames may outlast its flight).
+        return np.array([
+            np.interp(frames, path.time_s, s)
+            for s in (path.y1_m, path.y2_m, path.v1_m_s, path.v2_m_s)
+        ])  # fmt: skip
