@@ -21,6 +21,7 @@ the half-widths, each relative to its parameter's range, of the joint region.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -36,6 +37,9 @@ from tmpopt.numerics.estimation import ESTIMATED, identify, intervals
 REPLICATES = 400
 #: The weighted residual of a value a model cannot predict (its jump does not land).
 FAILED_RESIDUAL = 1e3
+#: Relative tolerance of a rival's refit (its misfit lambda is then exact to 1e-8 of it,
+#: far below the calibration's AICc margin of 10).
+REFIT_TOLERANCE = 1e-8
 #: Relative forward-difference step of the sensitivities (the simulation's error, at
 #: rtol 1e-10, is far below it).
 DIFFERENCE_STEP = 1e-5
@@ -128,7 +132,8 @@ def fit_to(predictor, model: Model, data: np.ndarray, problem, *, exact=False, a
 
         solution = least_squares(
             residual, np.clip(x[free], lower, upper), bounds=(lower, upper), method="trf",
-            x_scale="jac", diff_step=DIFFERENCE_STEP, ftol=1e-10, xtol=1e-10, max_nfev=200,
+            x_scale="jac", diff_step=DIFFERENCE_STEP, ftol=REFIT_TOLERANCE, xtol=REFIT_TOLERANCE,
+            max_nfev=200,
         )  # fmt: skip
         x[free] = solution.x
     r, nuisance, y = _weighted(predictor, model, x, data)
@@ -148,49 +153,66 @@ def _aicc(rss: np.ndarray, n: int, k: int, known_noise: bool) -> np.ndarray:
     return n * np.log(np.maximum(rss, 1e-300) / n) + 2 * k + 2 * k * (k + 1) / max(n - k - 1, 1)
 
 
-def decision(truth: Fit, rivals: list[Fit], known_noise: bool, shifted=None, seed=0) -> dict:
-    """How often the calibration would decide for ``truth`` over every rival.
+class Replicates:
+    """The noisy replicates of one experiment under one truth, against its rivals.
 
-    Parameters
-    ----------
-    truth, rivals : Fit
-        The truth fitted to its own prediction, and each rival fitted to it.
-    known_noise : bool
-        Whether the AICc takes the noise as given.
-    shifted : list of numpy.ndarray, optional
-        Each rival's weighted residual at another truth (a robust draw), in place of its
-        own.
-    seed : int
-        Of the replicates' noise (the same noise for every rival, as in one experiment).
-
-    Returns
-    -------
-    dict
-        ``probability`` of deciding, and per rival ``expected_delta_aicc`` (the mean over
-        the replicates of its AICc less the truth's) and ``misfit`` (lambda).
+    The noise ``E`` (n values x :data:`REPLICATES`, seeded: the same noise for every
+    rival, as in one experiment) and its projections on each model's span are made once;
+    a rival's residual sum of squares at any misfit ``d`` is then
+    ``|E + d|^2 - |Q'E + Q'd|^2``, so a robust draw, which moves only the misfits, costs
+    two products with ``d``.
     """
-    n = truth.residual.size
+
+    def __init__(self, truth: Fit, rivals: list[Fit], known_noise: bool, seed: int = 0):
+        n = truth.residual.size
+        self.truth, self.rivals, self.known_noise, self.n = truth, rivals, known_noise, n
+        self.noise = _noise(n, seed)
+        self.squares = np.sum(self.noise**2, axis=0)
+        own = self.squares - np.sum((truth.basis.T @ self.noise) ** 2, axis=0)
+        self.base = _aicc(own, n, truth.k, known_noise)
+        self.projected = [rival.basis.T @ self.noise for rival in rivals]
+
+    def outcome(self, shifted=None) -> dict:
+        """How often the calibration would decide for the truth over every rival.
+
+        Parameters
+        ----------
+        shifted : list of numpy.ndarray, optional
+            Each rival's weighted residual at another truth (a robust draw), in place of
+            its own.
+
+        Returns
+        -------
+        dict
+            ``probability`` of deciding, and per rival ``expected_delta_aicc`` (the mean
+            over the replicates of its AICc less the truth's) and ``misfit`` (lambda).
+        """
+        decides = np.ones(REPLICATES, bool)
+        per_rival = {}
+        for i, (rival, projected) in enumerate(zip(self.rivals, self.projected, strict=True)):
+            d = rival.residual if shifted is None else shifted[i]
+            along = projected + (rival.basis.T @ d)[:, None]
+            rss = self.squares + 2 * (d @ self.noise) + d @ d - np.sum(along**2, axis=0)
+            delta = _aicc(rss, self.n, rival.k, self.known_noise) - self.base
+            decides &= delta >= AICC_MARGIN
+            per_rival[rival.model.name] = {
+                "expected_delta_aicc": float(np.mean(delta)),
+                "misfit": float(d @ d),
+            }
+        return {"probability": float(np.mean(decides)), "rivals": per_rival}
+
+
+@functools.lru_cache(maxsize=4)
+def _noise(n: int, seed: int) -> np.ndarray:
+    """Standard normal noise of ``n`` values in :data:`REPLICATES` columns (read only)."""
     noise = np.random.default_rng(seed).standard_normal((n, REPLICATES))
-    own = _rss(truth.basis, noise)
-    base = _aicc(own, n, truth.k, known_noise)
-    decides = np.ones(REPLICATES, bool)
-    per_rival = {}
-    for i, rival in enumerate(rivals):
-        d = rival.residual if shifted is None else shifted[i]
-        other = _aicc(_rss(rival.basis, noise + d[:, None]), n, rival.k, known_noise)
-        delta = other - base
-        decides &= delta >= AICC_MARGIN
-        per_rival[rival.model.name] = {
-            "expected_delta_aicc": float(np.mean(delta)),
-            "misfit": float(d @ d),
-        }
-    return {"probability": float(np.mean(decides)), "rivals": per_rival}
+    noise.flags.writeable = False
+    return noise
 
 
-def _rss(basis: np.ndarray, residuals: np.ndarray) -> np.ndarray:
-    """Residual sum of squares of each column once the basis' span is fitted out."""
-    projected = basis.T @ residuals
-    return np.sum(residuals**2, axis=0) - np.sum(projected**2, axis=0)
+def decision(truth: Fit, rivals: list[Fit], known_noise: bool, shifted=None, seed=0) -> dict:
+    """:meth:`Replicates.outcome` of one set of misfits (see :class:`Replicates`)."""
+    return Replicates(truth, rivals, known_noise, seed).outcome(shifted)
 
 
 def shifted_residual(rival: Fit, truth_prediction: np.ndarray, sigma: np.ndarray) -> np.ndarray:

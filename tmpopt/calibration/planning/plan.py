@@ -27,7 +27,7 @@ from tmpopt.calibration.effects import LIBRARY
 from tmpopt.calibration.planning.criteria import (
     Model,
     Precision,
-    decision,
+    Replicates,
     fit_to,
     precision,
     shifted_residual,
@@ -144,7 +144,8 @@ def assess(problem, experiment, rivals: Rivals, costs: Costs, optima: dict) -> A
             key = (_shape(experiment), truth.name, rival.name)
             fits.append(fit_to(predictor, rival, data, problem, at=optima.get(key)))
             optima[key] = fits[-1].x
-        worst = decision(own, fits, predictor.known_noise)
+        replicates = Replicates(own, fits, predictor.known_noise)
+        worst = replicates.outcome()
         draws = axial_draws(truth, problem)
         widths = (
             precision(own, problem, predictor.known_noise) if truth is rivals.favoured else None
@@ -152,8 +153,7 @@ def assess(problem, experiment, rivals: Rivals, costs: Costs, optima: dict) -> A
         for draw in draws[1:]:
             moved = predictor(draw)[0]
             shifted = [shifted_residual(f, moved, predictor.sigma) for f in fits]
-            worst = min(worst, decision(own, fits, predictor.known_noise, shifted),
-                        key=lambda d: d["probability"])  # fmt: skip
+            worst = min(worst, replicates.outcome(shifted), key=lambda d: d["probability"])
             if widths is not None and np.isfinite(moved).all():
                 widths = _wider(widths, precision(
                     fit_to(predictor, draw, moved, problem, exact=True), problem,

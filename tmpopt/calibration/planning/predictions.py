@@ -47,16 +47,34 @@ REST_FRAMES = 10
 COMPRESSION_STEP = 1e-5
 
 
+#: The calibration's tolerance, its trajectory sampled every 2 ms: a video's frames are
+#: interpolated between the samples by cubic Hermite polynomials on the heights and
+#: speeds, whose error (h^4 / 384 times the fourth derivative, a few nanometres; the
+#: lift-off's kink is a sample) is far below a marker's noise. Sampling every 0.5 ms took
+#: a third of a video plan's time.
+SETTINGS = dataclasses.replace(FIT_SETTINGS, sample_dt_s=2e-3)
+
+
 @functools.lru_cache(maxsize=4096)
 def jump(problem, effects: tuple[str, ...], values: tuple[float, ...], compression: float):
     """One simulated jump of a model from ``compression`` [m] (None when it does not land)."""
     effect_list = [LIBRARY[n] for n in effects]
     names = model_layout(problem, effect_list).names
     model = JumpModel.from_problem(changed_problem(problem, effect_list, names, values))
-    result = simulate_model(
-        dataclasses.replace(model, compression=float(compression)), FIT_SETTINGS
-    )
+    result = simulate_model(dataclasses.replace(model, compression=float(compression)), SETTINGS)
     return result if result.success else None
+
+
+def hermite(times, t, y, v) -> np.ndarray:
+    """Cubic Hermite interpolation of heights ``y`` with speeds ``v`` sampled at ``t``, at
+    ``times`` (held at the ends: at rest before the first sample, landed after the last)."""
+    times = np.clip(times, t[0], t[-1])
+    k = np.clip(np.searchsorted(t, times, side="right") - 1, 0, t.size - 2)
+    h = t[k + 1] - t[k]
+    x = np.where(h > 0, (times - t[k]) / np.where(h > 0, h, 1.0), 0.0)
+    h00, h10 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x
+    h01, h11 = -2 * x**3 + 3 * x**2, x**3 - x**2
+    return h00 * y[k] + h10 * h * v[k] + h01 * y[k + 1] + h11 * h * v[k + 1]
 
 
 def crosshead_path(depth_m: float, rate_m_s: float, sample_hz: float, extension_m: float = 0.0):
@@ -179,7 +197,10 @@ class Predictor:
         path = result.trajectory
         # Before the release a model is at rest, as at its first sample; after its own
         # landing it holds its last state (the truth's frames may outlast its flight).
+        t = path.time_s
         return np.array([
-            np.interp(frames, path.time_s, s)
-            for s in (path.y1_m, path.y2_m, path.v1_m_s, path.v2_m_s)
+            hermite(frames, t, path.y1_m, path.v1_m_s),
+            hermite(frames, t, path.y2_m, path.v2_m_s),
+            np.interp(frames, t, path.v1_m_s),
+            np.interp(frames, t, path.v2_m_s),
         ])  # fmt: skip
