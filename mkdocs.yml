@@ -37,6 +37,7 @@ nav:
       - Calibration (tmpopt calibrate): calibration.md
       - Measurement files (tmpopt check-data): measurement-files.md
       - Scatter from a batch of builds (tmpopt scatter): scatter.md
+      - Planning the next experiment (tmpopt plan): planning.md
       - The crease pattern (tmpopt pattern): pattern.md
       - The interactive report (tmpopt report): report.md
       - Buildability (footprint, slenderness): buildability.md

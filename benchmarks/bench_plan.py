@@ -8,8 +8,9 @@ Run from the repository root:
 1. **Time.** ``tmpopt plan problems/nonlinear_jumper_110mm.yaml --from
    results/calibration/nonlinear_jumper`` (every kind: tester, video, summaries) in a fresh
    process, as a user runs it.
-2. **Decisions.** For each experiment the plan names (the cheapest that decides, the most
-   precise within the budget) and the one it ranks last, the independent bench
+2. **Decisions.** For the cheapest experiment that decides and the one the plan ranks last
+   (and, with ``--check-precise``, the most precise within the budget: nine 1000 fps
+   videos on the thesis case, whose calibrations take tens of minutes), the independent bench
    (``tests/independent/bench.py``: SciPy's LSODA on the Appendix A force law) records it
    once with viscous damping as the truth and once with the distributed sheet mass, at the
    thesis calibration's estimates (C = 0.0957 N s/m, share 1.516); ``select_effects``, the
@@ -81,8 +82,8 @@ def bench_file(entry: dict, truth: Effects, path: Path, seed: int) -> Path:
     return path
 
 
-def decisions(problem, summary: dict, folder: Path, skip_video: bool) -> None:
-    for label in ("decides", "precise", "last"):
+def decisions(problem, summary: dict, folder: Path, skip_video: bool, precise: bool) -> None:
+    for label in ("decides", "precise", "last") if precise else ("decides", "last"):
         entry = summary["answer"][label]
         if entry is None or (skip_video and entry["kind"] == "jump_trajectories"):
             continue
@@ -117,6 +118,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--replicates", type=int, default=20)
     parser.add_argument("--skip-video", action="store_true", help="no video calibrations")
+    parser.add_argument(
+        "--check-precise",
+        action="store_true",
+        help="also calibrate the bench's files of the most precise experiment",
+    )
     args = parser.parse_args()
     problem = tmpopt.load_problem(PROBLEM)
     with tempfile.TemporaryDirectory() as tmp:
@@ -124,10 +130,10 @@ def main() -> None:
         summary, seconds = plan(folder / "plan")
         record("time", "tmpopt plan, thesis case, every kind (target 60 s)", round(seconds, 1), "s")
         record("time", "candidate experiments", summary["candidates"], "")
-        decisions(problem, summary, folder, args.skip_video)
+        decisions(problem, summary, folder, args.skip_video, args.check_precise)
         only, seconds = plan(folder / "summaries", "--kinds", "summaries")
         record("time", "tmpopt plan, thesis case, summaries only", round(seconds, 1), "s")
-        decisions(problem, only, folder, args.skip_video)
+        decisions(problem, only, folder, args.skip_video, args.check_precise)
         widths(problem, only["answer"]["decides"], folder, args.replicates)
         if not args.skip_video and summary["answer"]["decides"]["kind"] == "jump_trajectories":
             widths(problem, summary["answer"]["decides"], folder, args.replicates)
