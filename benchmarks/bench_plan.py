@@ -16,8 +16,9 @@ Run from the repository root:
    thesis calibration's estimates (C = 0.0957 N s/m, share 1.516); ``select_effects``, the
    calibration's selection, says which effect it names.
 3. **Widths.** Over ``--replicates`` noisy bench records of the summaries experiment the plan
-   proposes with ``--kinds summaries``, and of the video it proposes, the spread of the
-   fitted C (viscous damping as the truth) against the plan's expected half-width.
+   proposes with ``--kinds summaries``, and of the video it proposes, the spread of C as
+   the calibration fits it (viscous damping as the truth, the only candidate) against the
+   plan's expected half-width at the estimate.
 
 Prints the table and writes results/benchmarks/plan.csv (section, name, value, unit).
 Nothing here is a test.
@@ -42,8 +43,6 @@ import tmpopt  # noqa: E402
 from tests.independent import bench  # noqa: E402
 from tests.independent.bench import NONLINEAR, Effects  # noqa: E402
 from tmpopt.calibration.data import read_measurements  # noqa: E402
-from tmpopt.calibration.effects import LIBRARY  # noqa: E402
-from tmpopt.calibration.fitters import fitter_for  # noqa: E402
 from tmpopt.calibration.selection import select_effects  # noqa: E402
 from tmpopt.runtime import files  # noqa: E402
 
@@ -102,9 +101,11 @@ def widths(problem, entry: dict, folder: Path, replicates: int) -> None:
     estimates = []
     for seed in range(replicates):
         path = bench_file(entry, TRUTHS["viscous_damping"], folder / "replicate.csv", 200 + seed)
-        data = read_measurements(path)
-        fit = fitter_for(data).fit(problem, data, (LIBRARY["viscous_damping"],),
-                                   covariance=False)  # fmt: skip
+        # The calibration's own path: the baseline first, the candidate started from it
+        # (a trajectory fit from cold, seed 218, found a wrong optimum at 19.6 mm rms).
+        selection = select_effects(problem, read_measurements(path),
+                                   candidates=["viscous_damping"], workers=1)  # fmt: skip
+        fit = next(c.fit for c in selection.candidates if c.effect == "viscous_damping")
         estimates.append(fit.value("C"))
     spread = 1.96 * float(np.std(estimates, ddof=1))
     record(section, entry["experiment"], round(entry["cost_min"], 1), "min")

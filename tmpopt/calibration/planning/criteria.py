@@ -87,6 +87,8 @@ class Fit:
     basis: np.ndarray  # orthonormal basis of the weighted sensitivities and nuisances
     k: int  # parameters the calibration would count (nuisances included)
     sensitivities: np.ndarray  # G: weighted, free parameters then nuisances
+    #: The weighted errors' square root (None: independent; Predictor.noise_map).
+    noise_map: np.ndarray | None = None
 
 
 def _weighted(predictor, model, x, data):
@@ -142,7 +144,10 @@ def fit_to(predictor, model: Model, data: np.ndarray, problem, *, exact=False, a
     profiled = _profiled(r, nuisance)
     G = np.column_stack([_sensitivities(predictor, model, x, free, y), nuisance])
     basis = np.linalg.qr(G)[0] if G.shape[1] else np.zeros((r.size, 0))
-    return Fit(model, x, y, float(profiled @ profiled), profiled, basis, G.shape[1], G)
+    return Fit(
+        model, x, y, float(profiled @ profiled), profiled, basis, G.shape[1], G,
+        predictor.noise_map,
+    )  # fmt: skip
 
 
 def _aicc(rss: np.ndarray, n: int, k: int, known_noise: bool) -> np.ndarray:
@@ -166,7 +171,10 @@ class Replicates:
     def __init__(self, truth: Fit, rivals: list[Fit], known_noise: bool, seed: int = 0):
         n = truth.residual.size
         self.truth, self.rivals, self.known_noise, self.n = truth, rivals, known_noise, n
-        self.noise = _noise(n, seed)
+        if truth.noise_map is None:
+            self.noise = _noise(n, seed)
+        else:  # correlated errors (a summary's release scatter)
+            self.noise = truth.noise_map @ _noise(truth.noise_map.shape[1], seed)
         self.squares = np.sum(self.noise**2, axis=0)
         own = self.squares - np.sum((truth.basis.T @ self.noise) ** 2, axis=0)
         self.base = _aicc(own, n, truth.k, known_noise)
@@ -252,13 +260,21 @@ def precision(fit: Fit, problem, known_noise: bool) -> Precision:
     ci95, _ = intervals(G, status, float(n - k), n, k, known_noise)
     names = tuple(layout.names[i] for i in free)
     identified = tuple(s == ESTIMATED for s in status[: free.size])
-    widths = ci95[: free.size]
     ranges = layout.upper[free] - layout.lower[free]
-    if not all(identified) or free.size == 0:
+    covariance = np.linalg.inv(G.T @ G) if all(s == ESTIMATED for s in status) else None
+    if fit.noise_map is not None and covariance is not None:
+        # Correlated errors fitted as independent: the least-squares estimate's spread
+        # is the sandwich H^-1 G' S G H^-1 (S the weighted errors' covariance), wider
+        # than H^-1 when the errors lean along a parameter's direction.
+        spread = G.T @ fit.noise_map
+        covariance = covariance @ spread @ spread.T @ covariance
+        ci95 = 1.96 * np.sqrt(np.diag(covariance))
+    widths = ci95[: free.size]
+    if covariance is None or free.size == 0:
         d = math.nan
     else:
         # The joint region of the physical parameters, the nuisances marginalised.
-        covariance = np.linalg.inv(G.T @ G)[: free.size, : free.size]
+        covariance = covariance[: free.size, : free.size]
         scaled = covariance / np.outer(ranges, ranges)
         sign, logdet = np.linalg.slogdet(scaled)
         d = float(1.96 * math.exp(logdet / (2 * free.size))) if sign > 0 else math.nan

@@ -52,6 +52,9 @@ ROBUST_SD = 2.0
 #: Release compressions tried for the jump candidates' range, as multiples of the
 #: problem's.
 JUMP_RANGE = tuple(np.round(np.arange(0.4, 1.61, 0.1), 2))
+#: Release scatters either side of a jump candidate's compression at which every rival's
+#: jump must land too.
+RELEASE_MARGIN = 3.0
 #: Deepest tester cycle, as a share of the compression that folds the bellow flat.
 TESTER_FLAT_SHARE = 0.75
 #: A pulled tester cycle extends the bellow until its main fold is this far past the
@@ -127,7 +130,7 @@ def assess(problem, experiment, rivals: Rivals, costs: Costs, optima: dict) -> A
             continue
         predictor = Predictor(problem, experiment, rivals.noise, (truth.effects, truth.values))
         data = predictor(truth)[0]
-        if not np.isfinite(data).all():
+        if not (np.isfinite(data).all() and np.isfinite(predictor.sigma).all()):
             out.by_truth[truth.name] = 0.0
             out.notes.append(f"{truth.name}: the jump does not land")
             continue
@@ -183,16 +186,24 @@ def _wider(a: Precision, b: Precision) -> Precision:
 
 def jump_range(problem, rivals: Rivals) -> tuple[float, float]:
     """The lowest and highest release compressions [m] around the problem's at which
-    every rival's jump lands."""
+    every rival's jump lands, released anywhere within :data:`RELEASE_MARGIN` release
+    scatters of it (a jump from the top of the range, released 4 mm deeper, reached full
+    extension in flight on the bench)."""
     declared = problem.compression_m()
+    margin = RELEASE_MARGIN * rivals.noise.release_scatter_m
     lands = {}
     for factor in JUMP_RANGE:
         c = round(float(factor * declared), 4)
         try:  # a compression the problem file could not hold is no candidate
-            problem.with_updates({"compression": {"displacement_m": c}})
+            for x in (c - margin, c + margin):
+                problem.with_updates({"compression": {"displacement_m": x}})
         except ProblemError:
             continue
-        lands[c] = all(jump(problem, m.effects, m.values, c) is not None for m in rivals.models)
+        lands[c] = all(
+            jump(problem, m.effects, m.values, x) is not None
+            for m in rivals.models
+            for x in (c - margin, c, c + margin)
+        )
     ok = sorted(c for c, good in lands.items() if good)
     if not ok:
         raise DataError("no release compression lets every rival's jump land")

@@ -31,22 +31,34 @@ from tmpopt.numerics.simulate import JumpModel, simulate_model
 
 @dataclasses.dataclass(frozen=True)
 class Noise:
-    """The bench's noise: a tester's force [N], a tracked marker [m], and one jump's
-    air-time [s] and clearance [m] (a summary's standard error is these over the square
-    root of its jumps)."""
+    """The bench's noise.
+
+    Attributes
+    ----------
+    force_N : float
+        A tester's force [N].
+    marker_m : float
+        A tracked marker's height [m].
+    release_scatter_m : float
+        The sd of a hand release's compression about the nominal one [m]: one jump's
+        air-time and clearance scatter together, by their derivatives in the compression
+        times it (4 mm gives the thesis's spread of single jumps at 0.110 m, 14 ms and
+        14 mm).
+    airtime_s, clearance_m : float
+        One jump's reading error besides [s, m] (a frame, a grid's line).
+    """
 
     force_N: float = 0.01
     marker_m: float = 0.5e-3
-    airtime_s: float = 0.010
-    clearance_m: float = 0.010
+    release_scatter_m: float = 0.004
+    airtime_s: float = 0.0
+    clearance_m: float = 0.0
 
 
 #: Frames at rest before each release (a video's first frames show the compressed jumper).
 REST_FRAMES = 10
 #: Step of the release compression for its nuisance column [m].
 COMPRESSION_STEP = 1e-5
-
-
 #: The calibration's tolerance, its trajectory sampled every 2 ms: a video's frames are
 #: interpolated between the samples by cubic Hermite polynomials on the heights and
 #: speeds, whose error (h^4 / 384 times the fourth derivative, a few nanometres; the
@@ -75,6 +87,24 @@ def hermite(times, t, y, v) -> np.ndarray:
     h00, h10 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x
     h01, h11 = -2 * x**3 + 3 * x**2, x**3 - x**2
     return h00 * y[k] + h10 * h * v[k] + h01 * y[k + 1] + h11 * h * v[k + 1]
+
+
+#: Half the compression step of a release slope [m]: the slope is taken across a
+#: millimetre, the scale of a hand release's scatter, not at a point.
+SLOPE_STEP = 0.5e-3
+
+
+def release_slopes(problem, effects, values, compression) -> tuple[float, float]:
+    """d(air-time)/d(compression) [s/m] and d(clearance)/d(compression) [-] of a model's
+    jump, by a central difference over :data:`SLOPE_STEP` either way."""
+    ahead = jump(problem, effects, values, compression + SLOPE_STEP)
+    behind = jump(problem, effects, values, compression - SLOPE_STEP)
+    if ahead is None or behind is None:
+        return math.nan, math.nan
+    return (
+        (ahead.airtime_s - behind.airtime_s) / (2 * SLOPE_STEP),
+        (ahead.clearance_m - behind.clearance_m) / (2 * SLOPE_STEP),
+    )
 
 
 def crosshead_path(depth_m: float, rate_m_s: float, sample_hz: float, extension_m: float = 0.0):
@@ -107,6 +137,8 @@ class Predictor:
 
     def __init__(self, problem, experiment, noise: Noise, truth):
         self.problem, self.experiment, self.kind = problem, experiment, experiment.kind
+        #: The weighted errors are ``noise_map @ z``, z standard normal; None: independent.
+        self.noise_map = None
         if self.kind == CYCLES:
             paths = [crosshead_path(experiment.depth_m, r, experiment.sample_hz,
                                  experiment.extension_m) for r in experiment.rates_m_s]  # fmt: skip
@@ -118,9 +150,7 @@ class Predictor:
             n = 2 * sum(f.size for f in self.frames) * experiment.trials
             self.sigma = np.full(n, noise.marker_m)
         else:
-            k = len(experiment.compressions_m)
-            per = np.sqrt(experiment.jumps)
-            self.sigma = np.repeat([noise.airtime_s / per, noise.clearance_m / per], k)
+            self._summary_noise(truth, noise)
 
     def _frames(self, truth, compression) -> np.ndarray:
         result = jump(self.problem, *truth, compression)
@@ -128,6 +158,28 @@ class Predictor:
         end = result.landing_time_s if result is not None else 0.0
         # The release falls between two frames, after REST_FRAMES at rest.
         return (np.arange(-REST_FRAMES, math.floor(end * fps)) + 0.5) / fps
+
+    def _summary_noise(self, truth, noise: Noise) -> None:
+        """A summary's errors: each row's mean release compression is off by the release
+        scatter over the root of its jumps, which moves its air-time and clearance
+        together (by their derivatives in the compression), plus each jump's reading
+        error. ``sigma`` is each value's sd as a summaries file reports it (what the
+        calibration weights by), ``noise_map`` the weighted errors' square root (the
+        calibration takes them as independent; they are not)."""
+        compressions = self.experiment.compressions_m
+        per = math.sqrt(self.experiment.jumps)
+        slopes = np.array([release_slopes(self.problem, *truth, c) for c in compressions])
+        k = len(compressions)
+        spread = np.abs(slopes) * noise.release_scatter_m
+        reading = np.array([noise.airtime_s, noise.clearance_m])
+        self.sigma = np.sqrt(spread**2 + reading**2).T.ravel() / per  # airtimes, clearances
+        columns = np.zeros((2 * k, 3 * k))
+        for i in range(k):
+            for q in range(2):  # air-time, clearance
+                row = q * k + i
+                columns[row, i] = slopes[i, q] * noise.release_scatter_m / per
+                columns[row, k + q * k + i] = reading[q] / per
+        self.noise_map = columns / self.sigma[:, None]
 
     @property
     def known_noise(self) -> bool:

@@ -16,11 +16,13 @@ import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+import numpy as np
+
 from tmpopt.calibration.data import read_measurements
 from tmpopt.calibration.effects import CYCLES, LIBRARY, SUMMARIES, TRAJECTORIES
 from tmpopt.calibration.notes import AICC_MARGIN
 from tmpopt.calibration.planning.criteria import Model
-from tmpopt.calibration.planning.predictions import Noise
+from tmpopt.calibration.planning.predictions import Noise, release_slopes
 from tmpopt.errors import DataError
 
 
@@ -100,8 +102,13 @@ def from_effects(problem, effects: list[str], values: dict, noise: Noise) -> Riv
     )  # fmt: skip
 
 
-def _noise_of(report: dict, base: Noise, notes: list) -> Noise:
-    """The noise the calibration's data showed, in the plan's terms."""
+def _noise_of(report: dict, base: Noise, notes: list, problem, favoured: Model) -> Noise:
+    """The noise the calibration's data showed, in the plan's terms.
+
+    A summaries file gives the spread of single jumps; read as a release scatter, it is
+    that spread over the favoured model's derivative in the compression (each row's air-
+    time and clearance averaged).
+    """
     kind = report.get("reading", {}).get("kind")
     residual = report.get("residual_after") or {}
     rmse = residual.get("rmse")
@@ -109,19 +116,33 @@ def _noise_of(report: dict, base: Noise, notes: list) -> Noise:
         return replace(base, force_N=float(rmse))
     if kind == TRAJECTORIES and rmse:
         return replace(base, marker_m=float(rmse))
-    if kind == SUMMARIES:
-        try:
-            frame = read_measurements(report["data"]).frame
-        except (OSError, DataError, KeyError) as error:
-            notes.append(f"the jumps' spread was not read ({error}); default noise used")
-            return base
-        if "airtime_std_s" in frame and "clearance_std_m" in frame:
-            return replace(
-                base,
-                airtime_s=float(frame.airtime_std_s.mean()),
-                clearance_m=float(frame.clearance_std_m.mean()),
-            )
-    return base
+    if kind != SUMMARIES:
+        return base
+    try:
+        frame = read_measurements(report["data"]).frame
+    except (OSError, DataError, KeyError) as error:
+        notes.append(f"the jumps' spread was not read ({error}); the default noise is used")
+        return base
+    if "airtime_std_s" not in frame or "clearance_std_m" not in frame:
+        return base
+    compressions = (
+        frame.compression_m if "compression_m" in frame
+        else [problem.compression_m()] * len(frame)
+    )  # fmt: skip
+    ratios = []
+    for c, sa, sc in zip(compressions, frame.airtime_std_s, frame.clearance_std_m, strict=True):
+        slope_a, slope_c = release_slopes(problem, favoured.effects, favoured.values, float(c))
+        ratios += [sa / abs(slope_a), sc / abs(slope_c)]
+    scatter = float(np.nanmean(ratios))
+    if not np.isfinite(scatter):
+        return base
+    notes.append(
+        f"the spread of single jumps in {report['data']} is a release scatter of "
+        f"{1e3 * scatter:.1f} mm under {favoured.name} (from the air-times "
+        f"{1e3 * np.nanmean(ratios[0::2]):.1f} mm, from the clearances "
+        f"{1e3 * np.nanmean(ratios[1::2]):.1f} mm)"
+    )
+    return replace(base, release_scatter_m=scatter)
 
 
 def from_calibration(problem, directory, base_noise: Noise | None = None) -> Rivals:
@@ -176,7 +197,8 @@ def from_calibration(problem, directory, base_noise: Noise | None = None) -> Riv
     favoured = (
         models[0] if selected else min(models, key=lambda m: order.get(m.effects[0], math.inf))
     )
+    noise = _noise_of(report, base_noise, notes, problem, favoured)
     return Rivals(
-        tuple(models), favoured, _noise_of(report, base_noise, notes), unidentified,
-        source=f"--from {directory}", notes=tuple(notes),
+        tuple(models), favoured, noise, unidentified, source=f"--from {directory}",
+        notes=tuple(notes),
     )  # fmt: skip
