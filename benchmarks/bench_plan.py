@@ -15,7 +15,10 @@ Run from the repository root:
    once with viscous damping as the truth and once with the distributed sheet mass, at the
    thesis calibration's estimates (C = 0.0957 N s/m, share 1.516); ``select_effects``, the
    calibration's selection, says which effect it names.
-3. **Widths.** Over ``--replicates`` noisy bench records of the summaries experiment the plan
+3. **Rates.** Over ``--replicates`` bench files of the summaries experiment the plan
+   proposes with ``--kinds summaries``, for each truth, how often the calibration names
+   it, against the plan's probability.
+4. **Widths.** Over ``--replicates`` noisy bench records of the summaries experiment the plan
    proposes with ``--kinds summaries``, and of the video it proposes, the spread of C as
    the calibration fits it (viscous damping as the truth, the only candidate) against the
    plan's expected half-width at the estimate.
@@ -95,6 +98,22 @@ def decisions(problem, summary: dict, folder: Path, skip_video: bool, precise: b
             record(label, f"truth {name}: calibrate names", named, "")
 
 
+def rates(problem, entry: dict, folder: Path, replicates: int) -> None:
+    """How often the calibration names the truth on the bench's files of ``entry``,
+    against the plan's probability for that truth."""
+    section = "rates"
+    record(section, entry["experiment"], round(entry["cost_min"], 1), "min")
+    for name, truth in TRUTHS.items():
+        right = 0
+        for seed in range(replicates):
+            path = bench_file(entry, truth, folder / "rate.csv", 300 + seed)
+            right += select_effects(problem, read_measurements(path), workers=2).selected == (name,)
+        record(section, f"truth {name}: plan P(decides)",
+               round(entry["probability_by_truth"][name], 3), "-")  # fmt: skip
+        record(section, f"truth {name}: named over {replicates} bench files",
+               round(right / replicates, 3), "-")  # fmt: skip
+
+
 def widths(problem, entry: dict, folder: Path, replicates: int) -> None:
     section = "widths " + ("video" if entry["kind"] == "jump_trajectories" else "summaries")
     expected = entry["expected_half_widths"]["C"]
@@ -135,6 +154,7 @@ def main() -> None:
         only, seconds = plan(folder / "summaries", "--kinds", "summaries")
         record("time", "tmpopt plan, thesis case, summaries only", round(seconds, 1), "s")
         decisions(problem, only, folder, args.skip_video, args.check_precise)
+        rates(problem, only["answer"]["decides"], folder, args.replicates)
         widths(problem, only["answer"]["decides"], folder, args.replicates)
         if not args.skip_video and summary["answer"]["decides"]["kind"] == "jump_trajectories":
             widths(problem, summary["answer"]["decides"], folder, args.replicates)

@@ -89,6 +89,9 @@ class Fit:
     sensitivities: np.ndarray  # G: weighted, free parameters then nuisances
     #: The weighted errors' square root (None: independent; Predictor.noise_map).
     noise_map: np.ndarray | None = None
+    #: Degrees of freedom of the sds a summaries file reports (its jumps less one), by
+    #: which the calibration weights; None: the weights are exact.
+    weight_dof: int | None = None
 
 
 def _weighted(predictor, model, x, data):
@@ -146,7 +149,7 @@ def fit_to(predictor, model: Model, data: np.ndarray, problem, *, exact=False, a
     basis = np.linalg.qr(G)[0] if G.shape[1] else np.zeros((r.size, 0))
     return Fit(
         model, x, y, float(profiled @ profiled), profiled, basis, G.shape[1], G,
-        predictor.noise_map,
+        predictor.noise_map, getattr(predictor, "weight_dof", None),
     )  # fmt: skip
 
 
@@ -166,6 +169,14 @@ class Replicates:
     a rival's residual sum of squares at any misfit ``d`` is then
     ``|E + d|^2 - |Q'E + Q'd|^2``, so a robust draw, which moves only the misfits, costs
     two products with ``d``.
+
+    A summaries file's sds are themselves estimates from its jumps, and the calibration
+    weights by them: with ``weight_dof`` each replicate draws each row's reported sd
+    (``sigma sqrt(chi2_dof / dof)``, one factor for a row's air-time and clearance, whose
+    spreads both come from the same releases) and refits every model at its own weights.
+    On the thesis plan's summaries (10 jumps from each of three compressions) exact
+    weights gave the calibration a 0.94 chance of deciding; the bench's files decided in
+    4 of 6.
     """
 
     def __init__(self, truth: Fit, rivals: list[Fit], known_noise: bool, seed: int = 0):
@@ -175,10 +186,19 @@ class Replicates:
             self.noise = _noise(n, seed)
         else:  # correlated errors (a summary's release scatter)
             self.noise = truth.noise_map @ _noise(truth.noise_map.shape[1], seed)
-        self.squares = np.sum(self.noise**2, axis=0)
-        own = self.squares - np.sum((truth.basis.T @ self.noise) ** 2, axis=0)
+        self.scale = None
+        if truth.weight_dof:
+            rows = n // 2  # air-times, then clearances
+            rng = np.random.default_rng(seed + 1)
+            factor = np.sqrt(rng.chisquare(truth.weight_dof, (REPLICATES, rows)) / truth.weight_dof)
+            self.scale = 1.0 / np.concatenate([factor, factor], axis=1)  # (replicates, n)
+            self.bases = [_weighted_bases(f.sensitivities, self.scale) for f in (truth, *rivals)]
+            own = _weighted_rss(self.bases[0], self.scale, self.noise)
+        else:
+            self.squares = np.sum(self.noise**2, axis=0)
+            own = self.squares - np.sum((truth.basis.T @ self.noise) ** 2, axis=0)
+            self.projected = [rival.basis.T @ self.noise for rival in rivals]
         self.base = _aicc(own, n, truth.k, known_noise)
-        self.projected = [rival.basis.T @ self.noise for rival in rivals]
 
     def outcome(self, shifted=None) -> dict:
         """How often the calibration would decide for the truth over every rival.
@@ -197,10 +217,13 @@ class Replicates:
         """
         decides = np.ones(REPLICATES, bool)
         per_rival = {}
-        for i, (rival, projected) in enumerate(zip(self.rivals, self.projected, strict=True)):
+        for i, rival in enumerate(self.rivals):
             d = rival.residual if shifted is None else shifted[i]
-            along = projected + (rival.basis.T @ d)[:, None]
-            rss = self.squares + 2 * (d @ self.noise) + d @ d - np.sum(along**2, axis=0)
+            if self.scale is not None:
+                rss = _weighted_rss(self.bases[i + 1], self.scale, self.noise + d[:, None])
+            else:
+                along = self.projected[i] + (rival.basis.T @ d)[:, None]
+                rss = self.squares + 2 * (d @ self.noise) + d @ d - np.sum(along**2, axis=0)
             delta = _aicc(rss, self.n, rival.k, self.known_noise) - self.base
             decides &= delta >= AICC_MARGIN
             per_rival[rival.model.name] = {
@@ -208,6 +231,21 @@ class Replicates:
                 "misfit": float(d @ d),
             }
         return {"probability": float(np.mean(decides)), "rivals": per_rival}
+
+
+def _weighted_bases(G: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """Per replicate, an orthonormal basis of the sensitivities at its weights
+    (replicates x n x k)."""
+    if G.shape[1] == 0:
+        return np.zeros((scale.shape[0], G.shape[0], 0))
+    return np.linalg.qr(scale[:, :, None] * G[None])[0]
+
+
+def _weighted_rss(bases: np.ndarray, scale: np.ndarray, residuals: np.ndarray) -> np.ndarray:
+    """Each replicate's residual sum of squares at its weights, its basis fitted out."""
+    weighted = scale * residuals.T  # (replicates, n)
+    along = np.einsum("rnk,rn->rk", bases, weighted)
+    return np.sum(weighted**2, axis=1) - np.sum(along**2, axis=1)
 
 
 @functools.lru_cache(maxsize=4)

@@ -55,6 +55,12 @@ JUMP_RANGE = tuple(np.round(np.arange(0.4, 1.61, 0.1), 2))
 #: Release scatters either side of a jump candidate's compression at which every rival's
 #: jump must land too.
 RELEASE_MARGIN = 3.0
+#: How much the air-time's slope may differ either side of a jump candidate's compression
+#: (over RELEASE_MARGIN release scatters) before it counts as a step between branches.
+BRANCH_TOLERANCE = 0.5
+#: The lowest a jump candidate's lower mass may come to the ground between its lift-off
+#: and its landing [m].
+GRAZING_MARGIN_M = 0.010
 #: Deepest tester cycle, as a share of the compression that folds the bellow flat.
 TESTER_FLAT_SHARE = 0.75
 #: A pulled tester cycle extends the bellow until its main fold is this far past the
@@ -186,9 +192,9 @@ def _wider(a: Precision, b: Precision) -> Precision:
 
 def jump_range(problem, rivals: Rivals) -> tuple[float, float]:
     """The lowest and highest release compressions [m] around the problem's at which
-    every rival's jump lands, released anywhere within :data:`RELEASE_MARGIN` release
-    scatters of it (a jump from the top of the range, released 4 mm deeper, reached full
-    extension in flight on the bench)."""
+    every rival's jump lands smoothly (:func:`_smooth`), released anywhere within
+    :data:`RELEASE_MARGIN` release scatters of it (a jump from the top of the range,
+    released 4 mm deeper, reached full extension in flight on the bench)."""
     declared = problem.compression_m()
     margin = RELEASE_MARGIN * rivals.noise.release_scatter_m
     lands = {}
@@ -199,11 +205,7 @@ def jump_range(problem, rivals: Rivals) -> tuple[float, float]:
                 problem.with_updates({"compression": {"displacement_m": x}})
         except ProblemError:
             continue
-        lands[c] = all(
-            jump(problem, m.effects, m.values, x) is not None
-            for m in rivals.models
-            for x in (c - margin, c, c + margin)
-        )
+        lands[c] = all(_smooth(problem, m, c, margin) for m in rivals.models)
     ok = sorted(c for c, good in lands.items() if good)
     if not ok:
         raise DataError("no release compression lets every rival's jump land")
@@ -211,6 +213,28 @@ def jump_range(problem, rivals: Rivals) -> tuple[float, float]:
         c for c in ok if all(lands[x] for x in lands if min(c, declared) <= x <= max(c, declared))
     ]
     return min(around or ok), max(around or ok)
+
+
+def _smooth(problem, model: Model, c: float, margin: float) -> bool:
+    """Whether ``model``'s jump lands from ``c - margin`` to ``c + margin``, its lower
+    mass kept :data:`GRAZING_MARGIN_M` off the ground in flight, with an air-time whose
+    slope is the same, within :data:`BRANCH_TOLERANCE`, on both sides.
+
+    Near some compressions the lower mass lands at another point of its oscillation and
+    the air-time steps (the thesis jumper with a heavier sheet: 20 ms between 162.5 and
+    165 mm, its lower mass 2.8 mm off the ground at 165 mm): a hand release there
+    scatters its jumps over two branches, and no smooth noise model holds.
+    """
+    jumps = [jump(problem, model.effects, model.values, x) for x in (c - margin, c, c + margin)]
+    if any(j is None for j in jumps):
+        return False
+    # A local minimum of the lower mass near the ground is a landing branch about to
+    # change (NaN: no interior minimum).
+    if any(j.grazing_margin_m < GRAZING_MARGIN_M for j in jumps):
+        return False
+    left = jumps[1].airtime_s - jumps[0].airtime_s
+    right = jumps[2].airtime_s - jumps[1].airtime_s
+    return abs(right - left) <= BRANCH_TOLERANCE * max(abs(left), abs(right))
 
 
 def tester_depth(problem, rivals: Rivals) -> float:

@@ -180,6 +180,8 @@ class Predictor:
                 columns[row, i] = slopes[i, q] * noise.release_scatter_m / per
                 columns[row, k + q * k + i] = reading[q] / per
         self.noise_map = columns / self.sigma[:, None]
+        # The file's sds are estimates from its jumps, and the calibration weights by them.
+        self.weight_dof = self.experiment.jumps - 1
 
     @property
     def known_noise(self) -> bool:
