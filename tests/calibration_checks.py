@@ -13,6 +13,10 @@ import math
 import numpy as np
 from scipy import stats
 
+import tmpopt
+
+from .conftest import PROBLEMS
+
 
 def family_factor(k: int) -> float:
     """How much wider than a 95 % interval the family-wise interval of k parameters is."""
@@ -74,3 +78,25 @@ def no_bad_numbers(frame) -> bool:
     """No inf in a table (empty cells are fine; a NaN read back is an empty cell)."""
     numbers = frame.select_dtypes("number").to_numpy(dtype=float)
     return not np.isinf(numbers).any()
+
+
+def bench_problem(bellow, **updates):
+    """A problem file declaring ``bellow`` (its Table 2.2 design and crease stiffness)."""
+    base = tmpopt.load_problem(PROBLEMS / "nonlinear_jumper.yaml")
+    return base.with_updates(
+        {
+            "name": "bench",
+            "tmp": {
+                "N": bellow.N,
+                "c": bellow.c,
+                "d": bellow.d,
+                "l": bellow.l,
+                "m": bellow.m,
+                "alpha_deg": bellow.alpha_deg,
+            },
+            "crease.kM_hat": bellow.km_pul,
+            "crease.kS_hat": bellow.ks_pul,
+            "compression": {"displacement_m": 0.080},
+            **updates,
+        }
+    )

@@ -10,44 +10,25 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import tmpopt
 from tmpopt.calibration.data import compression_rates, read_measurements
 from tmpopt.calibration.fitters import fitter_for
 from tmpopt.calibration.selection import select_effects
 
-from .calibration_checks import assert_recovered, assert_selected, assert_valid_json
-from .conftest import PROBLEMS
+from .calibration_checks import (
+    assert_recovered,
+    assert_selected,
+    assert_valid_json,
+    bench_problem,
+)
 from .independent import bench
 from .independent.bench import LINEAR, NONLINEAR, WIDE, Effects
 
 NOISE_N = 0.01
 
 
-def _problem(bellow, **updates):
-    """A problem file declaring ``bellow`` (its Table 2.2 design and crease stiffness)."""
-    base = tmpopt.load_problem(PROBLEMS / "nonlinear_jumper.yaml")
-    return base.with_updates(
-        {
-            "name": "bench",
-            "tmp": {
-                "N": bellow.N,
-                "c": bellow.c,
-                "d": bellow.d,
-                "l": bellow.l,
-                "m": bellow.m,
-                "alpha_deg": bellow.alpha_deg,
-            },
-            "crease.kM_hat": bellow.km_pul,
-            "crease.kS_hat": bellow.ks_pul,
-            "compression": {"displacement_m": 0.080},
-            **updates,
-        }
-    )
-
-
 def test_the_linear_tmp_baseline_converges_on_clean_and_on_viscous_cycles(tmp_path):
     # The issue's case: the linear TMP, 0.080 m at 4-32 mm/s, 0.01 N noise, an untared cell.
-    problem = _problem(LINEAR)
+    problem = bench_problem(LINEAR)
     bench.tester_cycles(LINEAR, tmp_path / "clean.csv", force_offset_N=0.03, seed=11)
     clean = select_effects(problem, read_measurements(tmp_path / "clean.csv"), workers=2)
     assert_selected(clean, None, NOISE_N)
@@ -79,7 +60,7 @@ CASES = {
 def test_an_undeclared_effect_is_found_in_bench_cycles(tmp_path, effect):
     bellow, free, effects, truth = CASES[effect]
     updates = {} if free is None else {"calibrate.free": free}
-    problem = _problem(bellow, **updates)
+    problem = bench_problem(bellow, **updates)
     bench.tester_cycles(
         bellow, tmp_path / "log.csv", effects=effects, force_offset_N=-0.02, seed=21
     )
@@ -93,7 +74,7 @@ def test_one_cycle_short_of_the_upper_limit_keeps_finite_intervals(tmp_path):
     """One cycle, an earlier fold-limit onset: the test never reaches theta_2, so its shift
     is reported as not identified and held, and every other interval stays finite; the
     held-out error comes from contiguous blocks of the one cycle."""
-    problem = _problem(WIDE, **{"calibrate.free": []})
+    problem = bench_problem(WIDE, **{"calibrate.free": []})
     effects = Effects(limit_shifts_deg=(-4.0, 0.0))
     bench.tester_cycles(WIDE, tmp_path / "one.csv", effects=effects, one_cycle=True, seed=31)
     data = read_measurements(tmp_path / "one.csv")
@@ -118,7 +99,7 @@ def test_one_cycle_pulled_beyond_rest_identifies_the_upper_limit(tmp_path):
     noise of the rest, the held-out error came out 0.070 N against the declared model's
     0.027, and the right effect was declined (seed 31)."""
     # The pull's tension outweighs the compression: the signs are declared, not detected.
-    declared = _problem(WIDE, **{"calibrate.free": []})
+    declared = bench_problem(WIDE, **{"calibrate.free": []})
     raw = declared.model_dump(mode="json")
     raw["data"] = {"tester": {"force_sign": 1, "displacement_sign": 1, "displacement_zero": 0}}
     problem = type(declared).model_validate(raw)
@@ -145,7 +126,7 @@ def test_the_report_is_strict_json_with_nulls_and_reasons(tmp_path):
     problem_file = tmp_path / "wide.yaml"
     import yaml
 
-    raw = _problem(WIDE, **{"calibrate.free": []}).model_dump(mode="json")
+    raw = bench_problem(WIDE, **{"calibrate.free": []}).model_dump(mode="json")
     problem_file.write_text(yaml.safe_dump(raw))
     out = tmp_path / "out"
     assert main(["calibrate", str(problem_file), str(tmp_path / "one.csv"), "--out", str(out)]) == 0
@@ -158,7 +139,7 @@ def test_the_report_is_strict_json_with_nulls_and_reasons(tmp_path):
 
 
 def test_a_displacement_zero_offset_is_estimated_when_asked(tmp_path):
-    problem = _problem(NONLINEAR, **{"calibrate.nuisance": ["displacement_offset"]})
+    problem = bench_problem(NONLINEAR, **{"calibrate.nuisance": ["displacement_offset"]})
     bench.tester_cycles(NONLINEAR, tmp_path / "log.csv", displacement_offset_m=0.002, seed=41)
     data = read_measurements(tmp_path / "log.csv")
     fit = fitter_for(data).fit(problem, data)
@@ -189,7 +170,7 @@ def test_a_tester_zeroed_at_a_preload_is_found_without_being_declared(tmp_path, 
         bellow, tmp_path / "log.csv", displacement_offset_m=offset, force_offset_N=0.02,
         sample_hz=hz, seed=seed,
     )  # fmt: skip
-    selection = select_effects(_problem(bellow), read_measurements(tmp_path / "log.csv"))
+    selection = select_effects(bench_problem(bellow), read_measurements(tmp_path / "log.csv"))
     assert_selected(selection, None, NOISE_N)
     assert_recovered(selection.final, {"force_offset_N": 0.02}, relative=None)
     truth = {"displacement_offset_m": offset, "kM_scale": 1.0, "kS_scale": 1.0}
@@ -200,7 +181,7 @@ def test_a_tester_zeroed_at_a_preload_is_found_without_being_declared(tmp_path, 
 def test_a_load_cell_drift_outside_the_library_is_not_forced_onto_an_effect(tmp_path):
     bench.tester_cycles(NONLINEAR, tmp_path / "drift.csv", drift_N=0.1, seed=51)
     selection = select_effects(
-        _problem(NONLINEAR), read_measurements(tmp_path / "drift.csv"), workers=2
+        bench_problem(NONLINEAR), read_measurements(tmp_path / "drift.csv"), workers=2
     )
     assert not selection.consistent_with_noise
     assert any(n.kind == "not_noise_outside_library" for n in selection.notes)
@@ -235,7 +216,7 @@ def test_viscous_cycles_with_abrupt_reversals_are_fitted_to_the_noise(tmp_path):
         force_offset_N=0.03, seed=12, turn_s=1e-4,
     )  # fmt: skip
     selection = select_effects(
-        _problem(LINEAR), read_measurements(tmp_path / "abrupt.csv"), workers=2
+        bench_problem(LINEAR), read_measurements(tmp_path / "abrupt.csv"), workers=2
     )
     assert_selected(selection, "viscous_damping", NOISE_N)
     assert_recovered(selection.final, {"C": 20.0, "force_offset_N": 0.03})
@@ -248,7 +229,7 @@ def test_a_parameter_on_its_bound_is_said_so_and_a_partial_model_is_reported_apa
     from tmpopt.calibration.report import report
 
     bench.tester_cycles(NONLINEAR, tmp_path / "log.csv", seed=3)
-    problem = _problem(NONLINEAR, **{"crease.kM_hat": NONLINEAR.km_pul * 300})
+    problem = bench_problem(NONLINEAR, **{"crease.kM_hat": NONLINEAR.km_pul * 300})
     data = read_measurements(tmp_path / "log.csv")
     selection = select_effects(problem, data, workers=2)
     assert not selection.consistent_with_noise
@@ -282,7 +263,7 @@ def test_a_misfit_with_candidates_that_did_not_converge_is_not_called_outside_th
 
     bench.tester_cycles(NONLINEAR, tmp_path / "log.csv", seed=5)
     data = read_measurements(tmp_path / "log.csv")
-    fit = fitter_for(data).fit(_problem(NONLINEAR), data)
+    fit = fitter_for(data).fit(bench_problem(NONLINEAR), data)
 
     class NotNoise:  # the whiteness verdict of a residual that is not noise
         def whiteness(self, data, fit):

@@ -37,7 +37,7 @@ from tmpopt.calibration.selection import select_effects
 from tmpopt.cli import main
 from tmpopt.errors import DataError
 
-from .calibration_checks import assert_valid_json
+from .calibration_checks import assert_valid_json, bench_problem
 from .conftest import PROBLEMS
 from .independent import bench
 from .independent.bench import NONLINEAR, WIDE, Effects
@@ -78,30 +78,10 @@ def test_a_pulled_tester_cycle_turns_at_its_depth_and_its_extension():
     np.testing.assert_array_equal(np.sign(np.diff(u))[same_run], np.sign(rate[1:])[same_run])
 
 
-def _problem(bellow, **updates):
-    base = tmpopt.load_problem(PROBLEMS / "nonlinear_jumper.yaml")
-    return base.with_updates(
-        {
-            "name": "bench",
-            "tmp": {
-                "N": bellow.N,
-                "c": bellow.c,
-                "d": bellow.d,
-                "l": bellow.l,
-                "m": bellow.m,
-                "alpha_deg": bellow.alpha_deg,
-            },  # fmt: skip
-            "crease.kM_hat": bellow.km_pul,
-            "crease.kS_hat": bellow.ks_pul,
-            **updates,
-        }
-    )
-
-
 def test_a_rate_proportional_force_has_the_closed_form_half_width():
     """The viscous force C * rate is linear in C, and the load cell's zero is estimated
     beside it: var(C) = sigma^2 / sum (rate - mean rate)^2, with Student's t on n - 2."""
-    problem = _problem(WIDE, **{"calibrate.free": []})
+    problem = bench_problem(WIDE, **{"calibrate.free": []})
     experiment = CyclesExperiment(0.06, (0.004, 0.016), sample_hz=20.0)
     noise = Noise(force_N=0.02)
     truth = Model(("viscous_damping",), (1.0, 1.0, 0.3), (0.0, 0.0, 0.0))
@@ -203,7 +183,7 @@ def pulled_plan(tmp_path_factory):
     """A one-cycle tester log that never reaches theta_2, calibrated, and its plan."""
     tmp = tmp_path_factory.mktemp("wide")
     problem_file = tmp / "wide.yaml"
-    raw = _problem(WIDE, **{"calibrate.free": []}).model_dump(mode="json")
+    raw = bench_problem(WIDE, **{"calibrate.free": []}).model_dump(mode="json")
     problem_file.write_text(yaml.safe_dump(raw))
     bench.tester_cycles(WIDE, tmp / "one.csv", effects=Effects(limit_shifts_deg=(-4.0, 0.0)),
                         one_cycle=True, seed=31)  # fmt: skip
