@@ -256,6 +256,12 @@ def test_expected_half_widths_agree_with_replicates(pulled_plan, tmp_path):
         (["--effects", "viscous_damping", "--values", "C=0.1", "--kinds", "radar"], "unknown kind"),
         (["--effects", "viscous_damping", "--values", "C=abc"], "NAME=NUMBER"),
         (["--effects", "viscous_damping", "--values", "C=0.1", "--noise", "hum=1"], "hum"),
+        (
+            ["--effects", "viscous_damping", "--values", "C=0.1", "--noise", "force_N=0"],
+            "must be positive",
+        ),  # fmt: skip
+        (["--effects", "viscous_damping", "--values", "C=0.1", "--budget", "-5"], "--budget"),
+        (["--effects", "viscous_damping", "--values", "mass_share=1.5"], "--values C=VALUE"),
         (["--from", "nowhere"], "no calibration.json"),
     ],
 )

@@ -50,24 +50,27 @@ def register(sub) -> None:
     )  # fmt: skip
     p.add_argument(
         "--noise", action="append", metavar="NAME=VALUE",
-        help="override a noise level: force_N, marker_m, airtime_s, clearance_m (one jump's)",
+        help="override a noise level: force_N, marker_m, release_scatter_m, and one jump's "
+        "reading errors airtime_s, clearance_m",
     )  # fmt: skip
     options.workers(p, 2, "the candidate experiments")
     p.set_defaults(func=run)
 
 
 def _pairs(texts, what: str) -> dict:
+    """``NAME=NUMBER`` options as a mapping (a clear error for anything else)."""
     from tmpopt.errors import DataError
 
     out = {}
     for text in texts or ():
         name, sep, value = text.partition("=")
         try:
-            out[name.strip()] = float(value)
+            number = float(value)
         except ValueError:
-            sep = ""
-        if not sep:
+            number = None
+        if not sep or number is None or not name.strip():
             raise DataError(f"{what} {text!r}: write NAME=NUMBER")
+        out[name.strip()] = number
     return out
 
 
@@ -95,8 +98,10 @@ def _noise(args):
     unknown = sorted(set(given) - set(names))
     if unknown:
         raise DataError(f"--noise {unknown[0]}: unknown; the noise levels are {', '.join(names)}")
-    if any(v <= 0 for v in given.values()):
-        raise DataError("--noise: a noise level must be positive")
+    for name, value in given.items():
+        # A reading error may be 0 (the default); the bench's noise may not.
+        if value < 0 or (value == 0 and name in ("force_N", "marker_m", "release_scatter_m")):
+            raise DataError(f"--noise {name}={value:g}: a noise level must be positive")
     return lambda base: replace(base, **given)
 
 

@@ -156,9 +156,10 @@ def assess(problem, experiment, rivals: Rivals, costs: Costs, optima: dict) -> A
         replicates = Replicates(own, fits, predictor.known_noise)
         worst = replicates.outcome()
         draws = axial_draws(truth, problem)
-        widths = (
+        at_estimate = (
             precision(own, problem, predictor.known_noise) if truth is rivals.favoured else None
         )
+        widths = at_estimate
         for draw in draws[1:]:
             moved = predictor(draw)[0]
             shifted = [shifted_residual(f, moved, predictor.sigma) for f in fits]
@@ -173,8 +174,7 @@ def assess(problem, experiment, rivals: Rivals, costs: Costs, optima: dict) -> A
             if not out.closest[0] or entry["expected_delta_aicc"] < out.closest[2]:
                 out.closest = (truth.name, name, entry["expected_delta_aicc"])
         if widths is not None:
-            out.precision = widths
-            out.at_estimate = precision(own, problem, predictor.known_noise)
+            out.precision, out.at_estimate = widths, at_estimate
     out.probability = min(out.by_truth.values(), default=0.0)
     return out
 
