@@ -404,15 +404,17 @@ def test_a_light_jumper_near_full_extension_gets_a_baseline_not_an_abort(tmp_pat
     # stiffness held. The declared model (the whole sheet mass at the ends) failed from
     # both its starts (Stalled_Iterate, Maximum_Iterations_Exceeded) and calibrate exited
     # 3. Its last start now has the patience a misfitting model needs: a misfit, reported.
+    from tests.calibration_checks import bench_problem
     from tests.independent.bench import LINEAR
-    from tests.test_calibration_cycles import _problem
 
     bench.video_trajectories(
         LINEAR, tmp_path / "light.csv", effects=Effects(mass_share=0.5),
         compressions_m=(0.100,), seed=seed,
     )  # fmt: skip
     data = read_measurements(tmp_path / "light.csv")
-    declared = _problem(LINEAR, **{"calibrate.free": [], "compression": {"displacement_m": 0.1}})
+    declared = bench_problem(
+        LINEAR, **{"calibrate.free": [], "compression": {"displacement_m": 0.1}}
+    )
     baseline = fitter_for(data).fit(declared, data)
     assert np.isfinite(baseline.rmse) and baseline.rmse > 10 * NOISE_M  # a misfit
 
