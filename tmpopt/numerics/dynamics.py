@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from tmpopt.model import compiled, forcelaw
+from tmpopt.model import compiled, forcelaw, motion
 from tmpopt.model import geometry as geo
 from tmpopt.numerics.compiled_cache import native_all
 from tmpopt.numerics.integrator import EventSpec, dop853_stepper
@@ -127,21 +127,19 @@ def jump_symbols(stiffening: bool) -> JumpSymbols:
 
 
 def accelerations(F, v1, v2, P: JumpSymbols):
-    """``(a1, a2, dissipated power)`` of the end masses at bellow force ``F`` [N] and
-    speeds ``v1``, ``v2`` [m/s]: Eq. 3.3-3.5, the damper between the masses (``v1 = 0``
-    before lift-off, where ``a1`` does not apply)."""
+    """``(a1, a2, dissipated power)`` of the end masses at elastic bellow force ``F`` [N]
+    and speeds ``v1``, ``v2`` [m/s] (:mod:`tmpopt.model.motion`, the damper between the
+    masses; ``v1 = 0`` before lift-off, where ``a1`` does not apply)."""
     v_rel = v2 - v1
-    return (
-        (-F - P.m1 * P.g + P.C * v_rel) / P.m1,
-        (F - P.m2 * P.g - P.C * v_rel) / P.m2,
-        P.C * v_rel**2,
-    )
+    a1, a2 = motion.accelerations(motion.bellow_push(F, P.C, v_rel), P.g, P.m1, P.m2)
+    return a1, a2, motion.dissipated_power(P.C, v_rel)
 
 
 def ground_reaction(F, v2, P: JumpSymbols):
-    """The ground's force on the lower mass at rest [N]: its weight, the bellow pushing it
-    down with ``F``, the damper pulling it up with ``C v2``; lift-off where it is 0."""
-    return P.m1 * P.g + F - P.C * v2
+    """The ground's force on the lower mass at rest [N] (:func:`tmpopt.model.motion.
+    ground_reaction`: its weight, the bellow pushing it down with ``F``, the damper pulling
+    it up with ``C v2``); lift-off where it is 0."""
+    return motion.ground_reaction(motion.bellow_push(F, P.C, v2), P.g, P.m1)
 
 
 @functools.lru_cache(maxsize=2)

@@ -29,7 +29,7 @@ import casadi as ca
 
 from tmpopt.calibration.effects import fitted_crease
 from tmpopt.calibration.layout import effect_slices, model_layout
-from tmpopt.model import forcelaw
+from tmpopt.model import forcelaw, motion
 from tmpopt.model import geometry as geo
 from tmpopt.numerics.compiled_cache import compiler, native
 
@@ -75,13 +75,18 @@ class JumpDynamics:
         s = ca.fmin(ca.fmax(h / self.full_height, MIN_FOLD_STATE), MAX_FOLD_STATE)
         elastic = law.force(s)
         direction = ca.tanh(v / SIGN_SMOOTHING_M_S)
-        F = elastic - jumper.damping_Ns_m * v
+        terms = 0.0
         for effect, where in zip(self.effects, slices, strict=True):
-            F = F + effect.force_term(q[where], elastic, v, direction)
-        mu = m1 * m2 / (m1 + m2)
+            terms = terms + effect.force_term(q[where], elastic, v, direction)
+        # The equations of motion (tmpopt.model.motion) in the bellow's height.
+        F = motion.bellow_push(elastic, jumper.damping_Ns_m, v, terms)
         self.rhs = {
-            "prejump": ca.Function("rhs_prejump", [x, q], [ca.vertcat(v, (F - m2 * self.g) / m2)]),
-            "flight": ca.Function("rhs_flight", [x, q], [ca.vertcat(v, F / mu)]),
+            "prejump": ca.Function(
+                "rhs_prejump", [x, q], [ca.vertcat(v, motion.upper_acceleration(F, self.g, m2))]
+            ),
+            "flight": ca.Function(
+                "rhs_flight", [x, q], [ca.vertcat(v, motion.relative_acceleration(F, m1, m2))]
+            ),
         }
         # In transformed time, with the main-fold angle as the state (as in the design
         # NLP): theta' = v / (N d), v' = F cos / mass, t' = cos, regular up to and at full
@@ -92,24 +97,31 @@ class JumpDynamics:
         c = ca.cos(theta)
         elastic_c = law.force_times_cos_at(theta)
         direction_z = ca.tanh(v_z / SIGN_SMOOTHING_M_S)
-        F_c = elastic_c - jumper.damping_Ns_m * v_z * c
+        terms_c = 0.0
         for effect, where in zip(self.effects, slices, strict=True):
             rest = effect.force_term(q[where], 0.0, v_z, direction_z)
             with_elastic = effect.force_term(q[where], elastic_c, v_z, direction_z)
-            F_c = F_c + (with_elastic - rest) + c * rest
+            terms_c = terms_c + (with_elastic - rest) + c * rest
+        # The equations of motion times cos: the push and gravity as F cos and g cos.
+        F_c = motion.bellow_push(elastic_c, jumper.damping_Ns_m, v_z * c, terms_c)
+        g_c = self.g * c
         self.rhs_tau = {
             "prejump": ca.Function(
                 "rhs_tau_prejump",
                 [z, q],
-                [ca.vertcat(v_z / self.full_height, (F_c - m2 * self.g * c) / m2, c)],
+                [ca.vertcat(v_z / self.full_height, motion.upper_acceleration(F_c, g_c, m2), c)],
             ),
             "flight": ca.Function(
-                "rhs_tau_flight", [z, q], [ca.vertcat(v_z / self.full_height, F_c / mu, c)]
+                "rhs_tau_flight",
+                [z, q],
+                [ca.vertcat(v_z / self.full_height, motion.relative_acceleration(F_c, m1, m2), c)],
             ),
         }
         # The ground reaction times cos(theta_M), regular where the reaction itself is not.
-        self.reaction_c = ca.Function("reaction_c", [z[:2], q], [m1 * self.g * c + F_c])
-        self.reaction = ca.Function("reaction", [x, q], [m1 * self.g + F])
+        self.reaction_c = ca.Function(
+            "reaction_c", [z[:2], q], [motion.ground_reaction(F_c, g_c, m1)]
+        )
+        self.reaction = ca.Function("reaction", [x, q], [motion.ground_reaction(F, self.g, m1)])
         self.masses = ca.Function("masses", [q], [m1, m2])
         self.elastic_force = ca.Function("elastic", [x, q], [elastic])
 

@@ -25,7 +25,7 @@ from tmpopt.numerics.nlp.jump_nlp import (
     segment_taus,
     segments,
 )
-from tmpopt.numerics.nlp.jump_points import Jumper, jump_point_functions
+from tmpopt.numerics.nlp.jump_points import Jumper, jump_point_functions, sundman_rates
 from tmpopt.numerics.nlp.symbolic_jumper import symbolic_jumper
 
 __all__ = [
@@ -39,6 +39,7 @@ __all__ = [
     "cached_jump_nlp",
     "collocate",
     "jump_point_functions",
+    "sundman_rates",
     "problem_jump_nlp",
     "segment_taus",
     "segments",

@@ -20,6 +20,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from tmpopt.model import motion
 from tmpopt.numerics.nlp.collocation import Blocks
 from tmpopt.numerics.pointwise import PointFunction
 
@@ -78,17 +79,11 @@ def jump_point_functions(V: Blocks, law, jumper: Jumper) -> list[PointFunction]:
     design = ca.vertcat(ca.vec(V.get("lengths_mm")), V.get("alpha"))
     t_land = J.liftoff_and_landing[3]
     c = ca.cos(theta)
-    force_c = law.force_times_cos_at(theta)
-    mu = J.m1 * J.m2 / (J.m1 + J.m2)
-    prejump_phi = ca.vertcat(
-        scale * (velocity / J.full),
-        scale * ((force_c - (J.m2 * J.g + J.damping * velocity) * c) / J.m2),
-        scale * c,
-        J.m1 * J.g * c + force_c - J.damping * velocity * c,
-    )
+    upper_c, reaction_c, relative_c = sundman_rates(law.force_times_cos_at(theta), c, velocity, J)
+    prejump_phi = ca.vertcat(scale * (velocity / J.full), scale * upper_c, scale * c, reaction_c)
     flight_phi = ca.vertcat(
         scale * (velocity / J.full),
-        scale * ((force_c - J.damping * velocity * c) / mu),
+        scale * relative_c,
         scale * c,
         J.lower_height(t, theta),
         ca.fmin(1, (t_land - t) / J.ramp),
@@ -115,6 +110,35 @@ def jump_point_functions(V: Blocks, law, jumper: Jumper) -> list[PointFunction]:
             ca.SX.sym("phi_flight", flight_phi.numel(), flight_index.shape[1]),
         ),
     ]
+
+
+def sundman_rates(force_c, c, velocity, jumper: Jumper):
+    """The equations of motion (:mod:`tmpopt.model.motion`) times ``c = cos(theta_M)``, as
+    the NLP's transformed time ``dt = c dtau`` needs them: the push and gravity enter as
+    ``F c`` and ``g c``, regular at full extension.
+
+    Parameters
+    ----------
+    force_c : float or casadi expression
+        The elastic force times ``c`` [N] (``force_times_cos_at``).
+    c : float or casadi expression
+    velocity : float or casadi expression
+        ``v2`` before lift-off, ``v_rel`` in flight: the rate the bellow lengthens [m/s].
+    jumper : Jumper
+
+    Returns
+    -------
+    tuple
+        The upper mass's acceleration before lift-off, the ground reaction [N] and the
+        bellow's acceleration in flight, each times ``c``.
+    """
+    J = jumper
+    push_c = motion.bellow_push(force_c, J.damping, velocity * c)
+    return (
+        motion.upper_acceleration(push_c, J.g * c, J.m2),
+        motion.ground_reaction(push_c, J.g * c, J.m1),
+        motion.relative_acceleration(push_c, J.m1, J.m2),
+    )
 
 
 def _point_index(V: Blocks, segment: str, rows, extra=()) -> np.ndarray:
