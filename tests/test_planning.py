@@ -233,7 +233,8 @@ def test_a_pulled_cycle_identifies_the_upper_fold_limit(pulled_plan, tmp_path):
 @pytest.mark.xdist_group("pulled_plan")
 def test_expected_half_widths_agree_with_replicates(pulled_plan, tmp_path):
     """Over 20 of the bench's noisy logs of the proposed cycle, the spread of the fitted
-    fold-limit shifts is the plan's expected half-width within 30 %."""
+    fold-limit shifts is the plan's expected half-width within 30 % (measured: 0.96 and
+    0.77 of it)."""
     summary, _, _, raw = pulled_plan
     chosen = summary["answer"]["identifies"]
     problem = tmpopt.Problem.model_validate(raw)
@@ -289,3 +290,36 @@ def test_effects_named_on_the_command_line_plan_at_their_sizes(tmp_path):
     summary = assert_valid_json(out / "plan.json")
     assert summary["robustness"].startswith("at the point estimate only")
     assert summary["rivals"][0]["parameters"]["C"]["value"] == VISCOUS
+
+
+def test_the_crease_scales_widths_agree_with_replicates(tmp_path):
+    """With the crease scales free (``calibrate: free``), the plan's expected half-widths of
+    kM_scale, kS_scale and a viscous C on its cheapest deciding tester cycle agree within
+    30 % with the spread of the fits to 20 of the bench's logs of that cycle (measured:
+    the spreads 0.74, 0.73 and 0.89 of the plan's; the bench's crosshead lingers in its
+    turns, where the force says most about the stiffness, and the plan's turns at once)."""
+    out = tmp_path / "plan"
+    argv = ["plan", str(PROBLEMS / "nonlinear_jumper.yaml"), "--effects", "viscous_damping",
+            "--values", "C=0.3", "--kinds", "tester", "--out", str(out),
+            "--set", "calibrate.free=[kM_scale, kS_scale]"]  # fmt: skip
+    assert main(argv) == 0
+    chosen = assert_valid_json(out / "plan.json")["answer"]["decides"]
+    expected = chosen["expected_half_widths"]
+    assert set(expected) == {"kM_scale", "kS_scale", "C"}
+    settings = chosen["settings"]
+    problem = tmpopt.load_problem(PROBLEMS / "nonlinear_jumper.yaml").with_updates(
+        {"calibrate.free": ["kM_scale", "kS_scale"]}
+    )
+    estimates = []
+    for seed in range(20):
+        bench.tester_cycles(
+            NONLINEAR, tmp_path / "log.csv", stroke_m=settings["depth_m"],
+            rates_m_s=tuple(settings["rates_m_s"]), sample_hz=settings["sample_hz"],
+            one_cycle=len(settings["rates_m_s"]) == 1, effects=Effects(viscous=0.3),
+            seed=400 + seed,
+        )  # fmt: skip
+        data = read_measurements(tmp_path / "log.csv")
+        fit = fitter_for(data).fit(problem, data, (LIBRARY["viscous_damping"],))
+        estimates.append([fit.value(n) for n in expected])
+    spread = 1.96 * np.std(estimates, axis=0, ddof=1)
+    np.testing.assert_allclose(spread, list(expected.values()), rtol=0.30)
