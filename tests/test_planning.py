@@ -95,6 +95,28 @@ def test_a_rate_proportional_force_has_the_closed_form_half_width():
     assert expected.half_widths[0] == pytest.approx(by_hand, rel=1e-5)
 
 
+def test_the_robust_draws_follow_the_covariance_s_principal_axes():
+    """Two correlated parameters (sd 0.01 and 0.02 rad, correlation 0.8): the draws are
+    the estimate and +-2 sd along each eigenvector of the covariance, so every draw's
+    offset d has d' Cov^-1 d = 4 and the offsets are the eigenvectors."""
+    from tmpopt.calibration.planning.plan import axial_draws
+
+    problem = bench_problem(WIDE)
+    sd, rho = (0.01, 0.02), 0.8
+    correlation = ((1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, rho), (0, 0, rho, 1))
+    model = Model(
+        ("fold_limit",), (1.0, 1.0, -0.05, 0.02), (0.0, 0.0, *sd), correlation=correlation
+    )
+    draws = axial_draws(model, problem)
+    assert len(draws) == 5 and draws[0] is model
+    covariance = np.array([[sd[0] ** 2, rho * sd[0] * sd[1]], [rho * sd[0] * sd[1], sd[1] ** 2]])
+    offsets = np.array([np.subtract(d.values, model.values)[2:] for d in draws[1:]])
+    for d in offsets:
+        assert d @ np.linalg.solve(covariance, d) == pytest.approx(4.0)
+    np.testing.assert_allclose(offsets[0], -offsets[1])
+    assert abs(offsets[0] @ offsets[2]) < 1e-15  # the two axes are orthogonal
+
+
 def test_the_probability_of_deciding_is_the_noncentral_chi_square():
     """Truth: one parameter along a unit direction a; rival: none, its misfit sqrt(lambda)
     a. With known noise AICc_rival - AICc_truth = (sqrt(lambda) + z)^2 - 2, a noncentral
@@ -151,7 +173,7 @@ def test_the_thesis_plan_decides_between_damping_and_a_heavier_sheet(thesis_plan
     assert {r["model"] for r in summary["rivals"]} == {
         "viscous_damping", "rest_angle", "distributed_mass"
     }  # fmt: skip
-    assert "axial draws" in summary["robustness"]
+    assert "principal axes" in summary["robustness"]
     chosen = summary["answer"]["decides"]
     assert chosen is not None and chosen["probability_decides"] >= 0.9
     settings = chosen["settings"]

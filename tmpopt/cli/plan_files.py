@@ -61,7 +61,8 @@ def summary(problem, rivals, costs, budget, assessments, chosen) -> dict:
 
     draws = {m.name: len(axial_draws(m, problem)) for m in rivals.models}
     robust = (
-        f"worst case over the estimate and its +-{ROBUST_SD:g} sd axial draws "
+        f"worst case over the estimate and its +-{ROBUST_SD:g} sd draws along the principal "
+        f"axes of its covariance "
         f"({', '.join(f'{n}: {k} parameter sets' for n, k in draws.items())})"
         if any(k > 1 for k in draws.values())
         else "at the point estimate only (no intervals were given)"

@@ -59,6 +59,8 @@ class Model:
     #: Opt-in nuisances this model adds (the selection tries a tester's displacement
     #: zero as a rival of the effects).
     nuisances: tuple[str, ...] = ()
+    #: Correlations of the values (a row per value; None: independent).
+    correlation: tuple[tuple[float, ...], ...] | None = None
 
     @property
     def name(self) -> str:
@@ -72,7 +74,10 @@ class Model:
 
     def moved(self, deltas) -> Model:
         """The model with its values moved by ``deltas``."""
-        return Model(self.effects, tuple(np.add(self.values, deltas)), self.sd, self.nuisances)
+        return Model(
+            self.effects, tuple(np.add(self.values, deltas)), self.sd, self.nuisances,
+            self.correlation,
+        )  # fmt: skip
 
 
 @dataclass(frozen=True)

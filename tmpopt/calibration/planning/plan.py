@@ -12,8 +12,8 @@ amount (the misfit is a Riemann sum of one curve). Those candidates cost no furt
 simulation.
 
 *Robustness.* Each criterion is the worst case over :func:`axial_draws`: the estimate
-and, per parameter with an interval, the estimate moved by ``ROBUST_SD`` standard
-deviations either way. The rivals' linearised refits are reused at each draw.
+and, along each principal axis of its covariance, the estimate moved by ``ROBUST_SD``
+standard deviations either way. The rivals' linearised refits are reused at each draw.
 """
 
 from __future__ import annotations
@@ -91,20 +91,23 @@ class Assessment:
 
 
 def axial_draws(model: Model, problem) -> list[Model]:
-    """The estimate and, per parameter with a standard deviation, it moved ``ROBUST_SD``
-    of them either way (inside the parameter's bounds)."""
+    """The estimate and, along each principal axis of its covariance (each parameter's own
+    axis when its values are independent), the estimate moved ``ROBUST_SD`` standard
+    deviations either way, inside the parameters' bounds."""
     layout = model.layout(problem)
+    sd = np.asarray(model.sd, float)
+    if not (sd > 0).any():
+        return [model]
+    correlation = np.eye(sd.size) if model.correlation is None else np.array(model.correlation)
+    variances, axes = np.linalg.eigh(np.outer(sd, sd) * correlation)
     draws = [model]
-    for i, sd in enumerate(model.sd):
-        if sd <= 0:
+    for variance, axis in zip(variances, axes.T, strict=True):
+        if variance <= 1e-12 * float(np.max(variances)):
             continue
         for sign in (-1, 1):
-            delta = np.zeros(len(model.values))
-            value = np.clip(
-                model.values[i] + sign * ROBUST_SD * sd, layout.lower[i], layout.upper[i]
-            )
-            delta[i] = value - model.values[i]
-            draws.append(model.moved(delta))
+            moved = np.asarray(model.values) + sign * ROBUST_SD * np.sqrt(variance) * axis
+            moved = np.clip(moved, layout.lower, layout.upper)
+            draws.append(model.moved(moved - np.asarray(model.values)))
     return draws
 
 

@@ -54,9 +54,10 @@ class Rivals:
 
 
 def model_of(problem, effects, values: dict, half_widths: dict | None = None,
-             strict: bool = True) -> Model:  # fmt: skip
+             strict: bool = True, correlation: dict | None = None) -> Model:  # fmt: skip
     """A :class:`Model` of ``effects`` at ``values`` (name -> value, the rest neutral),
-    its standard deviations from 95 % ``half_widths`` (name -> half-width). ``strict``
+    its standard deviations from 95 % ``half_widths`` (name -> half-width) and the
+    ``correlation`` of a report (``{"names", "matrix"}``, null where none). ``strict``
     refuses a value of no parameter of the model (a report's nuisances are skipped)."""
     layout = Model(tuple(effects), (), ()).layout(problem)
     unknown = set(values) - set(layout.names)
@@ -72,7 +73,26 @@ def model_of(problem, effects, values: dict, half_widths: dict | None = None,
         float(widths[n]) / 1.96 if widths.get(n) is not None and math.isfinite(widths[n]) else 0.0
         for n in layout.names
     )
-    return Model(tuple(effects), vector, sd)
+    return Model(tuple(effects), vector, sd, correlation=_correlation(layout.names, correlation))
+
+
+def _correlation(names, report: dict | None):
+    """A report's correlations among ``names`` (0 where it has none, 1 on the diagonal);
+    None without a report."""
+    if not report or not report.get("names"):
+        return None
+    index = {n: i for i, n in enumerate(report["names"])}
+    matrix = report["matrix"]
+
+    def entry(a, b):
+        if a == b:
+            return 1.0
+        if a not in index or b not in index:
+            return 0.0
+        value = matrix[index[a]][index[b]]
+        return 0.0 if value is None or not math.isfinite(value) else float(value)
+
+    return tuple(tuple(entry(a, b) for b in names) for a in names)
 
 
 def from_effects(problem, effects: list[str], values: dict, noise: Noise) -> Rivals:
@@ -174,7 +194,8 @@ def from_calibration(problem, directory, base_noise: Noise | None = None) -> Riv
 
     models, selected = [], tuple(report.get("selected_effects") or ())
     if selected:
-        models.append(model_of(problem, selected, *values_of(report), strict=False))
+        models.append(model_of(problem, selected, *values_of(report), strict=False,
+                               correlation=report.get("correlation")))  # fmt: skip
     first = [
         c for c in report.get("candidates", []) if c.get("round") == 1 and c.get("aicc") is not None
     ]
