@@ -166,7 +166,7 @@ def assess(problem, experiment, rivals: Rivals, costs: Costs, optima: dict) -> A
         for draw in draws[1:]:
             moved = predictor(draw)[0]
             shifted = [shifted_residual(f, moved, predictor.sigma) for f in fits]
-            worst = min(worst, replicates.outcome(shifted), key=lambda d: d["probability"])
+            worst = min(worst, replicates.outcome(shifted), key=_severity)
             if widths is not None and np.isfinite(moved).all():
                 widths = _wider(widths, precision(
                     fit_to(predictor, draw, moved, problem, exact=True), problem,
@@ -180,6 +180,14 @@ def assess(problem, experiment, rivals: Rivals, costs: Costs, optima: dict) -> A
             out.precision, out.at_estimate = widths, at_estimate
     out.probability = min(out.by_truth.values(), default=0.0)
     return out
+
+
+def _severity(outcome: dict) -> tuple:
+    """How bad a draw's outcome is: its probability of deciding, then its closest rival's
+    expected AICc difference (so that ties between draws fall the same way whatever
+    order they come in)."""
+    closest = min((r["expected_delta_aicc"] for r in outcome["rivals"].values()), default=0.0)
+    return outcome["probability"], closest
 
 
 def _wider(a: Precision, b: Precision) -> Precision:
