@@ -345,3 +345,24 @@ def test_the_crease_scales_widths_agree_with_replicates(tmp_path):
         estimates.append([fit.value(n) for n in expected])
     spread = 1.96 * np.std(estimates, axis=0, ddof=1)
     np.testing.assert_allclose(spread, list(expected.values()), rtol=0.30)
+
+
+def test_the_calibration_s_data_is_found_from_its_folder(tmp_path, monkeypatch):
+    """A calibration records its data file as it was given (relative to where it ran):
+    planned from elsewhere, the file is found from the calibration's folder up, and the
+    spread of its jumps read as a release scatter."""
+    import shutil
+
+    from tmpopt.calibration.planning import from_calibration
+
+    repo = tmp_path / "repo"
+    (repo / "problems" / "data").mkdir(parents=True)
+    shutil.copy(THESIS_JUMPS, repo / "problems" / "data" / THESIS_JUMPS.name)
+    folder = repo / "results" / "calibration"
+    monkeypatch.chdir(repo)
+    argv = ["calibrate", str(THESIS), f"problems/data/{THESIS_JUMPS.name}", "--out", str(folder)]
+    assert main(argv) == 0
+    monkeypatch.chdir(tmp_path)
+    rivals = from_calibration(tmpopt.load_problem(THESIS), folder)
+    assert rivals.noise.release_scatter_m == pytest.approx(0.00415, abs=5e-5)
+    assert any("release scatter of 4.2 mm" in note for note in rivals.notes)

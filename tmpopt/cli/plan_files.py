@@ -147,6 +147,8 @@ def print_answer(summary: dict) -> None:
             text = ", ".join(f"{n} +- {w:.3g}" if w is not None else f"{n} not identified"
                              for n, w in widths.items())  # fmt: skip
             print(f"      expected 95 % half-widths of {summary['favoured']} (worst case): {text}")
+    for note in summary["notes"]:
+        print(f"  note: {note}")
     last = summary["answer"]["last"]
     if last is not None:
         print(f"  ranked last: {last['experiment']} (P(decides) {last['probability_decides']:.2f})")

@@ -122,7 +122,21 @@ def from_effects(problem, effects: list[str], values: dict, noise: Noise) -> Riv
     )  # fmt: skip
 
 
-def _noise_of(report: dict, base: Noise, notes: list, problem, favoured: Model) -> Noise:
+def _data_path(data: str, directory) -> Path:
+    """The calibration's data file: as the calibration was given it (relative to where it
+    ran), else found from the calibration folder up (a repository's results/ folder beside
+    its problems/)."""
+    given = Path(data)
+    if given.is_absolute() or given.exists():
+        return given
+    for parent in Path(directory).resolve().parents:
+        if (parent / given).exists():
+            return parent / given
+    return given
+
+
+def _noise_of(report: dict, base: Noise, notes: list, problem, favoured: Model,
+              directory) -> Noise:  # fmt: skip
     """The noise the calibration's data showed, in the plan's terms.
 
     A summaries file gives the spread of single jumps; read as a release scatter, it is
@@ -139,7 +153,7 @@ def _noise_of(report: dict, base: Noise, notes: list, problem, favoured: Model) 
     if kind != SUMMARIES:
         return base
     try:
-        frame = read_measurements(report["data"]).frame
+        frame = read_measurements(_data_path(report["data"], directory)).frame
     except (OSError, DataError, KeyError) as error:
         notes.append(f"the jumps' spread was not read ({error}); the default noise is used")
         return base
@@ -218,7 +232,7 @@ def from_calibration(problem, directory, base_noise: Noise | None = None) -> Riv
     favoured = (
         models[0] if selected else min(models, key=lambda m: order.get(m.effects[0], math.inf))
     )
-    noise = _noise_of(report, base_noise, notes, problem, favoured)
+    noise = _noise_of(report, base_noise, notes, problem, favoured, directory)
     return Rivals(
         tuple(models), favoured, noise, unidentified, source=f"--from {directory}",
         notes=tuple(notes),
