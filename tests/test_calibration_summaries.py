@@ -79,3 +79,36 @@ def test_the_thesis_linear_jumper_is_calibrated_from_its_shipped_file(tmp_path, 
     assert after["airtime_s"] <= measured.airtime_std_s.iloc[0]
     assert after["clearance_m"] <= measured.clearance_std_m.iloc[0]
     assert report["parameters"]["kM_scale"]["ci95_half_width"] > 0
+
+
+def test_the_release_scatter_intervals_hold_the_spread_of_hand_released_jumps(tmp_path):
+    """Jumps released by hand, 4 mm off at random (the independent bench), 8 from each of
+    three compressions: over 12 such files the fitted C spreads wider than its reported
+    interval (the fit takes a row's air-time and clearance errors as independent, and the
+    release moves them together); the note's release-scatter half-width is that spread
+    within 30 %, the reported one is not (measured: spread 0.0135 N s/m, the note's 0.0130
+    on average, the reported 0.0092)."""
+    import numpy as np
+
+    from tmpopt.calibration.effects import LIBRARY
+    from tmpopt.calibration.fitters import fitter_for
+    from tmpopt.calibration.summaries import RELEASE_SCATTER
+
+    problem = tmpopt.load_problem(PROBLEMS / "nonlinear_jumper_110mm.yaml")
+    estimates, reported, scatter = [], [], []
+    for seed in range(12):
+        bench.jump_summaries(
+            NONLINEAR, tmp_path / "jumps.csv", compressions_m=(0.100, 0.125, 0.155),
+            effects=Effects(viscous=0.0957), jumps=8, scatter_m=0.004, seed=200 + seed,
+        )  # fmt: skip
+        data = read_measurements(tmp_path / "jumps.csv")
+        # Started at the truth, which skips the landing-branch scan (the fit stays on it).
+        warm = {"values": np.array([1.0, 1.0, 0.0957])}
+        fit = fitter_for(data).fit(problem, data, (LIBRARY["viscous_damping"],), warm=warm)
+        estimates.append(fit.value("C"))
+        reported.append(fit.ci95[fit.names.index("C")])
+        note = next(t for t in fit.notes if t.startswith(RELEASE_SCATTER))
+        scatter.append(float(note.split("C +- ")[1].split(" ")[0]))
+    spread = 1.96 * np.std(estimates, ddof=1)
+    assert np.mean(scatter) == pytest.approx(spread, rel=0.30)
+    assert np.mean(reported) < 0.8 * spread

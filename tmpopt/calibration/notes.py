@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 from tmpopt.calibration.effects import LIBRARY, SCALES
 from tmpopt.calibration.fit import ModelFit
-from tmpopt.calibration.summaries import DECLARED_CANNOT_SIMULATE
+from tmpopt.calibration.summaries import DECLARED_CANNOT_SIMULATE, RELEASE_SCATTER
 from tmpopt.calibration.trajectory.solve import MODEL_MISTIMES
 
 #: Evidence needed to add an effect: AICc lower by at least this much (decisive on the usual
@@ -36,6 +36,7 @@ DECLARED_MODEL = "declared_model"
 DECLARED_MISTIMES = "declared_mistimes"
 DROPPED = "dropped"
 NUISANCE = "nuisance"
+SCATTER_INTERVALS = "release_scatter_intervals"
 
 
 @dataclass(frozen=True)
@@ -132,6 +133,12 @@ def closing_notes(fitter, data, baseline, current, tried, chosen, rivals, notes)
                     "in the crease stiffness",
                 )
             )
+    said = {n.text for n in notes}  # the baseline's notes are said already
+    notes += [
+        Note(SCATTER_INTERVALS, text)
+        for text in current.notes
+        if text.startswith(RELEASE_SCATTER) and text not in said
+    ]
     for name in current.not_identified():
         notes.append(
             Note(

@@ -53,6 +53,10 @@ FIT_SETTINGS = SimulationSettings(rtol=1e-10, atol=1e-12, restart_at_kinks=True)
 DIFFERENCE_STEP = 1e-5
 #: The residual of a parameter set whose jump does not complete, in standard errors.
 FAILED_RESIDUAL = 1e3
+#: The note of a fit whose intervals widen if the jumps' spread is a release scatter, and
+#: by how much wider they must be for it.
+RELEASE_SCATTER = "if the spread of single jumps is a hand release's scatter"
+RELEASE_SCATTER_WIDER = 1.1
 #: The note of a fit whose declared model could not simulate the experiment.
 DECLARED_CANNOT_SIMULATE = "the declared model cannot simulate this experiment"
 
@@ -292,6 +296,9 @@ def _result(
     else:
         identification, ci95, correlation = (), np.zeros(0), np.zeros((0, 0))
     notes = (f"{DECLARED_CANNOT_SIMULATE}: {declared_message}",) if declared_message else ()
+    if free.size and covariance:
+        names = [layout.names[i] for i in free]
+        notes += release_scatter_note(G, fitted, identification, ci95, names)
     return ModelFit(
         effects=tuple(e.name for e in effects),
         names=tuple(layout.names[i] for i in free),
@@ -313,6 +320,45 @@ def _result(
         known_noise=True,
         notes=notes,
         solution={"values": values},
+    )
+
+
+def release_scatter_note(G, fitted, identification, ci95, names) -> tuple[str, ...]:
+    """What the intervals would be if the jumps' spread were a hand release's scatter.
+
+    The fit takes a row's air-time and clearance errors as independent. If the spread of
+    single jumps comes from where each jump was released, both move with the release (both
+    rise with the compression), so the row's two standardised errors are one and the same
+    (their sds, in the file, are the same release's times the two slopes): correlation 1.
+    The least-squares estimate then spreads by the sandwich ``H^-1 G'SG H^-1``. On 12 bench
+    files of 20 jumps from each of three compressions, C's reported interval was 0.0068
+    N s/m on average and its estimates spread 0.0093 (`tmpopt plan` models it).
+    """
+    estimated = [i for i, v in enumerate(identification) if v == "estimated"]
+    n_rows = fitted.size // 2
+    if not estimated or not fitted[:n_rows].any():
+        return ()
+    g = G[:, estimated]
+    rows = np.flatnonzero(fitted)
+    # S = I + (a row's air-time with its clearance); G's rows are the fitted values.
+    S = np.eye(rows.size)
+    position = {r: k for k, r in enumerate(rows)}
+    for r in range(n_rows):
+        if r in position and r + n_rows in position:
+            S[position[r], position[r + n_rows]] = S[position[r + n_rows], position[r]] = 1.0
+    inverse = np.linalg.inv(g.T @ g)
+    widths = 1.96 * np.sqrt(np.diag(inverse @ g.T @ S @ g @ inverse))
+    wider = [
+        f"{names[i]} +- {w:.3g} (not +- {ci95[i]:.3g})"
+        for i, w in zip(estimated, widths, strict=True)
+        if w > RELEASE_SCATTER_WIDER * ci95[i]
+    ]
+    if not wider:
+        return ()
+    return (
+        f"{RELEASE_SCATTER}: a row's air-time and clearance errors then move together, and "
+        f"the 95 % half-widths are {', '.join(wider)}; the intervals above take them as "
+        "independent",
     )
 
 
