@@ -99,7 +99,7 @@ def test_the_robust_draws_follow_the_covariance_s_principal_axes():
     """Two correlated parameters (sd 0.01 and 0.02 rad, correlation 0.8): the draws are
     the estimate and +-2 sd along each eigenvector of the covariance, so every draw's
     offset d has d' Cov^-1 d = 4 and the offsets are the eigenvectors."""
-    from tmpopt.calibration.planning.plan import axial_draws
+    from tmpopt.calibration.planning.plan import robust_draws
 
     problem = bench_problem(WIDE)
     sd, rho = (0.01, 0.02), 0.8
@@ -107,7 +107,7 @@ def test_the_robust_draws_follow_the_covariance_s_principal_axes():
     model = Model(
         ("fold_limit",), (1.0, 1.0, -0.05, 0.02), (0.0, 0.0, *sd), correlation=correlation
     )
-    draws = axial_draws(model, problem)
+    draws = robust_draws(model, problem)
     assert len(draws) == 5 and draws[0] is model
     covariance = np.array([[sd[0] ** 2, rho * sd[0] * sd[1]], [rho * sd[0] * sd[1], sd[1] ** 2]])
     offsets = np.array([np.subtract(d.values, model.values)[2:] for d in draws[1:]])

@@ -57,9 +57,9 @@ def summary(problem, rivals, costs, budget, assessments, chosen) -> dict:
     from tmpopt.calibration.notes import AICC_MARGIN
     from tmpopt.calibration.planning import DECIDE_PROBABILITY
     from tmpopt.calibration.planning.criteria import REPLICATES
-    from tmpopt.calibration.planning.plan import ROBUST_SD, axial_draws
+    from tmpopt.calibration.planning.plan import ROBUST_SD, robust_draws
 
-    draws = {m.name: len(axial_draws(m, problem)) for m in rivals.models}
+    draws = {m.name: len(robust_draws(m, problem)) for m in rivals.models}
     robust = (
         f"worst case over the estimate and its +-{ROBUST_SD:g} sd draws along the principal "
         f"axes of its covariance "

@@ -6,12 +6,12 @@ as the truth, every other rival and the declared model are fitted to the truth's
 prediction (:func:`~tmpopt.calibration.planning.criteria.fit_to`). The fits are made once
 per experiment *shape* (a tester's depth and rates, a set of release compressions) and
 shared by the candidates that differ only in how much they record: more jumps per
-compression scale every weight alike and move no optimum, and a camera's frame rate
-samples the same misfit curve more or less densely, which moves it by a rounding-level
-amount (the misfit is a Riemann sum of one curve). Those candidates cost no further
-simulation.
+compression scale every weight alike and move no optimum; a camera's frame rate samples
+the same misfit curve more or less densely (the misfit is a Riemann sum of one curve),
+which moves the optimum little, so the densest sampling's optimum serves the sparser
+ones, whose misfit it bounds from above. Those candidates cost no further simulation.
 
-*Robustness.* Each criterion is the worst case over :func:`axial_draws`: the estimate
+*Robustness.* Each criterion is the worst case over :func:`robust_draws`: the estimate
 and, along each principal axis of its covariance, the estimate moved by ``ROBUST_SD``
 standard deviations either way. The rivals' linearised refits are reused at each draw.
 """
@@ -90,7 +90,7 @@ class Assessment:
         return self.probability >= DECIDE_PROBABILITY
 
 
-def axial_draws(model: Model, problem) -> list[Model]:
+def robust_draws(model: Model, problem) -> list[Model]:
     """The estimate and, along each principal axis of its covariance (each parameter's own
     axis when its values are independent), the estimate moved ``ROBUST_SD`` standard
     deviations either way, inside the parameters' bounds."""
@@ -158,7 +158,7 @@ def assess(problem, experiment, rivals: Rivals, costs: Costs, optima: dict) -> A
             optima[key] = fits[-1].x
         replicates = Replicates(own, fits, predictor.known_noise)
         worst = replicates.outcome()
-        draws = axial_draws(truth, problem)
+        draws = robust_draws(truth, problem)
         at_estimate = (
             precision(own, problem, predictor.known_noise) if truth is rivals.favoured else None
         )
