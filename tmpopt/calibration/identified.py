@@ -32,19 +32,26 @@ def fit_identified(
     )
     if not covariance:
         return fit
-    loose = [
-        i
-        for i, verdict in enumerate(fit.identification)
-        if verdict == NOT_IDENTIFIED and fit.roles[i] != "nuisance"
-    ]
-    if not loose:
+    held = unidentified_at_start(fit)
+    if not held:
         return fit
-    held = {fit.names[i]: float(fit.starts[i]) for i in loose}
     refit = fitter.fit(problem, data, effects, fit_rows=fit_rows, start=start, held=held)
     # The held parameters are reported with the refit (value = start, no interval).
     names = [*refit.names, *held]
     order = [n for n in fit.names if n in names]
     return _with_held(refit, fit, order, held)
+
+
+def unidentified_at_start(fit: ModelFit) -> dict:
+    """The physical parameters ``fit`` does not identify, at their starts (name -> value):
+    what a refit holds."""
+    return {
+        name: float(start)
+        for name, verdict, role, start in zip(
+            fit.names, fit.identification, fit.roles, fit.starts, strict=True
+        )
+        if verdict == NOT_IDENTIFIED and role != "nuisance"
+    }
 
 
 def _with_held(refit: ModelFit, first: ModelFit, order, held) -> ModelFit:
@@ -107,13 +114,7 @@ def cross_validation_rmse(fitter, problem, data, effects, folds, full=None) -> f
             fit = fitter.fit(
                 problem, data, effects, fit_rows=~held_out, covariance=False, warm=warm
             )
-            loose = {
-                name: float(start)
-                for name, verdict, role, start in zip(
-                    fit.names, fit.identification, fit.roles, fit.starts, strict=True
-                )
-                if verdict == NOT_IDENTIFIED and role != "nuisance"
-            }
+            loose = unidentified_at_start(fit)
             if loose:
                 fit = fitter.fit(
                     problem, data, effects, fit_rows=~held_out, covariance=False, held=loose

@@ -335,19 +335,15 @@ def release_scatter_note(G, fitted, identification, ci95, names) -> tuple[str, .
     N s/m on average and its estimates spread 0.0093 (`tmpopt plan` models it).
     """
     estimated = [i for i, v in enumerate(identification) if v == "estimated"]
-    n_rows = fitted.size // 2
-    if not estimated or not fitted[:n_rows].any():
+    if not estimated or not fitted.any():
         return ()
     g = G[:, estimated]
-    rows = np.flatnonzero(fitted)
-    # S = I + (a row's air-time with its clearance); G's rows are the fitted values.
-    S = np.eye(rows.size)
-    position = {r: k for k, r in enumerate(rows)}
-    for r in range(n_rows):
-        if r in position and r + n_rows in position:
-            S[position[r], position[r + n_rows]] = S[position[r + n_rows], position[r]] = 1.0
+    # G's rows are the fitted rows' air-times, then the same rows' clearances (one mask
+    # for both): with one error per row, G'SG = (G_a + G_c)'(G_a + G_c).
+    m = g.shape[0] // 2
+    paired = g[:m] + g[m:]
     inverse = np.linalg.inv(g.T @ g)
-    widths = 1.96 * np.sqrt(np.diag(inverse @ g.T @ S @ g @ inverse))
+    widths = 1.96 * np.sqrt(np.diag(inverse @ paired.T @ paired @ inverse))
     wider = [
         f"{names[i]} +- {w:.3g} (not +- {ci95[i]:.3g})"
         for i, w in zip(estimated, widths, strict=True)

@@ -57,23 +57,6 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def _pairs(texts, what: str) -> dict:
-    """``NAME=NUMBER`` options as a mapping (a clear error for anything else)."""
-    from tmpopt.errors import DataError
-
-    out = {}
-    for text in texts or ():
-        name, sep, value = text.partition("=")
-        try:
-            number = float(value)
-        except ValueError:
-            number = None
-        if not sep or number is None or not name.strip():
-            raise DataError(f"{what} {text!r}: write NAME=NUMBER")
-        out[name.strip()] = number
-    return out
-
-
 def _kinds(text: str) -> list[str]:
     from tmpopt.errors import DataError
 
@@ -91,9 +74,10 @@ def _noise(args):
     from dataclasses import fields, replace
 
     from tmpopt.calibration.planning import Noise
+    from tmpopt.calibration.planning.experiments import number_pairs
     from tmpopt.errors import DataError
 
-    given = _pairs(args.noise, "--noise")
+    given = number_pairs(args.noise, "--noise")
     names = [f.name for f in fields(Noise)]
     unknown = sorted(set(given) - set(names))
     if unknown:
@@ -117,6 +101,7 @@ def run(args) -> int:
         from_effects,
         plan_experiments,
     )
+    from tmpopt.calibration.planning.experiments import number_pairs
     from tmpopt.cli import plan_files
     from tmpopt.errors import DataError
 
@@ -130,7 +115,7 @@ def run(args) -> int:
         rivals = from_calibration(problem, args.source)
     else:
         names = [e.strip() for e in (args.effects or "").split(",") if e.strip()]
-        rivals = from_effects(problem, names, _pairs(args.values, "--values"), Noise())
+        rivals = from_effects(problem, names, number_pairs(args.values, "--values"), Noise())
     rivals = replace(rivals, noise=with_noise(rivals.noise))
     if args.budget <= 0 or not math.isfinite(args.budget):
         raise DataError("--budget: give the minutes at the bench, a positive number")

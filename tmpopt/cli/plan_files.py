@@ -70,19 +70,7 @@ def summary(problem, rivals, costs, budget, assessments, chosen) -> dict:
     return {
         "problem": problem.name,
         "source": rivals.source,
-        "rivals": [
-            {
-                "model": m.name,
-                "parameters": {
-                    n: {"value": v, "sd": s}
-                    for n, v, s, free in zip(
-                        m.layout(problem).names, m.values, m.sd, m.layout(problem).free, strict=True
-                    )
-                    if free
-                },
-            }
-            for m in rivals.models
-        ],  # fmt: skip
+        "rivals": [_rival_entry(m, problem) for m in rivals.models],
         "favoured": rivals.favoured.name,
         "unidentified": list(rivals.unidentified),
         "noise": asdict(rivals.noise),
@@ -99,6 +87,16 @@ def summary(problem, rivals, costs, budget, assessments, chosen) -> dict:
         "candidates": len(assessments),
         "answer": {k: _entry(chosen.get(k), rivals) for k in (*ANSWERS, "last")},
         "notes": list(rivals.notes),
+    }
+
+
+def _rival_entry(model, problem) -> dict:
+    """A rival's free parameters, their values and standard deviations."""
+    layout = model.layout(problem)
+    parameters = zip(layout.names, model.values, model.sd, layout.free, strict=True)
+    return {
+        "model": model.name,
+        "parameters": {n: {"value": v, "sd": s} for n, v, s, free in parameters if free},
     }
 
 

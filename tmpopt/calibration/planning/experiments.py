@@ -59,18 +59,30 @@ class Costs:
     def overridden(self, pairs: list[str] | None) -> Costs:
         """These costs with ``NAME=MINUTES`` pairs put in (a clear error names the keys)."""
         names = [f.name for f in fields(self)]
-        updates = {}
-        for pair in pairs or ():
-            name, _, value = pair.partition("=")
+        updates = number_pairs(pairs, "--cost")
+        for name, value in updates.items():
             if name not in names:
-                raise DataError(f"--cost {pair!r}: unknown cost; the costs are {', '.join(names)}")
-            try:
-                updates[name] = float(value)
-            except ValueError:
-                raise DataError(f"--cost {pair!r}: {value!r} is not a number of minutes") from None
-            if updates[name] < 0:
-                raise DataError(f"--cost {pair!r}: a cost cannot be negative")
+                raise DataError(f"--cost {name}: unknown cost; the costs are {', '.join(names)}")
+            if value < 0:
+                raise DataError(f"--cost {name}={value:g}: a cost cannot be negative")
         return replace(self, **updates)
+
+
+def number_pairs(texts, what: str) -> dict[str, float]:
+    """``NAME=NUMBER`` options (``--cost``, ``--values``, ``--noise``) as a mapping; a
+    clear error names the option for anything else."""
+    out = {}
+    for text in texts or ():
+        name, sep, value = text.partition("=")
+        if not sep or not name.strip():
+            raise DataError(f"{what} {text!r}: write NAME=NUMBER")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise DataError(
+                f"{what} {text!r}: {value!r} is not a number; write NAME=NUMBER"
+            ) from None
+    return out
 
 
 def _mm(values) -> str:

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tmpopt.calibration.effects import LIBRARY
+from tmpopt.calibration.effects import LIBRARY, SCALES
 from tmpopt.calibration.planning.criteria import (
     Model,
     Precision,
@@ -111,10 +111,11 @@ def robust_draws(model: Model, problem) -> list[Model]:
     return draws
 
 
-def _declared(problem, like: Model) -> Model:
-    """The declared model with the scales of ``like`` (the calibration's baseline)."""
-    n = 2  # kM_scale, kS_scale lead every layout
-    return Model((), like.values[:n], like.sd[:n])
+def _declared(like: Model, nuisances: tuple[str, ...] = ()) -> Model:
+    """The declared model with the scales of ``like`` (the calibration's baseline), and
+    ``nuisances`` opt-in nuisances."""
+    n = len(SCALES)  # the scales lead every layout (tmpopt.calibration.layout)
+    return Model((), like.values[:n], like.sd[:n], nuisances)
 
 
 def _applies(model: Model, kind: str) -> bool:
@@ -145,10 +146,10 @@ def assess(problem, experiment, rivals: Rivals, costs: Costs, optima: dict) -> A
             continue
         own = fit_to(predictor, truth, data, problem, exact=True)
         competitors = [m for m in rivals.models if m is not truth and _applies(m, kind)]
-        competitors.append(_declared(problem, truth))
+        competitors.append(_declared(truth))
         # The opt-in nuisances the selection tries like effects (a tester's zero).
         competitors += [
-            Model((), truth.values[:2], truth.sd[:2], (n,))
+            _declared(truth, (n,))
             for n in OPT_IN_NUISANCES.get(kind, {}) if n not in problem.calibrate.nuisance
         ]  # fmt: skip
         fits = []

@@ -70,11 +70,21 @@ SETTINGS = dataclasses.replace(FIT_SETTINGS, sample_dt_s=2e-3)
 @functools.lru_cache(maxsize=4096)
 def jump(problem, effects: tuple[str, ...], values: tuple[float, ...], compression: float):
     """One simulated jump of a model from ``compression`` [m] (None when it does not land)."""
+    model = dataclasses.replace(
+        _jump_model(problem, effects, values), compression=float(compression)
+    )
+    result = simulate_model(model, SETTINGS)
+    return result if result.success else None
+
+
+@functools.lru_cache(maxsize=1024)
+def _jump_model(problem, effects: tuple[str, ...], values: tuple[float, ...]) -> JumpModel:
+    """A model's jump model, made once per parameter set (a validated problem each time
+    cost 11 % of a several-heights summaries fit; :mod:`tmpopt.calibration.summaries`), its
+    compressions put in by :func:`jump`."""
     effect_list = [LIBRARY[n] for n in effects]
     names = model_layout(problem, effect_list).names
-    model = JumpModel.from_problem(changed_problem(problem, effect_list, names, values))
-    result = simulate_model(dataclasses.replace(model, compression=float(compression)), SETTINGS)
-    return result if result.success else None
+    return JumpModel.from_problem(changed_problem(problem, effect_list, names, values))
 
 
 def hermite(times, t, y, v) -> np.ndarray:
