@@ -34,6 +34,9 @@ from tmpopt.numerics.simulate import (
 #: problem, N = 6-10), at a third of its cost; the same top 20 of 300 per N and a rank
 #: correlation above 0.999 (``tests/test_batch_simulate.py``).
 SCREEN_SETTINGS = SimulationSettings(rtol=1e-8, atol=1e-10, restart_at_kinks=False)
+#: The screening tolerance's air-times are within this of the verification tolerance's
+#: [s] (the worst of those 1500 designs on either of the batch's paths: 1.13e-5 s).
+SCREEN_AIRTIME_ERROR_S = 2e-5
 #: A simulated peak fold state this far above the extension limit still meets it (the
 #: design NLP's own tolerance, :data:`tmpopt.design.search.solve.EXTENSION_TOLERANCE`).
 EXTENSION_TOLERANCE = 1e-6

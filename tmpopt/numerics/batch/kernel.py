@@ -264,20 +264,37 @@ def _cut_point() -> ca.Function:
     return sx_function("jump_cut_point", [taus], [tau, kink])
 
 
+def _flags(model: JumpEquations) -> ca.Function:
+    """``(carry, step) -> (events crossed, kinks crossed)``, 1 or 0 each, of a step."""
+    S = KernelSymbols(model)
+    step = ca.SX.sym("step", STEP)
+    return sx_function(
+        "jump_flags", [S.carry, step],
+        [ca.vertcat(*_events_crossed(S.g, step[2 + NX :])),
+         ca.vertcat(*_kinks_crossed(S.sides, step[2 + NX :]))],
+    )  # fmt: skip
+
+
+def kernel_pieces(stiffening: bool) -> dict[str, ca.Function]:
+    """The kernel's SX functions by name, for code that drives them itself
+    (:mod:`tmpopt.numerics.batch.lanes`): ``start``, ``attempt``, ``flags``,
+    ``illinois``, ``state_at``, ``cut_point`` and ``resolve``."""
+    model = JumpEquations(stiffening)
+    return {
+        "start": _start(model), "attempt": _attempt(model), "flags": _flags(model),
+        "illinois": _illinois(model), "state_at": _state_at(model),
+        "cut_point": _cut_point(), "resolve": _resolve(model),
+    }  # fmt: skip
+
+
 def _ways(model: JumpEquations) -> tuple[ca.Function, ca.Function]:
     """``(eventful, cut)``, each ``(carry, constants, step) -> carry``: the two ways on
     that need events located, an eventful step and a step cut at a kink first (its
     events then located in the cut step, as the simulator does)."""
-    S_flags = KernelSymbols(model)
-    sx_step = ca.SX.sym("step", STEP)
-    flags = sx_function(
-        "jump_flags", [S_flags.carry, sx_step],
-        [ca.vertcat(*_events_crossed(S_flags.g, sx_step[2 + NX :])),
-         ca.vertcat(*_kinks_crossed(S_flags.sides, sx_step[2 + NX :]))],
-    )  # fmt: skip
-    state_at = _state_at(model)
+    flags, state_at = _flags(model), _state_at(model)
     locate, resolve, cut_point = _locator(model, state_at), _resolve(model), _cut_point()
-    carry, k = ca.MX.sym("carry", len(CARRY)), ca.MX.sym("k", S_flags.constants.numel())
+    constants = KernelSymbols(model).constants
+    carry, k = ca.MX.sym("carry", len(CARRY)), ca.MX.sym("k", constants.numel())
     step = ca.MX.sym("step", STEP)
     x, phase, g = carry[:NX], carry[CARRY_AT["phase"]], carry[G_AT : G_AT + NG]
 

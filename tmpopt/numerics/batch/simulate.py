@@ -30,7 +30,8 @@ from tmpopt.numerics.batch.equations import (
     STATUS_NAMES,
     carry_index,
 )
-from tmpopt.numerics.batch.kernel import jump_kernel
+from tmpopt.numerics.batch.kernel import KERNEL_ATTEMPTS, jump_kernel
+from tmpopt.numerics.batch.lanes import lane_kernel
 from tmpopt.numerics.jump_outcomes import refusal_before_release
 from tmpopt.numerics.jumpmodel import JumpModel, SimulationSettings
 
@@ -38,6 +39,8 @@ from tmpopt.numerics.jumpmodel import JumpModel, SimulationSettings
 #: chunks of it, the last padded). Larger chunks share the call's overhead more widely
 #: but run the attempts of jumps that ended beside those still running.
 CHUNK = 64
+#: Whether batches run on the lane kernel where the machine has one (off only to compare).
+LANES = True
 #: Kernel calls a jump may take before it is given up as not landing (64 attempts each:
 #: far beyond any jump within the time limit at the tolerances used).
 MAX_CALLS = 4000
@@ -156,7 +159,12 @@ def _constants(model: JumpModel, settings: SimulationSettings) -> np.ndarray:
 
 
 def _run_group(stiffening, models, chosen, constants, carries, release, refused) -> None:
-    """Start and advance the jumps ``chosen`` (one crease model), chunk by chunk."""
+    """Start and advance the jumps ``chosen`` (one crease model): all together, one per
+    SIMD lane, where this machine has lane code, else chunk by chunk."""
+    lanes = lane_kernel(stiffening) if LANES else None
+    if lanes is not None:
+        _run_lanes(lanes, models, chosen, constants, carries, release, refused)
+        return
     start, kernel = jump_kernel(stiffening)
     start_map, kernel_map = start.map(CHUNK), kernel.map(CHUNK)
     stop = carry_index("stop")
@@ -181,6 +189,23 @@ def _run_group(stiffening, models, chosen, constants, carries, release, refused)
         else:
             carry[stop, carry[stop] == RUNNING] = NO_LANDING
         carries[:, rows] = carry[:, : len(rows)]
+
+
+def _run_lanes(lanes, models, chosen, constants, carries, release, refused) -> None:
+    """:func:`_run_group` on the lane kernel (:mod:`tmpopt.numerics.batch.lanes`)."""
+    stop = carry_index("stop")
+    k = constants[:, chosen]
+    y2_0 = np.array([models[i].rest_height - models[i].compression for i in chosen])
+    carry, F0 = lanes.start(y2_0, k)
+    release[chosen] = F0
+    for j, i in enumerate(chosen):
+        refusal = refusal_before_release(models[i], y2_0[j], F0[j], models[i].full_height)
+        if refusal is not None:
+            refused[i] = refusal[0]
+            carry[stop, j] = -1.0  # never run
+    carry = lanes.run(carry, k, MAX_CALLS * KERNEL_ATTEMPTS)
+    carry[stop, carry[stop] == RUNNING] = NO_LANDING
+    carries[:, chosen] = carry
 
 
 def _batch_of(models, carries, release, refused) -> JumpBatch:
