@@ -31,6 +31,7 @@ import math
 import os
 import platform
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
@@ -254,31 +255,40 @@ def _literal(value: float) -> str:
     return repr(float(value))
 
 
-def lane_library(functions, repeated=None) -> list[LaneFunction] | None:
-    """``functions`` (SX) as :class:`LaneFunction` objects, compiled on first use into
-    the per-user cache; None where this machine cannot run lane code. ``repeated``: see
-    :func:`lane_source`."""
+@dataclass(frozen=True)
+class LaneLibrary:
+    """A compiled lane library: its functions by name (:class:`LaneFunction`) and the
+    loaded shared library (for the C of its own that was compiled with them)."""
+
+    functions: dict
+    library: ctypes.CDLL
+
+
+def lane_library(functions, repeated=None, appendix: str = "") -> LaneLibrary | None:
+    """``functions`` (SX) compiled as lane code on first use into the per-user cache,
+    with ``appendix`` (C that calls them) after them; None where this machine cannot
+    run lane code. ``repeated``: see :func:`lane_source`."""
     chosen, cc = target(), compiler()
     if chosen is None or cc is None:
         return None
     lanes, prefix, flags = chosen
-    source = lane_source(functions, lanes, prefix, repeated)
+    source = lane_source(functions, lanes, prefix, repeated) + appendix
     key = hashlib.sha256((source + " ".join(flags + _CFLAGS)).encode()).hexdigest()[:20]
-    library = cache_dir() / f"lanes-{key}.so"
-    if not library.exists() and not _compile(cc, source, (*_CFLAGS, *flags), library):
+    path = cache_dir() / f"lanes-{key}.so"
+    if not path.exists() and not _compile(cc, source, (*_CFLAGS, *flags), path):
         return None
     try:
-        loaded = ctypes.CDLL(str(library))
+        loaded = ctypes.CDLL(str(path))
     except OSError:
         return None
-    result = []
+    compiled = {}
+    pointers = ctypes.POINTER(ctypes.c_void_p)
     for f in functions:
         entry = getattr(loaded, f.name())
-        pointers = ctypes.POINTER(ctypes.c_void_p)
         entry.argtypes = [pointers, pointers, ctypes.c_long]
         entry.restype = None
-        result.append(LaneFunction(f, entry, lanes))
-    return result
+        compiled[f.name()] = LaneFunction(f, entry, lanes)
+    return LaneLibrary(compiled, loaded)
 
 
 def _compile(cc: str, source: str, flags, library: Path) -> bool:

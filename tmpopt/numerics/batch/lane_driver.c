@@ -1,0 +1,223 @@
+/* The lane kernel's driver: every running jump of a batch to its end, in one call.
+
+   Included by tmpopt/numerics/batch/lane_code.py after the generated lane functions
+   (jump_attempt, jump_flags, jump_illinois, jump_state_at, jump_cut_point, jump_resolve:
+   each void f(const double** arg, double** res, long n) over n jumps, n a multiple of W,
+   entry e of an argument for jump j at arg[i][e * n + j]) and the layout's defines: NC
+   carry entries, NKC constants, NX states, NE events, NK kinks, NG = NE + NK, the carry's
+   entries G_AT (the event vector), STOP and PHASE, STEP entries of an attempt's step,
+   the stop code RUNNING and the ways on EVENTFUL and CUT.
+
+   Each round gathers the running jumps into one block and attempts their steps (up to
+   the attempt function's own repeat of plain steps); the jumps whose step crossed events
+   or a kink are gathered again and resolved together, their crossings located together
+   (one Illinois call over every crossing). This is tmpopt.numerics.batch.kernel's MX
+   kernel with its branches as index sets: each jump runs the same operations in the
+   same order, whichever jumps share its block. */
+#include <stdlib.h>
+
+static long padded(long m) { return (m + W - 1) / W * W; }
+
+static double* block(long rows, long columns) {
+  long size = rows * columns;
+  return malloc(sizeof(double) * (size > 0 ? size : 1));
+}
+
+/* Columns idx[0..m) of src (rows x src_n) into dst (rows x mp), the padding columns
+   copies of the last (so that they compute on ordinary numbers). */
+static void gather(double* dst, long mp, const double* src, long src_n, long rows,
+                   const long* idx, long m) {
+  for (long r = 0; r < rows; ++r) {
+    for (long i = 0; i < m; ++i) dst[r * mp + i] = src[r * src_n + idx[i]];
+    for (long i = m; i < mp; ++i) dst[r * mp + i] = dst[r * mp + m - 1];
+  }
+}
+
+/* Columns 0..m) of src (rows x mp) into columns idx[0..m) of dst (rows x dst_n). */
+static void scatter(double* dst, long dst_n, const double* src, long mp, long rows,
+                    const long* idx, long m) {
+  for (long r = 0; r < rows; ++r)
+    for (long i = 0; i < m; ++i) dst[r * dst_n + idx[i]] = src[r * mp + i];
+}
+
+/* One row of P values into a block row of Pp, padded. */
+static void pad_row(double* row, long P, long Pp) {
+  for (long i = P; i < Pp; ++i) row[i] = row[P - 1];
+}
+
+/* The crossings (lane[p], entry[p]) of the event vector in the steps of the m jumps of
+   carry/k/step (stride mp): where each first passes zero, tau[p], and the state there
+   (x_at, NX x padded(P), unless NULL). */
+static void locate(const double* carry, const double* k, const double* step, long mp,
+                   const long* lane, const long* entry, long P, double* tau, double* x_at) {
+  long Pp = padded(P);
+  double *x = block(NX, Pp), *kk = block(NKC, Pp), *phase = block(1, Pp);
+  double *which = block(1, Pp), *h = block(1, Pp), *state = block(6, Pp);
+  double *out = block(6, Pp), *taus = block(1, Pp);
+  gather(x, Pp, carry, mp, NX, lane, P);
+  gather(kk, Pp, k, mp, NKC, lane, P);
+  gather(phase, Pp, carry + PHASE * mp, mp, 1, lane, P);
+  gather(h, Pp, step, mp, 1, lane, P);
+  for (long p = 0; p < P; ++p) {
+    long i = lane[p], e = entry[p];
+    which[p] = (double)e;
+    state[0 * Pp + p] = 0.0;
+    state[1 * Pp + p] = h[p];
+    state[2 * Pp + p] = carry[(G_AT + e) * mp + i];
+    state[3 * Pp + p] = step[(2 + NX + e) * mp + i];
+    state[4 * Pp + p] = 0.0;
+    state[5 * Pp + p] = 0.0;
+  }
+  pad_row(which, P, Pp);
+  for (long r = 0; r < 6; ++r) pad_row(state + r * Pp, P, Pp);
+  {
+    const double* arg[] = {state, x, phase, which, h, kk};
+    double* res[] = {out};
+    jump_illinois(arg, res, Pp);
+  }
+  for (long p = 0; p < Pp; ++p) taus[p] = out[1 * Pp + p];
+  for (long p = 0; p < P; ++p) tau[p] = taus[p];
+  if (x_at) {
+    double* g = block(NG, Pp);
+    const double* arg[] = {x, phase, taus, kk};
+    double* res[] = {x_at, g};
+    jump_state_at(arg, res, Pp);
+    free(g);
+  }
+  free(x); free(kk); free(phase); free(which); free(h); free(state); free(out); free(taus);
+}
+
+/* The carries (out) after the m steps of carry/k/step (stride mp) that crossed events:
+   their crossings located and resolved (cut: the kink each step was cut at, -1 none). */
+static void eventful(const double* carry, const double* k, const double* step,
+                     const double* cut, long m, long mp, double* out) {
+  double *crossed = block(NE, mp), *kinks = block(NK, mp);
+  double *taus = block(NE, mp), *x_events = block(NX * NE, mp);
+  {
+    const double* arg[] = {carry, step};
+    double* res[] = {crossed, kinks};
+    jump_flags(arg, res, mp);
+  }
+  for (long e = 0; e < NE; ++e)
+    for (long i = 0; i < mp; ++i) {
+      taus[e * mp + i] = INFINITY;
+      for (long r = 0; r < NX; ++r) x_events[(e * NX + r) * mp + i] = carry[r * mp + i];
+    }
+  long P = 0;
+  for (long e = 0; e < NE; ++e)
+    for (long i = 0; i < m; ++i) P += crossed[e * mp + i] != 0.0;
+  if (P) {
+    long *lane = malloc(sizeof(long) * P), *entry = malloc(sizeof(long) * P);
+    double *tau = block(1, P), *x_at = block(NX, padded(P));
+    long p = 0;
+    for (long e = 0; e < NE; ++e)
+      for (long i = 0; i < m; ++i)
+        if (crossed[e * mp + i] != 0.0) { lane[p] = i; entry[p] = e; ++p; }
+    locate(carry, k, step, mp, lane, entry, P, tau, x_at);
+    for (p = 0; p < P; ++p) {
+      long i = lane[p], e = entry[p];
+      taus[e * mp + i] = tau[p];
+      for (long r = 0; r < NX; ++r) x_events[(e * NX + r) * mp + i] = x_at[r * padded(P) + p];
+    }
+    free(lane); free(entry); free(tau); free(x_at);
+  }
+  {
+    const double* arg[] = {carry, k, step, taus, x_events, cut};
+    double* res[] = {out};
+    jump_resolve(arg, res, mp);
+  }
+  free(crossed); free(kinks); free(taus); free(x_events);
+}
+
+/* The carries (out) after the m steps of carry/k/step (stride mp) that crossed a kink:
+   each cut at the first kink it crossed, then its events resolved in the cut step. */
+static void cut(const double* carry, const double* k, const double* step, long m, long mp,
+                double* out) {
+  double *crossed = block(NE, mp), *kinks = block(NK, mp), *taus = block(NK, mp);
+  double *tau = block(1, mp), *first = block(1, mp), *cut_step = block(STEP, mp);
+  {
+    const double* arg[] = {carry, step};
+    double* res[] = {crossed, kinks};
+    jump_flags(arg, res, mp);
+  }
+  for (long i = 0; i < NK * mp; ++i) taus[i] = INFINITY;
+  long P = 0;
+  for (long j = 0; j < NK; ++j)
+    for (long i = 0; i < m; ++i) P += kinks[j * mp + i] != 0.0;
+  if (P) {
+    long *lane = malloc(sizeof(long) * P), *entry = malloc(sizeof(long) * P);
+    double* located = block(1, P);
+    long p = 0;
+    for (long j = 0; j < NK; ++j)
+      for (long i = 0; i < m; ++i)
+        if (kinks[j * mp + i] != 0.0) { lane[p] = i; entry[p] = NE + j; ++p; }
+    locate(carry, k, step, mp, lane, entry, P, located, NULL);
+    for (p = 0; p < P; ++p) taus[(entry[p] - NE) * mp + lane[p]] = located[p];
+    free(lane); free(entry); free(located);
+  }
+  {
+    const double* arg[] = {taus};
+    double* res[] = {tau, first};
+    jump_cut_point(arg, res, mp);
+  }
+  for (long i = 0; i < mp; ++i) {
+    cut_step[0 * mp + i] = tau[i];
+    cut_step[1 * mp + i] = step[0 * mp + i];  /* the step size reached (Python: h_next = h) */
+  }
+  {
+    const double* arg[] = {carry, carry + PHASE * mp, tau, k};
+    double* res[] = {cut_step + 2 * mp, cut_step + (2 + NX) * mp};
+    jump_state_at(arg, res, mp);
+  }
+  eventful(carry, k, cut_step, first, m, mp, out);
+  free(crossed); free(kinks); free(taus); free(tau); free(first); free(cut_step);
+}
+
+/* Every running jump of carry (NC x n, in place) advanced until it ends, or for at most
+   rounds rounds; k: the constants (NKC x n). Returns the rounds taken. */
+long jump_run(double* carry, const double* k, long n, long rounds) {
+  long np = padded(n);
+  long *live = malloc(sizeof(long) * (n > 0 ? n : 1)), *chosen = malloc(sizeof(long) * np);
+  long *at = malloc(sizeof(long) * np);
+  double *c = block(NC, np), *kk = block(NKC, np), *after = block(NC, np);
+  double *way = block(1, np), *step = block(STEP, np);
+  double *c2 = block(NC, np), *k2 = block(NKC, np), *s2 = block(STEP, np);
+  double *out = block(NC, np), *none = block(1, np);
+  for (long i = 0; i < np; ++i) none[i] = -1.0;
+  long m = 0, round = 0;
+  for (long j = 0; j < n; ++j)
+    if (carry[STOP * n + j] == RUNNING) live[m++] = j;
+  for (; round < rounds && m > 0; ++round) {
+    long mp = padded(m);
+    gather(c, mp, carry, n, NC, live, m);
+    gather(kk, mp, k, n, NKC, live, m);
+    {
+      const double* arg[] = {c, kk};
+      double* res[] = {after, way, step};
+      jump_attempt(arg, res, mp);
+    }
+    /* A jump whose last attempt needs more comes back as it was before that attempt. */
+    scatter(carry, n, after, mp, NC, live, m);
+    for (int pass = 0; pass < 2; ++pass) {
+      double code = pass == 0 ? EVENTFUL : CUT;
+      long e = 0;
+      for (long i = 0; i < m; ++i)
+        if (way[i] == code) { chosen[e] = i; at[e] = live[i]; ++e; }
+      if (!e) continue;
+      long ep = padded(e);
+      gather(c2, ep, after, mp, NC, chosen, e);
+      gather(k2, ep, kk, mp, NKC, chosen, e);
+      gather(s2, ep, step, mp, STEP, chosen, e);
+      if (pass == 0) eventful(c2, k2, s2, none, e, ep, out);
+      else cut(c2, k2, s2, e, ep, out);
+      scatter(carry, n, out, ep, NC, at, e);
+    }
+    long still = 0;
+    for (long i = 0; i < m; ++i)
+      if (carry[STOP * n + live[i]] == RUNNING) live[still++] = live[i];
+    m = still;
+  }
+  free(live); free(chosen); free(at); free(c); free(kk); free(after); free(way); free(step);
+  free(c2); free(k2); free(s2); free(out); free(none);
+  return round;
+}
