@@ -116,8 +116,8 @@ def main(argv=None) -> int:
     trees = {"this tree": ROOT}
     if args.baseline:
         trees["baseline"] = args.baseline.resolve()
-        commit = subprocess.run(["git", "-C", str(trees["baseline"]), "rev-parse", "--short",
-                                 "HEAD"], capture_output=True, text=True).stdout.strip()  # fmt: skip
+        command = ["git", "-C", str(trees["baseline"]), "rev-parse", "--short", "HEAD"]
+        commit = subprocess.run(command, capture_output=True, text=True).stdout.strip()
         record("setup", "baseline", commit, "-")
     with tempfile.TemporaryDirectory() as folder:
         for section, arguments, name, columns in COMMANDS:
