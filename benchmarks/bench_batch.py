@@ -4,11 +4,13 @@ Run from the repository root:
 
     python benchmarks/bench_batch.py [--rounds 3]
 
-Both paths run in this process, in turns, on the same jumps: the jump-by-jump path is
-``tmpopt.numerics.simulate.simulate_model`` (the code every command used before the
-batch, unchanged), the batch ``tmpopt.numerics.batch.simulate_batch``. The two
-give the same numbers to the bit (``tests/test_batch_simulate.py``), which this script
-checks again on every round. Cases:
+Three paths run in this process, in turns, on the same jumps: jump by jump
+(``tmpopt.numerics.simulate.simulate_model``, the code every command used before the
+batch), the batch on CasADi's compiled kernel (``tmpopt.numerics.batch.simulate_batch``
+with ``LANES`` off, as on a machine without lane code) and the batch with a jump per
+SIMD lane (its default, :mod:`tmpopt.numerics.batch.lanes`). The kernel gives the
+simulator's numbers to the bit and the lanes within 1e-9 at the verification tolerance
+(``tests/test_batch_simulate.py``), which this script checks again on every round. Cases:
 
 * screening: 300 Latin-hypercube designs of problems/thesis_optimum.yaml at N = 6 and
   at N = 10, at the screening tolerance (rtol 1e-8, no kink cuts);
@@ -16,8 +18,9 @@ checks again on every round. Cases:
   (problems/thesis_optimum_scatter.yaml, N = 10) at the verification tolerance (rtol
   1e-11, steps cut at the kinks).
 
-One process each (the commands run two). Prints jumps/s per round and the ratio of the
-medians, and writes results/benchmarks/batch_simulate.csv (section, name, value, unit).
+One process each (the commands run two). Prints jumps/s per round and the ratios of the
+medians to jump by jump, and writes results/benchmarks/batch_simulate.csv (section,
+name, value, unit).
 Timings are wall-clock on this machine; nothing here is a test.
 """
 
@@ -38,6 +41,7 @@ from tmpopt.design.robust.scatter import draw, scattered
 from tmpopt.design.search.samples import SCREEN_SETTINGS
 from tmpopt.design.search.starts import sample_feasible
 from tmpopt.model.design import Design
+from tmpopt.numerics.batch import simulate as batch_simulate
 from tmpopt.numerics.batch import simulate_batch
 from tmpopt.numerics.simulate import JumpModel, SimulationSettings, prepare, simulate_model
 from tmpopt.runtime import files
@@ -69,10 +73,19 @@ def one_by_one(models, settings) -> tuple[float, np.ndarray]:
     return time.perf_counter() - began, airtimes
 
 
-def batched(models, settings) -> tuple[float, np.ndarray]:
+def batched(models, settings, lanes: bool) -> tuple[float, np.ndarray]:
+    batch_simulate.LANES = lanes
     began = time.perf_counter()
     airtimes = simulate_batch(models, settings).airtime_s
     return time.perf_counter() - began, airtimes
+
+
+#: The paths: (name in the CSV, column title, how to time it).
+PATHS = (
+    ("one_by_one", "jump by jump", one_by_one),
+    ("batch", "CasADi kernel", lambda m, s: batched(m, s, False)),
+    ("lanes", "lanes", lambda m, s: batched(m, s, True)),
+)
 
 
 def main(argv=None) -> int:
@@ -81,32 +94,37 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     prepare(tmpopt.load_problem(ROOT / "problems" / "thesis_optimum.yaml"))
     rows = []
-    print(f"{'case':<22} {'jump by jump':>14} {'batch':>14} {'ratio':>7}  (jumps/s)")
+    titles = "".join(f"{title:>15}" for _, title, _ in PATHS)
+    print(f"{'case':<22}{titles}{'kernel/jbj':>12}{'lanes/jbj':>11}  (jumps/s)")
     for section, name, models, settings in cases():
-        simulate_batch(models[:2], settings)  # warm both paths once
-        simulate_model(models[0], settings)
-        rates = {"one_by_one": [], "batch": []}
+        for _, _, timed in PATHS:  # warm every path once
+            timed(models[:2], settings)
+        rates = {path: [] for path, _, _ in PATHS}
         for _ in range(args.rounds):
-            t_one, a_one = one_by_one(models, settings)
-            t_batch, a_batch = batched(models, settings)
-            np.testing.assert_array_equal(a_one, a_batch)  # the same jumps, to the bit
-            rates["one_by_one"].append(len(models) / t_one)
-            rates["batch"].append(len(models) / t_batch)
+            airtimes = {}
+            for path, _, timed in PATHS:
+                elapsed, airtimes[path] = timed(models, settings)
+                rates[path].append(len(models) / elapsed)
+            # The kernel is the simulator to the bit; the lanes at the verification
+            # tolerance within 1e-9 s (at the screening tolerance their steps follow
+            # their own rounding, tests/test_batch_simulate.py).
+            np.testing.assert_array_equal(airtimes["one_by_one"], airtimes["batch"])
+            if section == "monte_carlo":
+                np.testing.assert_allclose(airtimes["lanes"], airtimes["one_by_one"], atol=1e-9)
         medians = {k: statistics.median(v) for k, v in rates.items()}
-        ratio = medians["batch"] / medians["one_by_one"]
-        print(
-            f"{section + ' ' + name:<22} {medians['one_by_one']:>14.0f} "
-            f"{medians['batch']:>14.0f} {ratio:>7.2f}"
-            f"   rounds: {[round(r) for r in rates['one_by_one']]} / "
-            f"{[round(r) for r in rates['batch']]}"
-        )
+        ratios = {k: medians[k] / medians["one_by_one"] for k in ("batch", "lanes")}
+        columns = "".join(f"{medians[path]:>15.0f}" for path, _, _ in PATHS)
+        ratio_columns = f"{ratios['batch']:>12.2f}{ratios['lanes']:>11.2f}"
+        print(f"{section + ' ' + name:<22}{columns}{ratio_columns}")
         for path, values in rates.items():
             for i, value in enumerate(values):
                 rows.append(dict(section=section, name=f"{name} {path} round {i + 1}",
                                  value=value, unit="jumps/s"))  # fmt: skip
             rows.append(dict(section=section, name=f"{name} {path} median",
                              value=medians[path], unit="jumps/s"))  # fmt: skip
-        rows.append(dict(section=section, name=f"{name} ratio", value=ratio, unit="x"))
+        rows.append(dict(section=section, name=f"{name} ratio", value=ratios["batch"], unit="x"))
+        rows.append(dict(section=section, name=f"{name} lanes ratio", value=ratios["lanes"],
+                         unit="x"))  # fmt: skip
     out = ROOT / "results" / "benchmarks" / "batch_simulate.csv"
     files.write_csv(out, pd.DataFrame(rows))
     print(f"wrote {out.relative_to(ROOT)}")

@@ -107,7 +107,8 @@ def scattered(problem, values: dict):
 def _chunk_task(task) -> list[dict]:
     problem, N, design, draws, first = task
     models = [JumpModel.from_design(scattered(problem, values), N, design) for values in draws]
-    # One batch: the simulator's own arithmetic, so the same numbers as jump by jump.
+    # One batch (within 1e-9 of jump by jump at this tolerance; each jump's numbers
+    # independent of the others in its batch, so of the chunking and the workers).
     jumps = simulate_batch(models)
     return [
         {

@@ -1,16 +1,19 @@
-"""Jumps by the batch: many jumpers simulated in one compiled call per stretch of steps.
+"""Jumps by the batch: many jumpers simulated together.
 
-:func:`simulate_batch` starts every jump of a batch at its release and calls the
-compiled kernel (:func:`tmpopt.numerics.batch.kernel.jump_kernel`), mapped over the
-batch, until every jump has landed or ended otherwise: Python runs once per call, never
-once per jump or per step. It returns what a ranking reads (lift-off, landing, air-time,
-clearance, the peak fold state, the status of each jump) as arrays, in a
+:func:`simulate_batch` starts every jump of a batch at its release and runs them to
+their ends on the lane kernel (:mod:`tmpopt.numerics.batch.lanes`: a jump per SIMD
+lane, the whole batch in one call), or, where this machine has no lane code, on CasADi's
+compiled kernel (:func:`tmpopt.numerics.batch.kernel.jump_kernel`) mapped over chunks of
+the batch, one call per stretch of steps. Either way Python runs once per call, never
+once per jump or per step. It returns what a ranking reads (lift-off, landing,
+air-time, clearance, the peak fold state, the status of each jump) as arrays, in a
 :class:`JumpBatch`; a single jump to plot or verify stays with
 :func:`tmpopt.numerics.simulate.simulate_model`.
 
-The kernel's arithmetic is the simulator's (see :mod:`tmpopt.numerics.batch.kernel`):
-``tests/test_batch_simulate.py`` checks the batch against :func:`simulate_model` jump
-for jump, outcomes included.
+CasADi's kernel does the simulator's arithmetic to the bit; the lane kernel the same
+operations with the vector maths library's transcendental functions, within 1e-11 at
+the verification tolerance. ``tests/test_batch_simulate.py`` checks both against
+:func:`simulate_model` jump for jump, outcomes included.
 """
 
 from __future__ import annotations
