@@ -126,7 +126,9 @@ class Problem(Spec):
         raw = self.model_dump(mode="python")
         for key, value in updates.items():
             _set_dotted(raw, key, value)
-        return problem_from_dict(raw, source=f"problem {self.name!r}")
+        # raw is this call's own (a fresh dump), so it need not be copied before it is
+        # validated: a Monte Carlo makes a problem per sample, and the copy was half of it.
+        return problem_from_dict(raw, source=f"problem {self.name!r}", owned=True)
 
 
 # --- loading -----------------------------------------------------------------------------
@@ -264,7 +266,9 @@ def _check_consistency(problem: Problem, reference_only: bool = False) -> None:
         )
 
 
-def problem_from_dict(raw: Any, source: str = "problem", reference_only: bool = False) -> Problem:
+def problem_from_dict(
+    raw: Any, source: str = "problem", reference_only: bool = False, owned: bool = False
+) -> Problem:
     """Validate a parsed problem mapping.
 
     Parameters
@@ -277,6 +281,9 @@ def problem_from_dict(raw: Any, source: str = "problem", reference_only: bool = 
         The ``tmp:`` design is only the reference of a design problem (``solve``,
         ``pareto``): a violation of Eq. 2.13/2.14 is warned of, not refused, when the
         ``design:`` bounds hold feasible designs.
+    owned : bool
+        ``raw`` belongs to the caller alone and may be validated in place (else a deep
+        copy is validated, so that nothing of the caller's mapping is kept).
 
     Raises
     ------
@@ -286,7 +293,7 @@ def problem_from_dict(raw: Any, source: str = "problem", reference_only: bool = 
     if not isinstance(raw, Mapping):
         raise ProblemError(f"{source}: expected a mapping of keys, got {_describe(raw)}")
     try:
-        problem = Problem.model_validate(copy.deepcopy(dict(raw)))
+        problem = Problem.model_validate(dict(raw) if owned else copy.deepcopy(dict(raw)))
     except ValidationError as exc:
         messages = [_format_error(e) for e in exc.errors()]
         raise ProblemError(f"{source}: " + "; ".join(messages)) from None

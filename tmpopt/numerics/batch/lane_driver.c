@@ -1,7 +1,8 @@
 /* The lane kernel's driver: every running jump of a batch to its end, in one call.
 
    Included by tmpopt/numerics/batch/lane_code.py after the generated lane functions
-   (jump_attempt, jump_flags, jump_illinois, jump_state_at, jump_cut_point, jump_resolve:
+   (jump_attempt, jump_flags, jump_event_times, jump_kink_times, jump_illinois,
+   jump_state_at, jump_cut_point, jump_resolve:
    each void f(const double** arg, double** res, long n) over n jumps, n a multiple of W,
    entry e of an argument for jump j at arg[i][e * n + j]) and the layout's defines: NC
    carry entries, NKC constants, NX states, NE events, NK kinks, NG = NE + NK, the carry's
@@ -10,10 +11,10 @@
 
    Each round gathers the running jumps into one block and attempts their steps (up to
    the attempt function's own repeat of plain steps); the jumps whose step crossed events
-   or a kink are gathered again and resolved together, their crossings located together
-   (one Illinois call over every crossing). This is tmpopt.numerics.batch.kernel's MX
-   kernel with its branches as index sets: each jump runs the same operations in the
-   same order, whichever jumps share its block. */
+   or a kink are gathered again and resolved together, their crossings located on the
+   steps' continuous extensions (tmpopt/numerics/batch/crossings.py). This is
+   tmpopt.numerics.batch.kernel's MX kernel with its branches as index sets: each jump
+   runs the same operations in the same order, whichever jumps share its block. */
 #include <stdlib.h>
 
 static long padded(long m) { return (m + W - 1) / W * W; }
@@ -45,15 +46,15 @@ static void pad_row(double* row, long P, long Pp) {
   for (long i = P; i < Pp; ++i) row[i] = row[P - 1];
 }
 
-/* The crossings (lane[p], entry[p]) of the event vector in the steps of the m jumps of
-   carry/k/step (stride mp): where each first passes zero, tau[p], and the state there
-   (x_at, NX x padded(P), unless NULL). */
-static void locate(const double* carry, const double* k, const double* step, long mp,
-                   const long* lane, const long* entry, long P, double* tau, double* x_at) {
+/* The crossings (lane[p], entry[p]) of the event vector in the steps of the jumps of
+   carry/k/step (stride mp), by Illinois passes on DOP853 trial steps (jump_illinois, all
+   passes in one call): where each first passes zero, tau[p]. */
+static void illinois(const double* carry, const double* k, const double* step, long mp,
+                     const long* lane, const long* entry, long P, double* tau) {
   long Pp = padded(P);
   double *x = block(NX, Pp), *kk = block(NKC, Pp), *phase = block(1, Pp);
   double *which = block(1, Pp), *h = block(1, Pp), *state = block(6, Pp);
-  double *out = block(6, Pp), *taus = block(1, Pp);
+  double *out = block(6, Pp);
   gather(x, Pp, carry, mp, NX, lane, P);
   gather(kk, Pp, k, mp, NKC, lane, P);
   gather(phase, Pp, carry + PHASE * mp, mp, 1, lane, P);
@@ -75,20 +76,34 @@ static void locate(const double* carry, const double* k, const double* step, lon
     double* res[] = {out};
     jump_illinois(arg, res, Pp);
   }
-  for (long p = 0; p < Pp; ++p) taus[p] = out[1 * Pp + p];
-  for (long p = 0; p < P; ++p) tau[p] = taus[p];
-  if (x_at) {
-    double* g = block(NG, Pp);
+  for (long p = 0; p < P; ++p) tau[p] = out[1 * Pp + p];
+  free(x); free(kk); free(phase); free(which); free(h); free(state); free(out);
+}
+
+/* The states x_at (NX x padded(P)) of P jumps, lane[p] of carry/k (stride mp), a time
+   tau[p] into their steps: one DOP853 step each. */
+static void states_at(const double* carry, const double* k, long mp, const long* lane,
+                      const double* tau, long P, double* x_at) {
+  long Pp = padded(P);
+  double *x = block(NX, Pp), *kk = block(NKC, Pp), *phase = block(1, Pp);
+  double *taus = block(1, Pp), *g = block(NG, Pp);
+  gather(x, Pp, carry, mp, NX, lane, P);
+  gather(kk, Pp, k, mp, NKC, lane, P);
+  gather(phase, Pp, carry + PHASE * mp, mp, 1, lane, P);
+  for (long p = 0; p < P; ++p) taus[p] = tau[p];
+  pad_row(taus, P, Pp);
+  {
     const double* arg[] = {x, phase, taus, kk};
     double* res[] = {x_at, g};
     jump_state_at(arg, res, Pp);
-    free(g);
   }
-  free(x); free(kk); free(phase); free(which); free(h); free(state); free(out); free(taus);
+  free(x); free(kk); free(phase); free(taus); free(g);
 }
 
 /* The carries (out) after the m steps of carry/k/step (stride mp) that crossed events:
-   their crossings located and resolved (cut: the kink each step was cut at, -1 none). */
+   where each event crossed (on the step's continuous extension, jump_event_times; the
+   lift-off by Illinois passes), the state there, and the step resolved (cut: the kink
+   each step was cut at, -1 none). */
 static void eventful(const double* carry, const double* k, const double* step,
                      const double* cut, long m, long mp, double* out) {
   double *crossed = block(NE, mp), *kinks = block(NK, mp);
@@ -98,11 +113,15 @@ static void eventful(const double* carry, const double* k, const double* step,
     double* res[] = {crossed, kinks};
     jump_flags(arg, res, mp);
   }
+  {
+    const double* arg[] = {carry, carry + PHASE * mp, step, carry + G_AT * mp,
+                           step + (2 + NX) * mp, crossed, k};
+    double* res[] = {taus};
+    jump_event_times(arg, res, mp);
+  }
   for (long e = 0; e < NE; ++e)
-    for (long i = 0; i < mp; ++i) {
-      taus[e * mp + i] = INFINITY;
+    for (long i = 0; i < mp; ++i)
       for (long r = 0; r < NX; ++r) x_events[(e * NX + r) * mp + i] = carry[r * mp + i];
-    }
   long P = 0;
   for (long e = 0; e < NE; ++e)
     for (long i = 0; i < m; ++i) P += crossed[e * mp + i] != 0.0;
@@ -112,13 +131,29 @@ static void eventful(const double* carry, const double* k, const double* step,
     long p = 0;
     for (long e = 0; e < NE; ++e)
       for (long i = 0; i < m; ++i)
-        if (crossed[e * mp + i] != 0.0) { lane[p] = i; entry[p] = e; ++p; }
-    locate(carry, k, step, mp, lane, entry, P, tau, x_at);
-    for (p = 0; p < P; ++p) {
-      long i = lane[p], e = entry[p];
-      taus[e * mp + i] = tau[p];
-      for (long r = 0; r < NX; ++r) x_events[(e * NX + r) * mp + i] = x_at[r * padded(P) + p];
+        if (crossed[e * mp + i] != 0.0) {
+          lane[p] = i; entry[p] = e; tau[p] = taus[e * mp + i]; ++p;
+        }
+    /* The lift-off (the ground reaction before it: not a polynomial along the step). */
+    long L = 0, *lifting = malloc(sizeof(long) * P), *zero = malloc(sizeof(long) * P);
+    double* lifted = block(1, P);
+    for (p = 0; p < P; ++p)
+      if (entry[p] == 0 && carry[PHASE * mp + lane[p]] == 0.0) { lifting[L] = p; ++L; }
+    if (L) {
+      long* which = malloc(sizeof(long) * L);
+      for (long q = 0; q < L; ++q) { which[q] = lane[lifting[q]]; zero[q] = 0; }
+      illinois(carry, k, step, mp, which, zero, L, lifted);
+      for (long q = 0; q < L; ++q) {
+        tau[lifting[q]] = lifted[q];
+        taus[0 * mp + which[q]] = lifted[q];
+      }
+      free(which);
     }
+    free(lifting); free(zero); free(lifted);
+    states_at(carry, k, mp, lane, tau, P, x_at);
+    for (p = 0; p < P; ++p)
+      for (long r = 0; r < NX; ++r)
+        x_events[(entry[p] * NX + r) * mp + lane[p]] = x_at[r * padded(P) + p];
     free(lane); free(entry); free(tau); free(x_at);
   }
   {
@@ -130,30 +165,23 @@ static void eventful(const double* carry, const double* k, const double* step,
 }
 
 /* The carries (out) after the m steps of carry/k/step (stride mp) that crossed a kink:
-   each cut at the first kink it crossed, then its events resolved in the cut step. */
+   each cut at the first kink it crossed (located on the step's continuous extension,
+   jump_kink_times), then its events resolved in the cut step. */
 static void cut(const double* carry, const double* k, const double* step, long m, long mp,
                 double* out) {
   double *crossed = block(NE, mp), *kinks = block(NK, mp), *taus = block(NK, mp);
   double *tau = block(1, mp), *first = block(1, mp), *cut_step = block(STEP, mp);
+  (void)m;
   {
     const double* arg[] = {carry, step};
     double* res[] = {crossed, kinks};
     jump_flags(arg, res, mp);
   }
-  for (long i = 0; i < NK * mp; ++i) taus[i] = INFINITY;
-  long P = 0;
-  for (long j = 0; j < NK; ++j)
-    for (long i = 0; i < m; ++i) P += kinks[j * mp + i] != 0.0;
-  if (P) {
-    long *lane = malloc(sizeof(long) * P), *entry = malloc(sizeof(long) * P);
-    double* located = block(1, P);
-    long p = 0;
-    for (long j = 0; j < NK; ++j)
-      for (long i = 0; i < m; ++i)
-        if (kinks[j * mp + i] != 0.0) { lane[p] = i; entry[p] = NE + j; ++p; }
-    locate(carry, k, step, mp, lane, entry, P, located, NULL);
-    for (p = 0; p < P; ++p) taus[(entry[p] - NE) * mp + lane[p]] = located[p];
-    free(lane); free(entry); free(located);
+  {
+    const double* arg[] = {carry, carry + PHASE * mp, step, carry + (G_AT + NE) * mp,
+                           step + (2 + NX + NE) * mp, kinks, k};
+    double* res[] = {taus};
+    jump_kink_times(arg, res, mp);
   }
   {
     const double* arg[] = {taus};

@@ -27,6 +27,7 @@ from importlib import resources
 
 import numpy as np
 
+from tmpopt.numerics.batch.crossings import event_times, kink_times
 from tmpopt.numerics.batch.equations import (
     CARRY,
     CARRY_AT,
@@ -37,6 +38,7 @@ from tmpopt.numerics.batch.equations import (
     NX,
     RUNNING,
     STEP,
+    JumpEquations,
 )
 from tmpopt.numerics.batch.kernel import CUT, EVENTFUL, LOCATE_PASSES, kernel_pieces
 from tmpopt.numerics.batch.lane_code import LaneLibrary, lane_library
@@ -77,7 +79,10 @@ class LaneKernel:
 def lane_kernel(stiffening: bool) -> LaneKernel | None:
     """The lane kernel of one crease model (compiled on first use; None where this
     machine has no lane code, :func:`tmpopt.numerics.batch.lane_code.lane_library`)."""
+    model = JumpEquations(stiffening)
     pieces = kernel_pieces(stiffening)
+    # The crossings but the lift-off are located on the continuous extension.
+    pieces |= {"event_times": event_times(model), "kink_times": kink_times(model)}
     repeated = {
         pieces["illinois"].name(): ("converged", 5, LOCATE_PASSES),  # entry 5: converged
         pieces["attempt"].name(): ("attempts", _STOP, ATTEMPTS),

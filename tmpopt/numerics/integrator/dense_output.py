@@ -40,13 +40,28 @@ def dop853_interpolant(rhs: ca.Function, name: str) -> ca.Function:
     def f(state):
         return rhs(state, p)[0] if rhs.n_out() > 1 else rhs(state, p)
 
+    return sx_function(name, [x, h, p], [ca.horzcat(*dop853_coefficients(f, x, h))])
+
+
+def dop853_coefficients(f, x, h) -> list:
+    """The seven coefficients of DOP853's continuous extension over the step ``h`` from
+    ``x`` of ``dx/dt = f(x)``, as CasADi expressions (:func:`dop853_interpolant`)."""
     stages, x_new = dop853_stages(f, x, h)
     for a in tableau.A_EXTRA:
         stages.append(f(x + h * sum(value * stages[j] for j, value in a.items())))
     delta = x_new - x
     F = [delta, h * stages[0] - delta, 2 * delta - h * (stages[12] + stages[0])]
     F += [h * sum(value * stages[j] for j, value in d.items()) for d in tableau.D]
-    return sx_function(name, [x, h, p], [ca.horzcat(*F)])
+    return F
+
+
+def interpolated(F: list, x, theta):
+    """The continuous extension with coefficients ``F`` at the fraction ``theta`` of its
+    step from ``x`` (Horner's form, as :meth:`Dense.interpolate`)."""
+    y = 0
+    for i in range(len(F) - 1, -1, -1):
+        y = (y + F[i]) * (theta if (len(F) - 1 - i) % 2 == 0 else 1 - theta)
+    return y + x
 
 
 class Dense:
