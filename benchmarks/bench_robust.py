@@ -9,7 +9,10 @@ N = 10) at the verification tolerance: on one and two local processes, and on a 
 of one and of two single-threaded workers (a scheduler and its workers started as separate
 processes, as on a cluster), each setting three times in turns with the other of its
 pair. Prints jumps per second (the medians and every round) and the speed-ups of the
-medians and writes results/benchmarks/robust_speed.csv (section, name, value, unit).
+medians. Then it runs the whole ``tmpopt solve problems/thesis_optimum_scatter.yaml
+--robust`` once in a fresh process and records its stages (run.json), with jumps/s beside
+the two that simulate (the selection's Monte Carlo of every candidate and the final
+check). Writes results/benchmarks/robust_speed.csv (section, name, value, unit).
 Targets: at least 100 jumps/s on this 2-core machine; 2 Dask workers at least 1.7x as fast
 as 1. Timings are wall-clock; nothing here is a test.
 """
@@ -109,6 +112,27 @@ def record_pair(section: str, names: tuple[str, str], rates: tuple[list, list]) 
     record(section, "speed-up 2 / 1 (medians)", medians[1] / medians[0], "x")
 
 
+def command_stages() -> None:
+    """The robust command's stage times, and the jumps/s of its Monte Carlo stages."""
+    with tempfile.TemporaryDirectory() as out:
+        began = time.perf_counter()
+        subprocess.run(
+            [sys.executable, "-m", "tmpopt", "solve", "problems/thesis_optimum_scatter.yaml",
+             "--robust", "--out", out],
+            check=True, capture_output=True, cwd=ROOT,
+        )  # fmt: skip
+        record("command", "whole command", time.perf_counter() - began, "s")
+        run = json.loads((Path(out) / "run.json").read_text())
+        samples = run["problem"]["scatter"]["samples"]  # per candidate in the selection
+        candidates = len(pd.read_csv(Path(out) / "robust_selection.csv"))
+        checked = len(pd.read_csv(Path(out) / "montecarlo.csv"))
+    jumps = {"selection": candidates * samples, "monte_carlo": checked}
+    for stage, seconds in run["stage_times_s"].items():
+        record("command", f"stage {stage}", seconds, "s")
+        if jumps.get(stage):
+            record("command", f"stage {stage}: jumps/s", jumps[stage] / seconds, "jumps/s")
+
+
 def main() -> None:
     problem = tmpopt.load_problem(ROOT / "problems" / "thesis_optimum_scatter.yaml")
     print(f"Monte Carlo of the thesis optimum, {SAMPLES} jumps each, {ROUNDS} rounds in turns")
@@ -120,6 +144,7 @@ def main() -> None:
             rate(problem, scheduler=address)
         dask = alternate(problem, {"scheduler": one}, {"scheduler": two})
     record_pair("dask", ("1 worker", "2 workers"), dask)
+    command_stages()
     out = ROOT / "results" / "benchmarks" / "robust_speed.csv"
     files.write_csv(out, pd.DataFrame(rows))
     print(f"wrote {out.relative_to(ROOT)}")
