@@ -33,6 +33,7 @@ from tmpopt.errors import SolveError
 from tmpopt.model import compiled
 from tmpopt.model.problem import Problem
 from tmpopt.numerics.batch import jump_kernel
+from tmpopt.numerics.batch.lanes import lane_kernel
 from tmpopt.numerics.compiled_cache import compiler
 from tmpopt.numerics.dynamics import FOLDED_FLAT_S, Phase, interpolant_of, phases, stepper_of
 from tmpopt.numerics.integrator import Step, integrate
@@ -356,9 +357,11 @@ def prepare(problem: Problem) -> None:
     """Compile (or load from the cache) the simulator's functions for ``problem``'s crease
     model in this process. Call it before forking workers that simulate: each would
     otherwise compile the same six functions at once (with an empty cache, the search's
-    two screening workers did, on two cores), and so would the batch kernel."""
-    phases(bool(problem.crease.stiffening))
-    jump_kernel(bool(problem.crease.stiffening))
+    two screening workers did, on two cores), and make the batch kernel (the lane kernel,
+    or CasADi's where there is none) anew."""
+    phases(stiffening := bool(problem.crease.stiffening))
+    if lane_kernel(stiffening) is None:
+        jump_kernel(stiffening)
 
 
 def simulate_design(problem: Problem, N: int, design) -> JumpResult:
