@@ -50,7 +50,7 @@ DESIGN_PROBLEMS = sorted((ROOT / "benchmarks" / "design_problems").glob("*.yaml"
 def path(request, monkeypatch):
     """The batch's path for the test: CasADi's kernel, or the lane kernel."""
     lanes = request.param == "lanes"
-    if lanes and lane_kernel(True) is None:
+    if lanes and lane_kernel(True, False) is None:
         pytest.skip("no lane code on this machine (x86-64 AVX2, a C compiler, libmvec)")
     monkeypatch.setattr(batch_simulate, "LANES", lanes)
     return request.param
@@ -105,6 +105,14 @@ def test_the_batch_is_the_simulator_on_every_design_problem(problem_file, path):
     # large-N jumpers, and the failures their bounds hold (no jump, full extension).
     problem = tmpopt.load_problem(problem_file)
     _assert_same_jumps(_models(problem, 20, 2), SimulationSettings.from_problem(problem), path)
+
+
+def test_the_batch_is_the_simulator_with_hysteresis_and_friction(path):
+    # The two dissipative forces of tmpopt.model.motion, declared in the problem file.
+    problem = tmpopt.load_problem(PROBLEMS / "thesis_optimum.yaml").with_updates(
+        {"jumper.hysteresis_eta": 0.06, "jumper.coulomb_friction_N": 0.015}
+    )
+    _assert_same_jumps(_models(problem, 20, 3), SimulationSettings.from_problem(problem), path)
 
 
 def test_the_batch_at_the_screening_tolerance(path):

@@ -18,7 +18,7 @@ from tmpopt.numerics.simulate import JumpModel, SimulationSettings
 from .conftest import PROBLEMS
 
 pytestmark = pytest.mark.skipif(
-    target() is None or lane_kernel(True) is None,
+    target() is None or lane_kernel(True, False) is None,
     reason="no lane code on this machine (x86-64 AVX2, a C compiler, libmvec)",
 )
 

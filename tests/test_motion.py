@@ -30,7 +30,7 @@ from .conftest import PROBLEMS
 #: Every effect the design model has a term for, at sizes well off neutral.
 EFFECTS = [e for e in LIBRARY.values() if e.in_design_model]
 VALUES = {"C": 0.08, "delta_theta_1": -0.05, "delta_theta_2": 0.03, "delta_theta_M0": -0.06,
-          "mass_share": 1.4}  # fmt: skip
+          "mass_share": 1.4, "eta": 0.07, "F_c": 0.03}  # fmt: skip
 
 
 def test_the_equations_by_hand():
@@ -43,6 +43,15 @@ def test_the_equations_by_hand():
     assert motion.ground_reaction(F, g, m1) == pytest.approx(m1 * g + F)
     assert motion.dissipated_power(C, v) == pytest.approx(C * v * v)
     assert motion.bellow_push(F, C, v, 0.2) == pytest.approx(F - C * v + 0.2)
+    # Hysteresis and friction oppose the motion: far from rest their direction is the
+    # sign of v, so extending at 1.5 m/s the bellow pushes (1 - eta) F - F_c, compressed
+    # at -1.5 m/s (1 + eta) F + F_c; the power they take is their force times |v|.
+    eta, F_c = 0.1, 0.05
+    assert motion.dissipative_terms(F, v, eta, F_c) == pytest.approx(-eta * F - F_c, rel=1e-12)
+    assert motion.dissipative_terms(F, -v, eta, F_c) == pytest.approx(eta * F + F_c, rel=1e-12)
+    assert motion.dissipative_terms(F, 0.0, eta, F_c) == 0.0  # at rest, smoothed through 0
+    terms = motion.dissipative_terms(F, v, eta, F_c)
+    assert motion.dissipated_power(C, v, terms) == pytest.approx(C * v * v + (eta * F + F_c) * v)
 
 
 def test_three_transcriptions_agree_with_every_design_effect_on():
@@ -56,9 +65,11 @@ def test_three_transcriptions_agree_with_every_design_effect_on():
     problem = base.with_updates(problem_updates(base, EFFECTS, VALUES))
     model = JumpModel.from_problem(problem)
     p = model.parameters(model.kinks())
-    pre, flight = (phase.rhs for phase in phases(True))
+    pre, flight = (phase.rhs for phase in phases(True, True))
     law = forcelaw.ForceLaw(problem.geometry(), problem.crease_model())
-    jumper = Jumper(model.full_height, model.m1, model.m2, model.g, model.damping, 1.0, None, ())
+    assert (model.hysteresis_eta, model.coulomb_friction_N) == (VALUES["eta"], VALUES["F_c"])
+    jumper = Jumper(model.full_height, model.m1, model.m2, model.g, model.damping,
+                    model.hysteresis_eta, model.coulomb_friction_N, 1.0, None, ())  # fmt: skip
     np.testing.assert_allclose(np.ravel(fit.masses(q)), [model.m1, model.m2], rtol=1e-14)
 
     rng = np.random.default_rng(4)
@@ -80,9 +91,13 @@ def test_three_transcriptions_agree_with_every_design_effect_on():
         assert float(fit.reaction_c([theta, v], q)) / c == pytest.approx(float(reaction), rel=1e-9)
         assert reaction_c / c == pytest.approx(float(reaction), rel=1e-9)
         # In flight: the bellow's acceleration is the difference of the masses'.
-        dx, _, _, _ = flight([0.05, v1, 0.05 + h, v1 + v, 0.0], p)
+        dx, elastic, _, _ = flight([0.05, v1, 0.05 + h, v1 + v, 0.0], p)
         relative = float(dx[3] - dx[1])
         by_fit = float(fit.rhs["flight"]([h, v], q)[1])
         by_tau = float(fit.rhs_tau["flight"]([theta, v, 0.0], q)[1]) / c
         assert [by_fit, by_tau, relative_c / c] == pytest.approx([relative] * 3, rel=1e-9, abs=1e-9)
-        assert float(dx[4]) == pytest.approx(model.damping * v**2, rel=1e-12)
+        # The power the damper, hysteresis and friction take: C v^2 - terms v.
+        terms = motion.dissipative_terms(float(elastic), v, model.hysteresis_eta,
+                                         model.coulomb_friction_N)  # fmt: skip
+        power = model.damping * v**2 - terms * v
+        assert float(dx[4]) == pytest.approx(power, rel=1e-12)

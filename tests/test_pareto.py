@@ -93,15 +93,17 @@ def _run_cli(out, *extra):
 
 def test_without_scatter_the_robust_front_is_the_nominal_one(problem, front):
     """A scatter of zero: every Monte Carlo jump is the nominal jumper's, so each design's
-    robust statistics are its verified values, and the robust front is the front."""
+    robust statistics are its verified values (to the batch simulator's 1e-9 s and m at the
+    verification tolerance, tests/test_batch_simulate.py), and the robust front is the
+    front."""
     still = problem.with_updates(
         {"scatter": {"samples": 3, "parameters": {"crease.kM_hat": {"sd": 0.0}}}}
     )
     for statistic in ("mean", "quantile"):
         table = robust_front(still, front, statistic, 0.1, workers=1)
         assert len(table) == len(front.front) and (table.samples == 3).all()
-        assert table.airtime_statistic_s.to_numpy() == pytest.approx(table.airtime_s, abs=1e-12)
-        assert table.clearance_statistic_m.to_numpy() == pytest.approx(table.clearance_m, abs=1e-12)
+        assert table.airtime_statistic_s.to_numpy() == pytest.approx(table.airtime_s, abs=1e-9)
+        assert table.clearance_statistic_m.to_numpy() == pytest.approx(table.clearance_m, abs=1e-9)
         nominal = table[["airtime_s", "clearance_m"]].to_numpy()
         assert (
             table.robust_nondominated.tolist()

@@ -52,6 +52,24 @@ def test_damped_jump_conserves_energy_plus_dissipation(nonlinear_problem):
     assert abs(result.ledger.closure_error_J) < 1e-7
 
 
+def test_hysteresis_and_friction_conserve_energy_plus_dissipation(nonlinear_problem):
+    # Hysteresis (eta) and Coulomb friction (F_c) take energy out as the damper does: the
+    # energy they take (their force times the extension rate, tmpopt.model.motion) closes
+    # the balance, and the jump is lower for it.
+    plain = tmpopt.simulate(nonlinear_problem)
+    problem = nonlinear_problem.with_updates(
+        {"jumper.hysteresis_eta": 0.08, "jumper.coulomb_friction_N": 0.02}
+    )
+    result = tmpopt.simulate(problem)
+    model = JumpModel.from_problem(problem)
+    assert (model.hysteresis_eta, model.coulomb_friction_N) == (0.08, 0.02)
+    energy = mechanical_energy(model, result.trajectory)
+    assert np.max(np.abs(energy - energy[0])) / energy[0] < 1e-6
+    assert result.trajectory.dissipated_J[-1] > 0.005
+    assert result.airtime_s < plain.airtime_s - 0.005
+    assert abs(result.ledger.closure_error_J) < 1e-7
+
+
 def test_energy_ledger_closes(nonlinear_result):
     ledger = nonlinear_result.ledger
     assert abs(ledger.closure_error_J) < 1e-7 * ledger.stored_J

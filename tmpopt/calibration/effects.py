@@ -15,6 +15,8 @@ from typing import ClassVar
 
 from typing_extensions import override
 
+from tmpopt.model import motion
+
 #: Declared parameters a calibration may free (``calibrate: free:``): multipliers of the
 #: crease stiffness kM_hat and kS_hat, and their bounds when free.
 SCALES = ("kM_scale", "kS_scale")
@@ -105,7 +107,7 @@ class ViscousDamping(Effect):
 
 class Hysteresis(Effect):
     """A rate-independent loss factor: elastic force times 1 + eta loading, 1 - eta
-    unloading."""
+    unloading (:func:`tmpopt.model.motion.hysteresis_term`)."""
 
     name = "hysteresis"
     description = (
@@ -114,25 +116,40 @@ class Hysteresis(Effect):
     )
     parameters = (Parameter("eta", 0.0, 0.0, 0.9, "-"),)
     applies_to = (CYCLES, TRAJECTORIES)
-    in_design_model = False
 
     @override
     def force_term(self, values, elastic, extension_rate, direction):
-        return -values[0] * elastic * direction
+        return motion.hysteresis_term(values[0], elastic, direction)
+
+    @override
+    def design_parameters(self, values, problem):
+        return {"hysteresis_eta": problem.jumper.hysteresis_eta + values[0]}
+
+    @override
+    def problem_updates(self, values, problem):
+        return {"jumper.hysteresis_eta": problem.jumper.hysteresis_eta + values["eta"]}
 
 
 class CoulombFriction(Effect):
-    """A constant-magnitude force opposing the motion."""
+    """A constant-magnitude force opposing the motion
+    (:func:`tmpopt.model.motion.coulomb_term`)."""
 
     name = "coulomb_friction"
     description = "constant-magnitude force opposing the motion"
     parameters = (Parameter("F_c", 0.0, 0.0, 10.0, "N"),)
     applies_to = (CYCLES, TRAJECTORIES)
-    in_design_model = False
 
     @override
     def force_term(self, values, elastic, extension_rate, direction):
-        return -values[0] * direction
+        return motion.coulomb_term(values[0], direction)
+
+    @override
+    def design_parameters(self, values, problem):
+        return {"coulomb_friction": problem.jumper.coulomb_friction_N + values[0]}
+
+    @override
+    def problem_updates(self, values, problem):
+        return {"jumper.coulomb_friction_N": problem.jumper.coulomb_friction_N + values["F_c"]}
 
 
 class FoldLimit(Effect):

@@ -282,7 +282,7 @@ def candidate_rows(data, selection: Selection) -> list[tuple[str, ...]]:
 def problem_updates(problem, fit: ModelFit) -> tuple[dict, list[str]]:
     """Dotted updates that put a fit's parameters into a problem file
     (:func:`tmpopt.calibration.effects.problem_updates`), and the effects that cannot go
-    in: hysteresis and Coulomb friction have no term in the design model."""
+    in (those whose ``in_design_model`` is False: none of the library's now)."""
     values = dict(zip(fit.names, map(float, fit.values), strict=True))
     left_out = [e for e in fit.effects if not LIBRARY[e].in_design_model]
     return updates_for(problem, fit.effects, values), left_out

@@ -60,6 +60,12 @@ def unit_interval(value: float) -> float:
     return value
 
 
+def loss_factor(value: float) -> float:
+    if not math.isfinite(value) or not 0 <= value < 1:
+        raise ValueError(f"must be in [0, 1), got {value!r}")
+    return value
+
+
 def increasing_pair(pair: tuple) -> tuple:
     if not pair[0] <= pair[1]:
         raise ValueError(f"must be [lower, upper] with lower <= upper, got {list(pair)!r}")
@@ -78,6 +84,8 @@ Length = Annotated[float, BeforeValidator(not_bool), AfterValidator(length)]
 AcuteAngleDeg = Annotated[float, BeforeValidator(not_bool), AfterValidator(acute_angle)]
 CellCount = Annotated[int, BeforeValidator(not_bool), AfterValidator(cell_count)]
 UnitInterval = Annotated[float, BeforeValidator(not_bool), AfterValidator(unit_interval)]
+#: A loss factor: 0 (none) up to, not including, 1 (the unloading force would vanish).
+LossFactor = Annotated[float, BeforeValidator(not_bool), AfterValidator(loss_factor)]
 
 
 class Spec(BaseModel):

@@ -14,6 +14,7 @@ from tmpopt.model.fields import (
     AcuteAngleDeg,
     CellCount,
     Length,
+    LossFactor,
     NonNegative,
     Positive,
     Spec,
@@ -63,12 +64,17 @@ class SheetSpec(Spec):
 
 
 class JumperSpec(Spec):
-    """End masses [kg], sheet, viscous damping C [N s/m] and gravity [m/s^2]."""
+    """End masses [kg], sheet, viscous damping C [N s/m] and gravity [m/s^2]; hysteresis's
+    loss factor eta [-] (the elastic force times 1 + eta loading, 1 - eta unloading) and
+    Coulomb friction F_c [N] (against the motion) between the masses, as calibration's
+    effects of those names write them."""
 
     attached_mass_kg: tuple[Positive, Positive]
     sheet: SheetSpec = SheetSpec()
     damping_Ns_m: NonNegative = 0.0
     g: Positive = 9.81
+    hysteresis_eta: LossFactor = 0.0
+    coulomb_friction_N: NonNegative = 0.0
 
 
 class CompressionSpec(Spec):

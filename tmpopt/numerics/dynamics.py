@@ -87,65 +87,84 @@ class Phase:
     interpolant: ca.Function
 
 
-def stepper_of(stiffening: bool, index: int):
-    """The compiled step of phase ``index`` (0 pre-jump, 1 flight): what a
+def stepper_of(variant: tuple, index: int):
+    """The compiled step of phase ``index`` (0 pre-jump, 1 flight) of a model ``variant``
+    (:attr:`~tmpopt.numerics.jumpmodel.JumpModel.variant`): what a
     :class:`tmpopt.numerics.integrator.dense_output.Dense` output asks for after a pickle."""
-    return phases(stiffening)[index].stepper
+    return phases(*variant)[index].stepper
 
 
-def interpolant_of(stiffening: bool, index: int):
+def interpolant_of(variant: tuple, index: int):
     """The compiled continuous extension of phase ``index`` (0 pre-jump, 1 flight)."""
-    return phases(stiffening)[index].interpolant
+    return phases(*variant)[index].interpolant
 
 
 @dataclass(frozen=True)
 class JumpSymbols:
     """The dynamics' parameter vector (:meth:`~tmpopt.numerics.jumpmodel.JumpModel.
     parameters`) as SX symbols, and what is built on them: the masses [kg], the damping
-    [N s/m], gravity [m/s^2], the kink fold states, the height at full extension N d [m]
-    and the force law."""
+    [N s/m], gravity [m/s^2], hysteresis's loss factor [-], Coulomb friction [N], the kink
+    fold states, the height at full extension N d [m] and the force law."""
 
     p: ca.SX
     m1: ca.SX
     m2: ca.SX
     C: ca.SX
     g: ca.SX
+    eta: ca.SX | None
+    F_c: ca.SX | None
     kinks: tuple
     full: ca.SX
     law: forcelaw.ForceLaw
 
 
-def jump_symbols(stiffening: bool) -> JumpSymbols:
-    """Fresh :class:`JumpSymbols` (the simulator's phases and the batch kernel alike)."""
+def jump_symbols(stiffening: bool, dissipative: bool) -> JumpSymbols:
+    """Fresh :class:`JumpSymbols` (the simulator's phases and the batch kernel alike).
+    Without ``dissipative`` the hysteresis and friction entries of the parameter vector
+    are left unused (``eta`` and ``F_c`` None): their terms cost a jump 5 % of its time."""
     n_force = len(compiled.PARAMETER_NAMES)
     p = ca.SX.sym("p", n_force + len(EXTRA_PARAMETERS) + MAX_KINKS)
     geometry, crease = compiled.unpack_parameters(p[:n_force], stiffening)
-    m1, m2, C, g = (p[n_force + i] for i in range(len(EXTRA_PARAMETERS)))
+    m1, m2, C, g, eta, F_c = (p[n_force + i] for i in range(len(EXTRA_PARAMETERS)))
+    if not dissipative:
+        eta = F_c = None
     kinks = tuple(p[n_force + len(EXTRA_PARAMETERS) + i] for i in range(MAX_KINKS))
     full = geo.full_extension_height(geometry)
-    return JumpSymbols(p, m1, m2, C, g, kinks, full, forcelaw.ForceLaw(geometry, crease))
+    law = forcelaw.ForceLaw(geometry, crease)
+    return JumpSymbols(p, m1, m2, C, g, eta, F_c, kinks, full, law)
 
 
 def accelerations(F, v1, v2, P: JumpSymbols):
     """``(a1, a2, dissipated power)`` of the end masses at elastic bellow force ``F`` [N]
-    and speeds ``v1``, ``v2`` [m/s] (:mod:`tmpopt.model.motion`, the damper between the
-    masses; ``v1 = 0`` before lift-off, where ``a1`` does not apply)."""
+    and speeds ``v1``, ``v2`` [m/s] (:mod:`tmpopt.model.motion`: the damper, hysteresis
+    and Coulomb friction between the masses; ``v1 = 0`` before lift-off, where ``a1``
+    does not apply)."""
     v_rel = v2 - v1
-    a1, a2 = motion.accelerations(motion.bellow_push(F, P.C, v_rel), P.g, P.m1, P.m2)
-    return a1, a2, motion.dissipated_power(P.C, v_rel)
+    terms = _dissipative_terms(F, v_rel, P)
+    a1, a2 = motion.accelerations(motion.bellow_push(F, P.C, v_rel, terms), P.g, P.m1, P.m2)
+    return a1, a2, motion.dissipated_power(P.C, v_rel, terms)
 
 
 def ground_reaction(F, v2, P: JumpSymbols):
     """The ground's force on the lower mass at rest [N] (:func:`tmpopt.model.motion.
     ground_reaction`: its weight, the bellow pushing it down with ``F``, the damper pulling
-    it up with ``C v2``); lift-off where it is 0."""
-    return motion.ground_reaction(motion.bellow_push(F, P.C, v2), P.g, P.m1)
+    it up with ``C v2``, and the dissipative terms); lift-off where it is 0."""
+    terms = _dissipative_terms(F, v2, P)
+    return motion.ground_reaction(motion.bellow_push(F, P.C, v2, terms), P.g, P.m1)
 
 
-@functools.lru_cache(maxsize=2)
-def phases(stiffening: bool = True) -> tuple[Phase, Phase]:
-    """The pre-jump and flight phases (built once per process)."""
-    P = jump_symbols(stiffening)
+def _dissipative_terms(F, extension_rate, P: JumpSymbols):
+    """Hysteresis's and friction's terms (:func:`tmpopt.model.motion.dissipative_terms`),
+    0 for a variant without them."""
+    if P.eta is None:
+        return 0.0
+    return motion.dissipative_terms(F, extension_rate, P.eta, P.F_c)
+
+
+@functools.lru_cache(maxsize=4)
+def phases(stiffening: bool, dissipative: bool) -> tuple[Phase, Phase]:
+    """The pre-jump and flight phases of one model variant (built once per process)."""
+    P = jump_symbols(stiffening, dissipative)
     p, kinks, full, law = P.p, P.kinks, P.full, P.law
 
     x = ca.SX.sym("x_pre", 3)

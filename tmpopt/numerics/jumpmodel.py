@@ -11,9 +11,17 @@ from tmpopt.model import geometry as geo
 from tmpopt.model.problem import Problem
 
 #: Entries of the dynamics' parameter vector after the force law's: the masses, the
-#: damping, gravity, and up to four kink fold states (NaN where there is none).
-EXTRA_PARAMETERS = ("m1", "m2", "damping", "g")
+#: damping, gravity, hysteresis's loss factor and Coulomb friction; then up to four kink
+#: fold states (NaN where there is none).
+EXTRA_PARAMETERS = ("m1", "m2", "damping", "g", "hysteresis_eta", "coulomb_friction_N")
 MAX_KINKS = 4
+
+
+def variant_of(stiffening, hysteresis_eta: float, coulomb_friction_N: float) -> tuple:
+    """``(stiffening, dissipative)``: the compiled dynamics a jumper needs, with or without
+    the stiffening of Eq. 2.8/2.9, and with hysteresis's and friction's terms only where
+    either is not zero (the others leave them out, a twentieth of a jump's time)."""
+    return bool(stiffening), bool(hysteresis_eta != 0 or coulomb_friction_N != 0)
 
 
 @dataclass(frozen=True)
@@ -32,6 +40,11 @@ class JumpModel:
         Gravitational acceleration [m/s^2].
     compression : float
         Compression of the bellow at release [m].
+    hysteresis_eta : float
+        Hysteresis's loss factor between the masses [-] (:func:`tmpopt.model.motion.
+        dissipative_terms`).
+    coulomb_friction_N : float
+        Coulomb friction between the masses [N].
     """
 
     geometry: forcelaw.Geometry
@@ -41,6 +54,8 @@ class JumpModel:
     damping: float
     g: float
     compression: float
+    hysteresis_eta: float = 0.0
+    coulomb_friction_N: float = 0.0
 
     @classmethod
     def from_problem(cls, problem: Problem, geometry: forcelaw.Geometry | None = None) -> JumpModel:
@@ -64,6 +79,8 @@ class JumpModel:
             damping=problem.jumper.damping_Ns_m,
             g=problem.jumper.g,
             compression=problem.compression_m(geometry),
+            hysteresis_eta=problem.jumper.hysteresis_eta,
+            coulomb_friction_N=problem.jumper.coulomb_friction_N,
         )
 
     @classmethod
@@ -79,11 +96,17 @@ class JumpModel:
         return cls.from_problem(problem, design.geometry(N))
 
     def parameters(self, kinks=()) -> np.ndarray:
-        """The parameter vector of the compiled dynamics functions: the force law's, the
-        masses, the damping, gravity, and the kink fold states (NaN where none)."""
+        """The parameter vector of the compiled dynamics functions: the force law's, then
+        :data:`EXTRA_PARAMETERS` and the kink fold states (NaN where none)."""
         force_p = compiled.pack_parameters(self.geometry, self.crease)
         padded = list(kinks)[:MAX_KINKS] + [np.nan] * (MAX_KINKS - len(kinks))
-        return np.array([*force_p, self.m1, self.m2, self.damping, self.g, *padded], dtype=float)
+        extra = [getattr(self, name) for name in EXTRA_PARAMETERS]
+        return np.array([*force_p, *extra, *padded], dtype=float)
+
+    @property
+    def variant(self) -> tuple[bool, bool]:
+        """Which compiled dynamics simulate this jumper (:func:`variant_of`)."""
+        return variant_of(self.crease.stiffening, self.hysteresis_eta, self.coulomb_friction_N)
 
     def kinks(self) -> np.ndarray:
         """Fold states where the force law is C1 but not C2 (the fold limits)."""

@@ -32,8 +32,7 @@ import numpy as np
 from tmpopt.errors import SolveError
 from tmpopt.model import compiled
 from tmpopt.model.problem import Problem
-from tmpopt.numerics.batch import jump_kernel
-from tmpopt.numerics.batch.lanes import lane_kernel
+from tmpopt.numerics.batch import jump_kernel, lane_kernel
 from tmpopt.numerics.compiled_cache import compiler
 from tmpopt.numerics.dynamics import FOLDED_FLAT_S, Phase, interpolant_of, phases, stepper_of
 from tmpopt.numerics.integrator import Step, integrate
@@ -45,7 +44,7 @@ from tmpopt.numerics.jump_outcomes import (
     pre_jump_stop,
     refusal_before_release,
 )
-from tmpopt.numerics.jumpmodel import JumpModel, SimulationSettings
+from tmpopt.numerics.jumpmodel import JumpModel, SimulationSettings, variant_of
 from tmpopt.numerics.per_thread import PerThread
 from tmpopt.numerics.results import EnergyLedger, JumpResult, Trajectory
 
@@ -140,13 +139,13 @@ class _Sampler:
     """The trajectory of a jump, sampled every ``dt`` on demand (picklable: it keeps the
     dense outputs and the parameters, never a compiled function)."""
 
-    def __init__(self, stiffening, p, dense_pre, dense_flight, t_lo, t_end, dt):
-        self.stiffening, self.p = stiffening, p
+    def __init__(self, variant, p, dense_pre, dense_flight, t_lo, t_end, dt):
+        self.variant, self.p = variant, p
         self.dense_pre, self.dense_flight = dense_pre, dense_flight
         self.t_lo, self.t_end, self.dt = t_lo, t_end, dt
 
     def __call__(self) -> Trajectory:
-        pre, flight = phases(self.stiffening)
+        pre, flight = phases(*self.variant)
         first = _sample(self.dense_pre, pre, self.p, 0.0, self.t_lo, self.dt, prejump=True)
         if self.dense_flight is None:
             return first
@@ -171,8 +170,8 @@ def simulate_model(model: JumpModel, settings: SimulationSettings | None = None)
         :func:`simulate` raises them.
     """
     settings = settings or SimulationSettings()
-    stiffening = bool(model.crease.stiffening)
-    pre, flight = phases(stiffening)
+    variant = model.variant
+    pre, flight = phases(*variant)
     p = model.parameters(model.kinks() if settings.restart_at_kinks else ())
     full = model.full_height
     y2_0 = model.rest_height - model.compression
@@ -190,9 +189,9 @@ def simulate_model(model: JumpModel, settings: SimulationSettings | None = None)
     except RuntimeError as exc:  # the step size underflowed: no jump to report
         return fail("integration_failed", f"the integrator failed before lift-off: {exc}",
                     _empty_trajectory)  # fmt: skip
-    dense_pre = _dense(stiffening, 0, p, settings, first)
+    dense_pre = _dense(variant, 0, p, settings, first)
     t_lo = first.t_end
-    partial = _Sampler(stiffening, p, dense_pre, None, t_lo, t_lo, settings.sample_dt_s)
+    partial = _Sampler(variant, p, dense_pre, None, t_lo, t_lo, settings.sample_dt_s)
     stopped = pre_jump_stop(first.stopped_by, full, settings)
     if stopped is not None:
         return fail(*stopped, partial)
@@ -207,9 +206,9 @@ def simulate_model(model: JumpModel, settings: SimulationSettings | None = None)
     except RuntimeError as exc:
         return fail("integration_failed", f"the integrator failed in flight: {exc}", partial,
                     liftoff_time_s=t_lo)  # fmt: skip
-    dense_flight = _dense(stiffening, 1, p, settings, second)
+    dense_flight = _dense(variant, 1, p, settings, second)
     sampler = _Sampler(
-        stiffening, p, dense_pre, dense_flight, t_lo, second.t_end, settings.sample_dt_s
+        variant, p, dense_pre, dense_flight, t_lo, second.t_end, settings.sample_dt_s
     )
     known, landed = _flight_values(model, second, t_lo, float(first.x_end[0]))
     stopped = flight_stop(second, full, settings, landed)
@@ -288,7 +287,7 @@ def ballistic_scores(model: JumpModel, settings: SimulationSettings | None = Non
         NaN when the jumper does not lift off, or the integrator fails before it does.
     """
     settings = settings or SimulationSettings()
-    pre, _ = phases(bool(model.crease.stiffening))
+    pre, _ = phases(*model.variant)
     kinks = model.kinks() if settings.restart_at_kinks else ()
     p = model.parameters(kinks)
     y2_0 = model.rest_height - model.compression
@@ -344,24 +343,25 @@ def simulate(problem: Problem, settings: SimulationSettings | None = None) -> Ju
     return result
 
 
-def _dense(stiffening: bool, index: int, p, settings: SimulationSettings, path) -> Dense:
+def _dense(variant: tuple, index: int, p, settings: SimulationSettings, path) -> Dense:
     """The dense output of phase ``index``'s integration ``path`` (picklable: the compiled
     functions are looked up again where it is used)."""
     return Dense(
-        functools.partial(stepper_of, stiffening, index), p, settings.rtol, settings.atol, path,
-        functools.partial(interpolant_of, stiffening, index),
+        functools.partial(stepper_of, variant, index), p, settings.rtol, settings.atol, path,
+        functools.partial(interpolant_of, variant, index),
     )  # fmt: skip
 
 
 def prepare(problem: Problem) -> None:
-    """Compile (or load from the cache) the simulator's functions for ``problem``'s crease
-    model in this process. Call it before forking workers that simulate: each would
-    otherwise compile the same six functions at once (with an empty cache, the search's
-    two screening workers did, on two cores), and make the batch kernel (the lane kernel,
-    or CasADi's where there is none) anew."""
-    phases(stiffening := bool(problem.crease.stiffening))
-    if lane_kernel(stiffening) is None:
-        jump_kernel(stiffening)
+    """Compile (or load from the cache) the simulator's functions for ``problem``'s model
+    variant in this process. Call it before forking workers that simulate: each would
+    otherwise compile the same six functions at once (with an empty cache, the search's two
+    screening workers did), and make the batch kernel (lanes, or CasADi's) anew."""
+    j = problem.jumper
+    variant = variant_of(problem.crease.stiffening, j.hysteresis_eta, j.coulomb_friction_N)
+    phases(*variant)
+    if lane_kernel(*variant) is None:
+        jump_kernel(*variant)
 
 
 def simulate_design(problem: Problem, N: int, design) -> JumpResult:

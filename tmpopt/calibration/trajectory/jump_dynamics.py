@@ -33,9 +33,6 @@ from tmpopt.model import forcelaw, motion
 from tmpopt.model import geometry as geo
 from tmpopt.numerics.compiled_cache import compiler, native
 
-#: Speed [m/s] over which the sign of the extension rate is smoothed (tanh) for the
-#: direction-dependent effects, so that the dynamics stay differentiable.
-SIGN_SMOOTHING_M_S = 0.05
 #: The fold state is kept inside (0, 1) while IPOPT explores.
 MIN_FOLD_STATE, MAX_FOLD_STATE = 1e-3, 1 - 1e-6
 
@@ -74,8 +71,11 @@ class JumpDynamics:
         h, v = x[0], x[1]
         s = ca.fmin(ca.fmax(h / self.full_height, MIN_FOLD_STATE), MAX_FOLD_STATE)
         elastic = law.force(s)
-        direction = ca.tanh(v / SIGN_SMOOTHING_M_S)
-        terms = 0.0
+        direction = motion.direction(v)
+        # The declared hysteresis and friction, as the simulator and the design NLP have
+        # them (tmpopt.model.motion), then the effects'.
+        declared = (jumper.hysteresis_eta, jumper.coulomb_friction_N)
+        terms = motion.dissipative_terms(elastic, v, *declared)
         for effect, where in zip(self.effects, slices, strict=True):
             terms = terms + effect.force_term(q[where], elastic, v, direction)
         # The equations of motion (tmpopt.model.motion) in the bellow's height.
@@ -96,8 +96,8 @@ class JumpDynamics:
         theta, v_z = z[0], z[1]
         c = ca.cos(theta)
         elastic_c = law.force_times_cos_at(theta)
-        direction_z = ca.tanh(v_z / SIGN_SMOOTHING_M_S)
-        terms_c = 0.0
+        direction_z = motion.direction(v_z)
+        terms_c = motion.dissipative_terms(elastic_c, v_z, declared[0], declared[1] * c)
         for effect, where in zip(self.effects, slices, strict=True):
             rest = effect.force_term(q[where], 0.0, v_z, direction_z)
             with_elastic = effect.force_term(q[where], elastic_c, v_z, direction_z)

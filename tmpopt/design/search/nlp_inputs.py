@@ -65,6 +65,8 @@ def nlp_parameters(
         "sheet_density": jumper.sheet.density_kg_m3,
         "mass_share": jumper.sheet.mass_share,
         "damping": jumper.damping_Ns_m,
+        "hysteresis_eta": jumper.hysteresis_eta,
+        "coulomb_friction": jumper.coulomb_friction_N,
         "g": jumper.g,
         "folding_ratio_mode": 1.0 if problem.compression.folding_ratio is not None else 0.0,
         "folding_ratio": problem.compression.folding_ratio or 0.0,
@@ -76,6 +78,10 @@ def nlp_parameters(
         "surrogate": 1.0 if surrogate else 0.0,
         "max_slenderness": problem.design.max_slenderness or 0.0,
     }
+    # An NLP without hysteresis and friction has no parameters for them (Grid.dissipative).
+    for key in ("hysteresis_eta", "coulomb_friction"):
+        if key not in nlp.parameters:
+            del values[key]
     return nlp.parameters.pack(values)
 
 

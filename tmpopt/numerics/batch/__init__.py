@@ -7,6 +7,7 @@ over the jumpers by CasADi; :func:`~tmpopt.numerics.batch.simulate.simulate_batc
 chooses."""
 
 from tmpopt.numerics.batch.kernel import jump_kernel
+from tmpopt.numerics.batch.lanes import lane_kernel
 from tmpopt.numerics.batch.simulate import BatchJump, JumpBatch, simulate_batch
 
-__all__ = ["BatchJump", "JumpBatch", "jump_kernel", "simulate_batch"]
+__all__ = ["BatchJump", "JumpBatch", "jump_kernel", "lane_kernel", "simulate_batch"]

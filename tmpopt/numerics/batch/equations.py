@@ -78,8 +78,8 @@ class JumpEquations:
     jump_symbols`, :func:`~tmpopt.numerics.dynamics.accelerations`,
     :func:`~tmpopt.numerics.dynamics.ground_reaction`)."""
 
-    def __init__(self, stiffening: bool):
-        self.symbols = jump_symbols(stiffening)
+    def __init__(self, stiffening: bool, dissipative: bool):
+        self.symbols = jump_symbols(stiffening, dissipative)
         self.p, self.full, self.kinks = self.symbols.p, self.symbols.full, self.symbols.kinks
 
     def force_at(self, x):

@@ -275,11 +275,11 @@ def _flags(model: JumpEquations) -> ca.Function:
     )  # fmt: skip
 
 
-def kernel_pieces(stiffening: bool) -> dict[str, ca.Function]:
+def kernel_pieces(stiffening: bool, dissipative: bool) -> dict[str, ca.Function]:
     """The kernel's SX functions by name, for code that drives them itself
     (:mod:`tmpopt.numerics.batch.lanes`): ``start``, ``attempt``, ``flags``,
     ``illinois``, ``state_at``, ``cut_point`` and ``resolve``."""
-    model = JumpEquations(stiffening)
+    model = JumpEquations(stiffening, dissipative)
     return {
         "start": _start(model), "attempt": _attempt(model), "flags": _flags(model),
         "illinois": _illinois(model), "state_at": _state_at(model),
@@ -374,7 +374,7 @@ def _start(model: JumpEquations) -> ca.Function:
 
 @functools.lru_cache(maxsize=4)
 def jump_kernel(
-    stiffening: bool, attempts: int = KERNEL_ATTEMPTS
+    stiffening: bool, dissipative: bool, attempts: int = KERNEL_ATTEMPTS
 ) -> tuple[ca.Function, ca.Function]:
     """``(start, kernel)`` compiled (from the per-user cache when they were built before).
 
@@ -384,6 +384,6 @@ def jump_kernel(
     parameter vector (:meth:`tmpopt.numerics.jumpmodel.JumpModel.parameters`, with the
     kinks to cut steps at, NaN for none). Map either over a batch with ``Function.map``.
     """
-    model = JumpEquations(stiffening)
+    model = JumpEquations(stiffening, dissipative)
     start, kernel = native_all([_start(model), _kernel(model, attempts)])
     return start, kernel

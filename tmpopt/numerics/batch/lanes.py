@@ -75,12 +75,13 @@ class LaneKernel:
         return carry
 
 
-@functools.lru_cache(maxsize=2)
-def lane_kernel(stiffening: bool) -> LaneKernel | None:
-    """The lane kernel of one crease model (compiled on first use; None where this
-    machine has no lane code, :func:`tmpopt.numerics.batch.lane_code.lane_library`)."""
-    model = JumpEquations(stiffening)
-    pieces = kernel_pieces(stiffening)
+@functools.lru_cache(maxsize=4)
+def lane_kernel(stiffening: bool, dissipative: bool) -> LaneKernel | None:
+    """The lane kernel of one model variant (:attr:`~tmpopt.numerics.jumpmodel.JumpModel.
+    variant`; compiled on first use; None where this machine has no lane code,
+    :func:`tmpopt.numerics.batch.lane_code.lane_library`)."""
+    model = JumpEquations(stiffening, dissipative)
+    pieces = kernel_pieces(stiffening, dissipative)
     # The crossings but the lift-off are located on the continuous extension.
     pieces |= {"event_times": event_times(model), "kink_times": kink_times(model)}
     repeated = {

@@ -147,10 +147,9 @@ def simulate_batch(
     refused = np.full(n, "", dtype=object)
     if n:
         constants = np.column_stack([_constants(m, settings) for m in models])
-    for stiffening in (False, True):
-        chosen = [i for i, m in enumerate(models) if bool(m.crease.stiffening) == stiffening]
-        if chosen:
-            _run_group(stiffening, models, chosen, constants, carries, release, refused)
+    for variant in sorted({m.variant for m in models}):  # one compiled kernel each
+        chosen = [i for i, m in enumerate(models) if m.variant == variant]
+        _run_group(variant, models, chosen, constants, carries, release, refused)
     return _batch_of(models, carries, release, refused)
 
 
@@ -161,14 +160,15 @@ def _constants(model: JumpModel, settings: SimulationSettings) -> np.ndarray:
     )
 
 
-def _run_group(stiffening, models, chosen, constants, carries, release, refused) -> None:
-    """Start and advance the jumps ``chosen`` (one crease model): all together, one per
-    SIMD lane, where this machine has lane code, else chunk by chunk."""
-    lanes = lane_kernel(stiffening) if LANES else None
+def _run_group(variant, models, chosen, constants, carries, release, refused) -> None:
+    """Start and advance the jumps ``chosen`` (one model variant, :attr:`JumpModel.
+    variant`): all together, one per SIMD lane, where this machine has lane code, else
+    chunk by chunk."""
+    lanes = lane_kernel(*variant) if LANES else None
     if lanes is not None:
         _run_lanes(lanes, models, chosen, constants, carries, release, refused)
         return
-    start, kernel = jump_kernel(stiffening)
+    start, kernel = jump_kernel(*variant)
     start_map, kernel_map = start.map(CHUNK), kernel.map(CHUNK)
     stop = carry_index("stop")
     for first in range(0, len(chosen), CHUNK):

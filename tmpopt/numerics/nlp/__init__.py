@@ -3,6 +3,7 @@ pointwise functions.
 
 * :mod:`~tmpopt.numerics.nlp.collocation`: direct collocation on Legendre-Gauss-Radau
   points, and named NLP blocks.
+* :mod:`~tmpopt.numerics.nlp.grid`: the NLP's discretisation (one solver per grid).
 * :mod:`~tmpopt.numerics.nlp.jump_nlp`: the two-phase jump as one symbolic NLP: geometry,
   trajectory and objective together.
 * :mod:`~tmpopt.numerics.nlp.jump_points`: the design NLP's pointwise functions: everything

@@ -87,6 +87,9 @@ class Blocks:
         """Stacked initial values."""
         return np.concatenate(self._init)
 
+    def __contains__(self, name: str) -> bool:
+        return name in self._slices
+
     def index(self, name: str) -> slice:
         """The slice of a named block in the stacked vector."""
         return self._slices[name]

@@ -2,8 +2,8 @@
 
 Decision variables are the design (c, d, l, m in millimetres, alpha in radians),
 a time scale per segment and the collocated states. Everything a sweep changes
-(N, crease model, masses, damping, compression, the objective switch, the
-epsilon bound, the ground margin) is an NLP *parameter*, so one IPOPT solver
+(N, crease model, masses, damping, hysteresis and friction, compression, the objective
+switch, the epsilon bound, the ground margin) is an NLP *parameter*, so one IPOPT solver
 serves every N, both objectives and a whole epsilon-constraint sweep.
 
 Coordinates and time
@@ -57,6 +57,7 @@ from tmpopt.model import forcelaw
 from tmpopt.model import geometry as geo
 from tmpopt.numerics import ipopt
 from tmpopt.numerics.nlp.collocation import Blocks, RadauScheme, collocate
+from tmpopt.numerics.nlp.grid import Grid, dissipative
 from tmpopt.numerics.nlp.jump_points import Jumper, jump_point_functions
 from tmpopt.numerics.nlp.symbolic_jumper import MM, symbolic_jumper
 from tmpopt.numerics.pointwise import PointwiseNLP, pointwise_nlp
@@ -76,65 +77,6 @@ OUTPUT_NAMES = ["airtime", "clearance", "y1", "max_defect", "epsilon_slack", "ap
 #: Price of the elastic epsilon bound's slack, in objective units per unit of the other
 #: objective (s/m when air-time is maximised, m/s for clearance).
 EPSILON_PENALTY = 1000.0
-
-
-@dataclass(frozen=True)
-class Grid:
-    """The discretisation of the NLP; one solver is built per grid.
-
-    Attributes
-    ----------
-    degree : int
-        Radau collocation degree.
-    intervals_prejump, intervals_rise, intervals_descent : int
-        Number of equal intervals of each segment.
-    max_fold_state : float
-        Upper bound of ``s = h / (N d)``; full extension is ``s = 1``.
-    stiffening : bool
-        Whether the fold-limit stiffening (Eq. 2.8/2.9) is in the force law.
-    slenderness : bool
-        Whether the NLP has the rows of ``design.max_slenderness``. Only then: unbounded
-        rows left in moved IPOPT's iterates enough to shift an optimum's clearance by
-        1.4e-6 m (tests/test_pareto.py's ends), so a problem without a limit gets the
-        NLP it always had.
-    """
-
-    degree: int = 3
-    intervals_prejump: int = 20
-    intervals_rise: int = 100
-    intervals_descent: int = 100
-    max_fold_state: float = 0.999
-    stiffening: bool = True
-    slenderness: bool = False
-
-    @classmethod
-    def from_problem(cls, problem) -> Grid:
-        """The grid a problem's ``solver:`` section asks for."""
-        s = problem.solver
-        rise = max(s.intervals_flight // 2, 1)
-        return cls(
-            degree=s.degree,
-            intervals_prejump=s.intervals_prejump,
-            intervals_rise=rise,
-            intervals_descent=max(s.intervals_flight - rise, 1),
-            max_fold_state=s.max_fold_state,
-            stiffening=problem.crease.stiffening,
-            slenderness=problem.design.max_slenderness is not None,
-        )
-
-    def refined(self) -> Grid:
-        """The same grid with every segment's intervals doubled."""
-        return replace(
-            self,
-            intervals_prejump=2 * self.intervals_prejump,
-            intervals_rise=2 * self.intervals_rise,
-            intervals_descent=2 * self.intervals_descent,
-        )
-
-    @property
-    def intervals_flight(self) -> int:
-        """The flight's intervals: the rise's and the descent's [-]."""
-        return self.intervals_rise + self.intervals_descent
 
 
 @dataclass(frozen=True)
@@ -246,6 +188,9 @@ def build_jump_nlp(
     geometry, crease, m1, m2 = symbolic_jumper(P, V, grid.stiffening)
     C = P.symbol("damping")
     g = P.symbol("g")
+    eta = friction = None
+    if grid.dissipative:
+        eta, friction = P.symbol("hysteresis_eta"), P.symbol("coulomb_friction")
     folding_ratio_mode = P.symbol("folding_ratio_mode")  # 1: folding ratio, 0: displacement
     folding_ratio = P.symbol("folding_ratio")
     displacement = P.symbol("displacement")
@@ -281,7 +226,11 @@ def build_jump_nlp(
     # Everything nonlinear at a collocation point is one pointwise function of the point's
     # variables (tmpopt.numerics.nlp.jump_points); O_pre and O_flight stand for their values.
     point_functions = jump_point_functions(
-        V, law, Jumper(full, m1, m2, g, C, ramp, lower_height, (theta_lo, v2_lo, t_lo, t_land))
+        V,
+        law,
+        Jumper(
+            full, m1, m2, g, C, eta, friction, ramp, lower_height, (theta_lo, v2_lo, t_lo, t_land)
+        ),
     )
     O_pre, O_flight = (fn.placeholder for fn in point_functions)
     n_rise = grid.intervals_rise * K
@@ -410,6 +359,8 @@ def problem_jump_nlp(problem, grid: Grid | None = None) -> JumpNLP:
     grid = grid or Grid.from_problem(problem)
     if problem.design.max_slenderness is not None and not grid.slenderness:
         grid = replace(grid, slenderness=True)  # an explicit grid still gets the limit
+    if dissipative(problem) and not grid.dissipative:
+        grid = replace(grid, dissipative=True)  # and the problem's hysteresis and friction
     return cached_jump_nlp(
         grid,
         settings.tol,

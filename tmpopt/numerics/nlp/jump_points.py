@@ -36,8 +36,9 @@ class Jumper:
         Full-extension height N d [m].
     m1, m2 : casadi.SX
         Lower and upper end masses [kg].
-    g, damping, ramp : casadi.SX
-        Gravity [m/s^2], damping coefficient [N s/m], ground-margin ramp [s].
+    g, damping, eta, friction, ramp : casadi.SX
+        Gravity [m/s^2], damping coefficient [N s/m], hysteresis's loss factor [-] and
+        Coulomb friction [N] (None, both, in an NLP without them), ground-margin ramp [s].
     lower_height : callable
         ``lower_height(t, theta)``: the lower mass's height in flight [m].
     liftoff_and_landing : tuple
@@ -49,6 +50,8 @@ class Jumper:
     m2: Any
     g: Any
     damping: Any
+    eta: Any
+    friction: Any
     ramp: Any
     lower_height: Callable
     liftoff_and_landing: tuple
@@ -133,7 +136,11 @@ def sundman_rates(force_c, c, velocity, jumper: Jumper):
         bellow's acceleration in flight, each times ``c``.
     """
     J = jumper
-    push_c = motion.bellow_push(force_c, J.damping, velocity * c)
+    # The dissipative terms are affine in (elastic, friction): times c, F c and F_c c.
+    terms_c = 0.0
+    if J.eta is not None:  # an NLP without hysteresis and friction leaves them out
+        terms_c = motion.dissipative_terms(force_c, velocity, J.eta, J.friction * c)
+    push_c = motion.bellow_push(force_c, J.damping, velocity * c, terms_c)
     return (
         motion.upper_acceleration(push_c, J.g * c, J.m2),
         motion.ground_reaction(push_c, J.g * c, J.m1),
