@@ -90,6 +90,19 @@ def test_solution_is_verified_and_feasible(thesis_problem, degree3_point):
     assert point.airtime_s > tmpopt.simulate(thesis_problem).airtime_s
 
 
+def test_hysteresis_and_friction_are_in_the_nlp_as_in_the_simulator(thesis_problem, degree3_point):
+    # The NLP of a jumper with hysteresis and Coulomb friction (Grid.dissipative): its
+    # optimum is confirmed by the simulator, which has the same forces
+    # (tmpopt.model.motion), and the losses cost air-time.
+    lossy = thesis_problem.with_updates(
+        {"jumper.hysteresis_eta": 0.05, "jumper.coulomb_friction_N": 0.01}
+    )
+    point = solve_point(lossy, 10, "airtime", THESIS_START)
+    assert point.success, point.message
+    assert abs(point.nlp_airtime_s - point.airtime_s) <= 1e-5
+    assert point.airtime_s < degree3_point.airtime_s - 0.01
+
+
 def test_degree_5_agrees_with_degree_3(thesis_problem, degree3_point):
     grid5 = Grid(degree=5, intervals_prejump=12, intervals_rise=60, intervals_descent=60)
     point5 = solve_point(thesis_problem, 10, "airtime", THESIS_START, grid=grid5)
