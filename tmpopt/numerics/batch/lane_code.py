@@ -30,6 +30,7 @@ import hashlib
 import math
 import os
 import platform
+import subprocess
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -293,8 +294,6 @@ def lane_library(functions, repeated=None, appendix: str = "") -> LaneLibrary | 
 
 def _compile(cc: str, source: str, flags, library: Path) -> bool:
     """Compile ``source`` into ``library`` (atomically); False if that failed."""
-    import subprocess
-
     library.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as work:
         path = Path(work) / "lanes.c"

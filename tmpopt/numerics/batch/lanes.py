@@ -7,16 +7,19 @@ or cut at a kink. Here the same SX pieces (:func:`~tmpopt.numerics.batch.kernel.
 kernel_pieces`) are compiled as lane code (:mod:`tmpopt.numerics.batch.lane_code`), and
 a driver in C (``lane_driver.c``, compiled with them) turns the branches into index
 sets: each round, every running jump attempts up to :data:`ATTEMPTS` plain steps (one
-call over the batch); the jumps whose step crossed an event or a kink have the
-crossings located together (one call of up to
-:data:`~tmpopt.numerics.batch.kernel.LOCATE_PASSES` Illinois passes over every
-crossing) and are resolved together; the jumps that have ended drop out of the rounds.
-Python calls it once per batch.
+call over the batch); the jumps whose step crossed an event or a kink are gathered and
+resolved together, their crossings located on the steps' continuous extensions
+(:mod:`tmpopt.numerics.batch.crossings`; the lift-off by up to
+:data:`~tmpopt.numerics.batch.kernel.LOCATE_PASSES` Illinois passes, in one call over
+the jumps lifting off); the jumps that have ended drop out of the rounds. Python calls
+it once per batch.
 
-The operations are the kernel's, in the same order for each jump, whichever jumps share
-its vector, so its outcomes and numbers are the kernel's up to the rounding of the
-vector maths library, and do not depend on how a batch is cut (the Monte Carlo's
-statistics are the same on 1 and 2 workers).
+Each jump runs the same operations in the same order whichever jumps share its vector,
+so its numbers do not depend on how a batch is cut (the Monte Carlo's statistics are
+the same on 1 and 2 workers, ``tests/test_lane_code.py``). They are the kernel's up to
+the vector maths library's rounding and the crossings' times on the continuous
+extension: within 1e-11 of the simulator's at the verification tolerance
+(``tests/test_batch_simulate.py``).
 """
 
 from __future__ import annotations
