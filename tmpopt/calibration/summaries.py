@@ -34,6 +34,7 @@ from tmpopt.calibration.effects import SCALES, SUMMARIES, check_applicable, prob
 from tmpopt.calibration.fit import ModelFit, assess, bounded_least_squares, without_intervals
 from tmpopt.calibration.layout import model_layout
 from tmpopt.errors import SolveError
+from tmpopt.numerics.batch import simulate_batch
 from tmpopt.numerics.simulate import JumpModel, SimulationSettings, simulate_model
 
 #: Uncertainty of a summary without a standard deviation: one video frame at 240 frames/s
@@ -76,7 +77,10 @@ def changed_problem(problem, effects, names, values):
 
 class _Jumps:
     """Air-time and clearance at every distinct compression, as functions of the
-    parameter vector (cached: the least squares asks for the same point twice)."""
+    parameter vector (cached: the least squares asks for the same point twice). The
+    jumps of several parameter sets (a Jacobian's, a scan's) are simulated as one batch
+    (:func:`tmpopt.numerics.batch.simulate_batch`, within 1e-11 s of the simulator's at
+    :data:`FIT_SETTINGS`, far below a difference step's change)."""
 
     def __init__(self, problem, effects, layout, distinct):
         self.problem, self.effects, self.layout = problem, effects, layout
@@ -86,27 +90,40 @@ class _Jumps:
             problem.with_updates({"compression": {"displacement_m": float(c)}})
 
     def __call__(self, values) -> tuple[np.ndarray, np.ndarray, str]:
-        key = tuple(np.round(values, 15))
-        if key not in self._cache:
-            self._cache[key] = self._simulate(values)
-        return self._cache[key]
+        return self.many([values])[0]
 
-    def _simulate(self, values):
-        candidate = changed_problem(self.problem, self.effects, self.layout.names, values)
-        airtime, clearance = (
-            np.full(self.distinct.size, np.nan),
-            np.full(self.distinct.size, np.nan),
-        )
-        # One validated problem per parameter set; the compressions replace the model's own
-        # (a validated problem per compression cost 11 % of a several-heights fit).
-        declared = JumpModel.from_problem(candidate)
-        for i, c in enumerate(self.distinct):
-            model = dataclasses.replace(declared, compression=float(c))
-            result = simulate_model(model, FIT_SETTINGS)
-            if not result.success:
-                return airtime, clearance, result.message
-            airtime[i], clearance[i] = result.airtime_s, result.clearance_m
-        return airtime, clearance, ""
+    def many(self, value_sets) -> list[tuple[np.ndarray, np.ndarray, str]]:
+        """``(airtime, clearance, message)`` of each parameter set (``message`` why a jump
+        did not complete, empty when all did), the ones not cached in one batch."""
+        keys = [tuple(np.round(values, 15)) for values in value_sets]
+        new = {}
+        for key, values in zip(keys, value_sets, strict=True):
+            if key not in self._cache:
+                new.setdefault(key, values)
+        if new:
+            self._cache.update(zip(new, self._simulate(list(new.values())), strict=True))
+        return [self._cache[key] for key in keys]
+
+    def _simulate(self, value_sets) -> list[tuple[np.ndarray, np.ndarray, str]]:
+        m = self.distinct.size
+        models = []
+        for values in value_sets:
+            candidate = changed_problem(self.problem, self.effects, self.layout.names, values)
+            # One validated problem per parameter set; the compressions replace the model's
+            # own (a validated problem per compression cost 11 % of a several-heights fit).
+            declared = JumpModel.from_problem(candidate)
+            models += [dataclasses.replace(declared, compression=float(c)) for c in self.distinct]
+        jumps = simulate_batch(models, FIT_SETTINGS)
+        out = []
+        for j in range(len(value_sets)):
+            rows = slice(j * m, (j + 1) * m)
+            failed = np.flatnonzero(~jumps.success[rows])
+            if failed.size:  # the simulator's own words for why (the batch has a status)
+                message = simulate_model(models[j * m + failed[0]], FIT_SETTINGS).message
+                out.append((np.full(m, np.nan), np.full(m, np.nan), message))
+            else:
+                out.append((jumps.airtime_s[rows].copy(), jumps.clearance_m[rows].copy(), ""))
+        return out
 
 
 def _simulable_start(jumps: _Jumps, layout) -> tuple[np.ndarray, str]:
@@ -212,10 +229,13 @@ def fit_summaries(problem, data, effects=(), fit_rows=None, start=None, held=Non
     if not free.any():
         return _result(layout, effects, simulable, standardised, jumps, group, measured, fitted,
                        declared_message, "nothing to fit", covariance)  # fmt: skip
-    starts = [warm["values"]] if warm is not None else _starts(layout, simulable, start, residual)
+    if warm is not None:
+        starts = [warm["values"]]
+    else:
+        starts = _starts(layout, simulable, start, residual, jumps.many)
 
     def jacobian(x):
-        return _jacobian(standardised, full(x), np.flatnonzero(free), layout)[fitted]
+        return _jacobian(standardised, full(x), np.flatnonzero(free), layout, jumps.many)[fitted]
 
     best = _best_least_squares(residual, jacobian, layout, starts, effects)
     return _result(layout, effects, full(best.x), standardised, jumps, group, measured, fitted,
@@ -235,7 +255,7 @@ def _best_least_squares(residual, jacobian, layout, starts, effects):
     return best
 
 
-def _starts(layout, simulable, start, residual):
+def _starts(layout, simulable, start, residual, prefetch):
     """The simulable declared model, a smaller model's optimum, and the best point of a
     coarse scan of each effect parameter (others neutral), which picks the branch."""
     candidates = [simulable]
@@ -261,6 +281,7 @@ def _starts(layout, simulable, start, residual):
             point[i] = value
             scan.append(point)
     if scan:
+        prefetch(scan)  # the scan's jumps in one batch
         costs = [float(np.sum(residual(point[free]) ** 2)) for point in scan]
         candidates.append(scan[int(np.argmin(costs))])
     return candidates
@@ -289,7 +310,7 @@ def _result(
     if free.size and not covariance:
         identification, ci95, correlation = without_intervals(free.size)
     elif free.size:
-        G = _jacobian(standardised, values, free, layout)[fitted]
+        G = _jacobian(standardised, values, free, layout, jumps.many)[fitted]
         identification, ci95, correlation = assess(
             G, values[free], layout.lower[free], layout.upper[free], chi2, n, known_noise=True
         )
@@ -358,7 +379,14 @@ def release_scatter_note(G, fitted, identification, ci95, names) -> tuple[str, .
     )
 
 
-def _jacobian(standardised, values, free, layout) -> np.ndarray:
+def _moved(values, i, step, direction, layout) -> np.ndarray:
+    """``values`` with entry ``i`` moved by ``direction`` steps, inside its bounds."""
+    moved = values.copy()
+    moved[i] = np.clip(values[i] + direction * step, layout.lower[i], layout.upper[i])
+    return moved
+
+
+def _jacobian(standardised, values, free, layout, prefetch) -> np.ndarray:
     """Derivatives of the standardised residuals by the free parameters, on the landing
     branch of the fit.
 
@@ -366,16 +394,17 @@ def _jacobian(standardised, values, free, layout) -> np.ndarray:
     not complete (the model's domain ends there), the other is used; where they
     disagree, a step has crossed to another landing branch (the air-time jumps by a
     bellow oscillation), and the smaller one, that of the fit's own branch, is kept: the
-    larger would claim a precision the data do not have.
+    larger would claim a precision the data do not have. ``prefetch`` simulates every
+    moved parameter set at once (one batch) before the differences are taken.
     """
+    steps = {i: DIFFERENCE_STEP * max(abs(values[i]), 1e-3) for i in free}
+    prefetch([values, *(_moved(values, i, steps[i], d, layout) for i in free for d in (1.0, -1.0))])
     base = standardised(values)
     columns = []
     for i in free:
-        step = DIFFERENCE_STEP * max(abs(values[i]), 1e-3)
         slopes = []
         for direction in (1.0, -1.0):
-            moved = values.copy()
-            moved[i] = np.clip(values[i] + direction * step, layout.lower[i], layout.upper[i])
+            moved = _moved(values, i, steps[i], direction, layout)
             if moved[i] == values[i]:
                 continue
             shifted = standardised(moved)
