@@ -25,7 +25,7 @@ jumper:
     thickness_m: 0.000127
     density_kg_m3: 1383.9952
     mass_share: 1.0
-  damping_Ns_m: 0.09568934787767962
+  damping_Ns_m: 0.09568931153268526
   g: 9.81
 compression:
   displacement_m: 0.11
