@@ -9,7 +9,7 @@
    entries G_AT (the event vector), STOP and PHASE, STEP entries of an attempt's step,
    the stop code RUNNING and the ways on EVENTFUL and CUT.
 
-   Each round gathers the running jumps into one block and attempts their steps (up to
+   The running jumps stay gathered in one block; each round attempts their steps (up to
    the attempt function's own repeat of plain steps); the jumps whose step crossed events
    or a kink are gathered again and resolved together, their crossings located on the
    steps' continuous extensions (tmpopt/numerics/batch/crossings.py). This is
@@ -201,12 +201,28 @@ static void cut(const double* carry, const double* k, const double* step, long m
   free(crossed); free(kinks); free(taus); free(tau); free(first); free(cut_step);
 }
 
+/* Keep the columns i of the block x (rows x mp) for which keep[i], in order, as a block
+   of stride mq = padded(kept), padded with copies of its last column (in place: each
+   value moves to a lower address, read before it is overwritten). */
+static void compact(double* x, long rows, long mp, const int* keep, long m, long mq) {
+  for (long r = 0; r < rows; ++r) {
+    long q = 0;
+    for (long i = 0; i < m; ++i)
+      if (keep[i]) x[r * mq + q++] = x[r * mp + i];
+    for (; q < mq; ++q) x[r * mq + q] = x[r * mq + q - 1];
+  }
+}
+
 /* Every running jump of carry (NC x n, in place) advanced until it ends, or for at most
-   rounds rounds; k: the constants (NKC x n). Returns the rounds taken. */
+   rounds rounds; k: the constants (NKC x n). Returns the rounds taken.
+
+   The running jumps' carries and constants stay gathered in one block between rounds
+   (gathering and scattering them every round was a fifth of a Monte Carlo's time); a
+   jump that ends is written back and the block compacted. */
 long jump_run(double* carry, const double* k, long n, long rounds) {
   long np = padded(n);
   long *live = malloc(sizeof(long) * (n > 0 ? n : 1)), *chosen = malloc(sizeof(long) * np);
-  long *at = malloc(sizeof(long) * np);
+  int* keep = malloc(sizeof(int) * np);
   double *c = block(NC, np), *kk = block(NKC, np), *after = block(NC, np);
   double *way = block(1, np), *step = block(STEP, np);
   double *c2 = block(NC, np), *k2 = block(NKC, np), *s2 = block(STEP, np);
@@ -215,22 +231,24 @@ long jump_run(double* carry, const double* k, long n, long rounds) {
   long m = 0, round = 0;
   for (long j = 0; j < n; ++j)
     if (carry[STOP * n + j] == RUNNING) live[m++] = j;
-  for (; round < rounds && m > 0; ++round) {
-    long mp = padded(m);
+  long mp = padded(m);
+  if (m) {
     gather(c, mp, carry, n, NC, live, m);
     gather(kk, mp, k, n, NKC, live, m);
+  }
+  for (; round < rounds && m > 0; ++round) {
     {
       const double* arg[] = {c, kk};
       double* res[] = {after, way, step};
       jump_attempt(arg, res, mp);
     }
-    /* A jump whose last attempt needs more comes back as it was before that attempt. */
-    scatter(carry, n, after, mp, NC, live, m);
+    /* A jump whose last attempt needs more comes back as it was before that attempt;
+       its resolution replaces its column of the block. */
     for (int pass = 0; pass < 2; ++pass) {
       double code = pass == 0 ? EVENTFUL : CUT;
       long e = 0;
       for (long i = 0; i < m; ++i)
-        if (way[i] == code) { chosen[e] = i; at[e] = live[i]; ++e; }
+        if (way[i] == code) chosen[e++] = i;
       if (!e) continue;
       long ep = padded(e);
       gather(c2, ep, after, mp, NC, chosen, e);
@@ -238,14 +256,32 @@ long jump_run(double* carry, const double* k, long n, long rounds) {
       gather(s2, ep, step, mp, STEP, chosen, e);
       if (pass == 0) eventful(c2, k2, s2, none, e, ep, out);
       else cut(c2, k2, s2, e, ep, out);
-      scatter(carry, n, out, ep, NC, at, e);
+      scatter(after, mp, out, ep, NC, chosen, e);
     }
+    double* swap = c; c = after; after = swap;
+    /* The padding columns follow the last jump again (its resolution skipped them). */
+    for (long r = 0; r < NC; ++r)
+      for (long i = m; i < mp; ++i) c[r * mp + i] = c[r * mp + m - 1];
     long still = 0;
-    for (long i = 0; i < m; ++i)
-      if (carry[STOP * n + live[i]] == RUNNING) live[still++] = live[i];
-    m = still;
+    for (long i = 0; i < m; ++i) still += keep[i] = c[STOP * mp + i] == RUNNING;
+    if (still < m) {  /* write the ended jumps back, and close the block up */
+      long ended = 0;
+      for (long i = 0; i < m; ++i)
+        if (!keep[i]) chosen[ended++] = i;
+      for (long r = 0; r < NC; ++r)
+        for (long q = 0; q < ended; ++q) carry[r * n + live[chosen[q]]] = c[r * mp + chosen[q]];
+      long mq = padded(still);
+      compact(c, NC, mp, keep, m, mq);
+      compact(kk, NKC, mp, keep, m, mq);
+      long q = 0;
+      for (long i = 0; i < m; ++i)
+        if (keep[i]) live[q++] = live[i];
+      m = still;
+      mp = mq;
+    }
   }
-  free(live); free(chosen); free(at); free(c); free(kk); free(after); free(way); free(step);
-  free(c2); free(k2); free(s2); free(out); free(none);
+  if (m) scatter(carry, n, c, mp, NC, live, m);  /* still running after the last round */
+  free(live); free(chosen); free(keep); free(c); free(kk); free(after); free(way);
+  free(step); free(c2); free(k2); free(s2); free(out); free(none);
   return round;
 }
