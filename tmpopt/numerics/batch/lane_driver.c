@@ -217,7 +217,7 @@ static void compact(double* x, long rows, long mp, const int* keep, long m, long
    rounds rounds; k: the constants (NKC x n). Returns the rounds taken.
 
    The running jumps' carries and constants stay gathered in one block between rounds
-   (gathering and scattering them every round was a fifth of a Monte Carlo's time); a
+   (gathering and scattering them every round cost a twentieth of a Monte Carlo); a
    jump that ends is written back and the block compacted. */
 long jump_run(double* carry, const double* k, long n, long rounds) {
   long np = padded(n);
