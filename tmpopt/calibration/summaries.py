@@ -1,8 +1,9 @@
 """Calibration against jump summaries: air-time and clearance per row (Table 3.7).
 
 Each row's jumps are simulated at its own release compression (``compression_m``, or the
-problem's) by the event-detecting simulator, with the declared model's parameters and the
-candidate effects' as the problem-file values they stand for
+problem's) by the event-detecting simulator (a Jacobian's or a scan's parameter sets as
+one batch, :func:`tmpopt.numerics.batch.simulate_batch`), with the declared model's
+parameters and the candidate effects' as the problem-file values they stand for
 (:func:`tmpopt.calibration.effects.problem_updates`), and the squared residuals in
 standard errors are minimised by SciPy's trust-region reflective least squares:
 
