@@ -24,6 +24,12 @@ def variant_of(stiffening, hysteresis_eta: float, coulomb_friction_N: float) -> 
     return bool(stiffening), bool(hysteresis_eta != 0 or coulomb_friction_N != 0)
 
 
+def problem_variant(problem: Problem) -> tuple:
+    """:func:`variant_of` a problem's crease model and jumper."""
+    j = problem.jumper
+    return variant_of(problem.crease.stiffening, j.hysteresis_eta, j.coulomb_friction_N)
+
+
 @dataclass(frozen=True)
 class JumpModel:
     """Numeric description of one jumper, ready to simulate.

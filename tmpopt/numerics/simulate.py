@@ -44,7 +44,7 @@ from tmpopt.numerics.jump_outcomes import (
     pre_jump_stop,
     refusal_before_release,
 )
-from tmpopt.numerics.jumpmodel import JumpModel, SimulationSettings, variant_of
+from tmpopt.numerics.jumpmodel import JumpModel, SimulationSettings, problem_variant
 from tmpopt.numerics.per_thread import PerThread
 from tmpopt.numerics.results import EnergyLedger, JumpResult, Trajectory
 
@@ -357,8 +357,7 @@ def prepare(problem: Problem) -> None:
     variant in this process. Call it before forking workers that simulate: each would
     otherwise compile the same six functions at once (with an empty cache, the search's two
     screening workers did), and make the batch kernel (lanes, or CasADi's) anew."""
-    j = problem.jumper
-    variant = variant_of(problem.crease.stiffening, j.hysteresis_eta, j.coulomb_friction_N)
+    variant = problem_variant(problem)
     phases(*variant)
     if lane_kernel(*variant) is None:
         jump_kernel(*variant)

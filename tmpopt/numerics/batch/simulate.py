@@ -177,13 +177,7 @@ def _run_group(variant, models, chosen, constants, carries, release, refused) ->
         k = constants[:, padded]
         y2_0 = np.array([[m.rest_height - m.compression for m in (models[i] for i in padded)]])
         carry, F0 = (np.asarray(out) for out in start_map(y2_0, k))
-        release[rows] = F0[0, : len(rows)]
-        for j, i in enumerate(rows):
-            refusal = refusal_before_release(models[i], y2_0[0, j], F0[0, j],
-                                             models[i].full_height)  # fmt: skip
-            if refusal is not None:
-                refused[i] = refusal[0]
-                carry[stop, j] = -1.0  # never run
+        _released(models, rows, y2_0[0], F0[0], carry, release, refused)
         carry[stop, len(rows) :] = -1.0  # padding
         for _ in range(MAX_CALLS):
             if not np.any(carry[stop] == RUNNING):
@@ -200,15 +194,22 @@ def _run_lanes(lanes, models, chosen, constants, carries, release, refused) -> N
     k = constants[:, chosen]
     y2_0 = np.array([models[i].rest_height - models[i].compression for i in chosen])
     carry, F0 = lanes.start(y2_0, k)
-    release[chosen] = F0
-    for j, i in enumerate(chosen):
-        refusal = refusal_before_release(models[i], y2_0[j], F0[j], models[i].full_height)
-        if refusal is not None:
-            refused[i] = refusal[0]
-            carry[stop, j] = -1.0  # never run
+    _released(models, chosen, y2_0, F0, carry, release, refused)
     carry = lanes.run(carry, k, MAX_CALLS * KERNEL_ATTEMPTS)
     carry[stop, carry[stop] == RUNNING] = NO_LANDING
     carries[:, chosen] = carry
+
+
+def _released(models, rows, y2_0, F0, carry, release, refused) -> None:
+    """Record the release force ``F0`` [N] of the jumps ``rows`` (started at ``y2_0`` [m],
+    their carries the first columns of ``carry``), and stop before their first step those
+    the simulator refuses to start (``refused`` says why)."""
+    release[rows] = F0[: len(rows)]
+    for j, i in enumerate(rows):
+        refusal = refusal_before_release(models[i], y2_0[j], F0[j], models[i].full_height)
+        if refusal is not None:
+            refused[i] = refusal[0]
+            carry[carry_index("stop"), j] = -1.0  # never run
 
 
 def _batch_of(models, carries, release, refused) -> JumpBatch:

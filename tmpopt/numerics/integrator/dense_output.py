@@ -57,7 +57,8 @@ def dop853_coefficients(f, x, h) -> list:
 
 def interpolated(F: list, x, theta):
     """The continuous extension with coefficients ``F`` at the fraction ``theta`` of its
-    step from ``x`` (Horner's form, as :meth:`Dense.interpolate`)."""
+    step from ``x`` (Horner's form, as SciPy's DOP853), for CasADi expressions and NumPy
+    arrays alike (:meth:`Dense.interpolate`, the lane kernel's crossings)."""
     y = 0
     for i in range(len(F) - 1, -1, -1):
         y = (y + F[i]) * (theta if (len(F) - 1 - i) % 2 == 0 else 1 - theta)
@@ -133,10 +134,7 @@ class Dense:
         ).reshape(self._states.shape[1], len(steps), -1)  # (n_state, steps, 7)
         theta = ((times - self._times[k]) / h[where])[None, :]
         F = coefficients[:, where, :]
-        y = np.zeros((self._states.shape[1], times.size))
-        for i in range(F.shape[2] - 1, -1, -1):  # Horner's form, as SciPy's DOP853
-            y = (y + F[:, :, i]) * (theta if (F.shape[2] - 1 - i) % 2 == 0 else 1 - theta)
-        return y + self._states[k].T
+        return interpolated([F[:, :, i] for i in range(F.shape[2])], self._states[k].T, theta)
 
 
 class _ChunkSteps:

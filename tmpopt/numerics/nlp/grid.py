@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from tmpopt.numerics.jumpmodel import variant_of
+from tmpopt.numerics.jumpmodel import problem_variant
 
 
 @dataclass(frozen=True)
@@ -73,6 +73,5 @@ class Grid:
 
 
 def dissipative(problem) -> bool:
-    """Whether the problem's jumper has hysteresis or friction (:func:`variant_of`)."""
-    j = problem.jumper
-    return variant_of(problem.crease.stiffening, j.hysteresis_eta, j.coulomb_friction_N)[1]
+    """Whether the problem's jumper has hysteresis or friction (:func:`problem_variant`)."""
+    return problem_variant(problem)[1]
