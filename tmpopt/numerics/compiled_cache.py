@@ -126,13 +126,20 @@ def _generate(function: ca.Function, derivatives: bool, work: Path) -> Path:
     return source
 
 
-def _start_compiling(cc: str, flags, source: Path, target: Path):
+def compile_library(cc: str, flags, source: Path, target: Path, libraries=("-lm",)) -> bool:
+    """Compile the C file ``source`` into the shared library ``target``, atomically (a
+    failed or stopped compilation leaves nothing there); whether ``target`` exists now."""
+    _finish_compiling(*_start_compiling(cc, flags, source, target, libraries), target)
+    return target.exists()
+
+
+def _start_compiling(cc: str, flags, source: Path, target: Path, libraries=("-lm",)):
     """``(process, partial)``: a compiler process writing ``target``'s temporary file
-    ``partial`` (None as the process if it cannot start)."""
+    ``partial`` (None as the process if it cannot start), linked with ``libraries``."""
     partial = target.with_name(f".{target.name}.{os.getpid()}.tmp")
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
-        command = [cc, *flags, str(source), "-o", str(partial), "-lm"]
+        command = [cc, *flags, str(source), "-o", str(partial), *libraries]
         process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     except OSError:
         return None, partial

@@ -4,10 +4,10 @@ CasADi's own code evaluates an SX function for one set of inputs at a time, so a
 of jumps mapped over it spends its time in the scalar ``libm`` calls of the force law
 (eleven transcendental functions a right-hand side, measured at 200 ns a law). Every
 jump of a batch runs the same instructions on its own numbers, so the instructions can
-run on vectors of :func:`width` jumps instead: GCC's vector extensions for the
-arithmetic and glibc's vector maths library (``libmvec``, the ``_ZGV*`` functions of the
-x86-64 vector ABI) for the transcendental functions. The force law then takes 19 ns a
-jump with 8 lanes (AVX-512), measured on this machine.
+run on vectors of jumps instead (:func:`target` chooses how many): GCC's vector
+extensions for the arithmetic and glibc's vector maths library (``libmvec``, the
+``_ZGV*`` functions of the x86-64 vector ABI) for the transcendental functions. The
+force law then takes 19 ns a jump with 8 lanes (AVX-512), measured on this machine.
 
 :func:`lane_library` writes such C for a list of SX functions, compiles it once into
 the per-user cache (:func:`tmpopt.numerics.compiled_cache.cache_dir`) and returns
@@ -30,7 +30,6 @@ import hashlib
 import math
 import os
 import platform
-import subprocess
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,7 +37,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from tmpopt.numerics.compiled_cache import cache_dir, compiler
+from tmpopt.numerics.compiled_cache import cache_dir, compile_library, compiler
 
 #: The transcendental functions of one argument, by CasADi operation.
 _UNARY = {
@@ -106,12 +105,6 @@ def target() -> tuple[int, str, tuple[str, ...]] | None:
         if name in flags:
             return chosen
     return None
-
-
-def width() -> int:
-    """Jumps per vector on this machine (1 when there is no lane code)."""
-    chosen = target()
-    return chosen[0] if chosen else 1
 
 
 class LaneFunction:
@@ -294,18 +287,7 @@ def lane_library(functions, repeated=None, appendix: str = "") -> LaneLibrary | 
 
 def _compile(cc: str, source: str, flags, library: Path) -> bool:
     """Compile ``source`` into ``library`` (atomically); False if that failed."""
-    library.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as work:
         path = Path(work) / "lanes.c"
         path.write_text(source)
-        partial = library.with_name(f".{library.name}.{os.getpid()}.tmp")
-        command = [cc, *flags, str(path), "-o", str(partial), "-lmvec", "-lm"]
-        try:
-            done = subprocess.run(command, capture_output=True, timeout=600)
-        except (OSError, subprocess.SubprocessError):
-            return False
-        if done.returncode != 0:
-            partial.unlink(missing_ok=True)
-            return False
-        os.replace(partial, library)
-    return True
+        return compile_library(cc, flags, path, library, ("-lmvec", "-lm"))
