@@ -41,6 +41,8 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+from worktrees import short_commit  # noqa: E402
+
 from tests.independent import bench  # noqa: E402
 from tests.independent.bench import NONLINEAR, Effects  # noqa: E402
 from tmpopt.runtime import files  # noqa: E402
@@ -131,9 +133,7 @@ def main(argv=None) -> None:
     trees = {"this tree": ROOT}
     if args.baseline:
         trees["baseline"] = args.baseline.resolve()
-        record("setup", "baseline", subprocess.run(
-            ["git", "-C", str(trees["baseline"]), "rev-parse", "--short", "HEAD"],
-            capture_output=True, text=True).stdout.strip(), "-")  # fmt: skip
+        record("setup", "baseline", short_commit(trees["baseline"]), "-")
     with tempfile.TemporaryDirectory() as folder:
         folder = Path(folder)
         nonlinear = ROOT / "problems" / "nonlinear_jumper.yaml"

@@ -36,6 +36,8 @@ import pandas as pd
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+from worktrees import short_commit  # noqa: E402
+
 from tmpopt.runtime import files  # noqa: E402
 
 #: ``(section, arguments, file whose numbers must agree, its columns)``.
@@ -116,9 +118,7 @@ def main(argv=None) -> int:
     trees = {"this tree": ROOT}
     if args.baseline:
         trees["baseline"] = args.baseline.resolve()
-        command = ["git", "-C", str(trees["baseline"]), "rev-parse", "--short", "HEAD"]
-        commit = subprocess.run(command, capture_output=True, text=True).stdout.strip()
-        record("setup", "baseline", commit, "-")
+        record("setup", "baseline", short_commit(trees["baseline"]), "-")
     with tempfile.TemporaryDirectory() as folder:
         for section, arguments, name, columns in COMMANDS:
             if args.only in section:

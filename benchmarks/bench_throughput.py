@@ -32,6 +32,7 @@ import time
 from pathlib import Path
 
 import pandas as pd
+from worktrees import short_commit
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ("screening N=6", "screening N=10", "monte_carlo N=10")
@@ -122,9 +123,8 @@ def main(argv=None) -> int:
             rows.append(dict(section=case, name=f"{label} air-time sum",
                              value=sums[label, case], unit="s"))  # fmt: skip
         rows.append(dict(section=case, name="ratio of the medians", value=this / base, unit="x"))
-    commit = subprocess.run(["git", "-C", str(args.baseline), "rev-parse", "--short", "HEAD"],
-                            capture_output=True, text=True).stdout.strip()  # fmt: skip
-    rows.append(dict(section="setup", name="baseline", value=commit, unit="-"))
+    rows.append(dict(section="setup", name="baseline", value=short_commit(args.baseline),
+                     unit="-"))  # fmt: skip
     sys.path.insert(0, str(ROOT))
     from tmpopt.runtime import files
 
