@@ -11,7 +11,7 @@ import tmpopt
 from tmpopt.design.search.starts import sample_feasible
 from tmpopt.numerics.batch import simulate as batch_simulate
 from tmpopt.numerics.batch import simulate_batch
-from tmpopt.numerics.batch.lane_code import lane_library, target
+from tmpopt.numerics.batch.lane_code import lane_library, recorded_lane_library, target
 from tmpopt.numerics.batch.lanes import lane_kernel
 from tmpopt.numerics.simulate import JumpModel, SimulationSettings
 
@@ -77,3 +77,32 @@ def test_a_lane_jump_is_the_same_alone_and_in_any_batch():
             value = getattr(together, name)[i]
             np.testing.assert_array_equal(getattr(alone, name)[0], value, err_msg=name)
             np.testing.assert_array_equal(getattr(reordered, name)[20 - i], value, err_msg=name)
+
+
+def test_a_recorded_lane_library_is_found_without_making_its_functions(tmp_path, monkeypatch):
+    # The record names the library and its functions' shapes, so that a process that
+    # has made it once does not build the SX functions again to hash their C.
+    monkeypatch.setenv("TMPOPT_CACHE_DIR", str(tmp_path))
+    made = []
+
+    def make():
+        made.append(1)
+        return [_every_operation()], None, ""
+
+    a, b, c = np.array([0.3, -1.2, 2.5]), np.array([1.1, 0.4, -0.7]), np.array([0.2, -0.5, 0.9])
+    first = recorded_lane_library("every operation", make)
+    again = recorded_lane_library("every operation", make)
+    assert len(made) == 1 and again.path == first.path
+    expected = first.functions["every_operation"](a, b, c)
+    for got, want in zip(again.functions["every_operation"](a, b, c), expected, strict=True):
+        np.testing.assert_array_equal(got, want)
+    # Another recipe, a record that cannot be read, or one whose library is gone: made anew.
+    recorded_lane_library("another recipe", make)
+    assert len(made) == 2
+    for record in tmp_path.glob("lanes-made-*.json"):
+        record.write_text("{not json")
+    recorded_lane_library("every operation", make)
+    assert len(made) == 3
+    first.path.unlink()
+    remade = recorded_lane_library("every operation", make)
+    assert len(made) == 4 and remade.path.exists()

@@ -43,6 +43,31 @@ def cache_dir() -> Path:
 
 
 @functools.lru_cache(maxsize=1)
+def package_digest() -> str:
+    """A hash of the ``tmpopt`` package's own code (every ``.py`` and ``.c`` file in it,
+    by path and content): what a cached artefact made by the package's code depends on
+    besides its arguments and CasADi. Read once per process (5 ms, measured)."""
+    root = Path(__file__).resolve().parents[1]
+    digest = hashlib.sha256()
+    for path in sorted(p for p in root.rglob("*") if p.suffix in (".py", ".c")):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0")
+        digest.update(path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def atomic_text(path: Path, text: str) -> None:
+    """Write ``text`` to the cache file ``path`` through a temporary sibling, so that a
+    reader never sees half of it; a cache that cannot be written is left as it is."""
+    partial = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        partial.write_text(text)
+        os.replace(partial, path)
+    except OSError:
+        partial.unlink(missing_ok=True)
+
+
+@functools.lru_cache(maxsize=1)
 def compiler() -> str | None:
     """The C compiler to use, or None (compilation off or none installed)."""
     if os.environ.get("TMPOPT_NO_COMPILE", "").strip() not in ("", "0"):

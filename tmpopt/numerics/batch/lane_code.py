@@ -27,6 +27,7 @@ from __future__ import annotations
 import ctypes
 import functools
 import hashlib
+import json
 import math
 import os
 import platform
@@ -37,7 +38,13 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from tmpopt.numerics.compiled_cache import cache_dir, compile_library, compiler
+from tmpopt.numerics.compiled_cache import (
+    atomic_text,
+    cache_dir,
+    compile_library,
+    compiler,
+    package_digest,
+)
 
 #: The transcendental functions of one argument, by CasADi operation.
 _UNARY = {
@@ -110,20 +117,19 @@ def target() -> tuple[int, str, tuple[str, ...]] | None:
 class LaneFunction:
     """One compiled lane function: call it with one array per input, each ``(rows, n)``
     (or ``(n,)`` for a scalar input), one column per jump; it returns one ``(rows, n)``
-    array per output."""
+    array per output. ``rows_in``/``rows_out``: the nonzeros of each input and output."""
 
-    def __init__(self, function: ca.Function, entry, lanes: int):
-        self.name = function.name()
+    def __init__(self, name: str, rows_in, rows_out, entry, lanes: int):
+        self.name = name
         self._entry, self._lanes = entry, lanes
-        self._rows_in = [function.nnz_in(i) for i in range(function.n_in())]
-        self._rows_out = [function.nnz_out(i) for i in range(function.n_out())]
+        self.rows_in, self.rows_out = list(rows_in), list(rows_out)
 
     def __call__(self, *inputs) -> list[np.ndarray]:
         """The outputs for the inputs, one column per jump."""
         n = np.shape(inputs[0])[-1]
         padded = -(-max(n, 1) // self._lanes) * self._lanes
         arrays = []
-        for rows, value in zip(self._rows_in, inputs, strict=True):
+        for rows, value in zip(self.rows_in, inputs, strict=True):
             value = np.asarray(value, dtype=float)
             if padded == n and value.flags.c_contiguous and value.size == rows * n:
                 arrays.append(value)
@@ -133,7 +139,7 @@ class LaneFunction:
             # The padding repeats the last jump, so that it computes on ordinary numbers.
             block[:, n:] = block[:, n - 1 : n] if n else 0.0
             arrays.append(block)
-        outputs = [np.empty((rows, padded)) for rows in self._rows_out]
+        outputs = [np.empty((rows, padded)) for rows in self.rows_out]
         args = (ctypes.c_void_p * len(arrays))(*(a.ctypes.data for a in arrays))
         res = (ctypes.c_void_p * len(outputs))(*(o.ctypes.data for o in outputs))
         self._entry(args, res, padded)
@@ -251,11 +257,13 @@ def _literal(value: float) -> str:
 
 @dataclass(frozen=True)
 class LaneLibrary:
-    """A compiled lane library: its functions by name (:class:`LaneFunction`) and the
-    loaded shared library (for the C of its own that was compiled with them)."""
+    """A compiled lane library: its functions by name (:class:`LaneFunction`), the
+    loaded shared library (for the C of its own that was compiled with them) and its
+    file."""
 
     functions: dict
     library: ctypes.CDLL
+    path: Path
 
 
 def lane_library(functions, repeated=None, appendix: str = "") -> LaneLibrary | None:
@@ -271,18 +279,69 @@ def lane_library(functions, repeated=None, appendix: str = "") -> LaneLibrary | 
     path = cache_dir() / f"lanes-{key}.so"
     if not path.exists() and not _compile(cc, source, (*_CFLAGS, *flags), path):
         return None
+    shapes = {
+        f.name(): ([f.nnz_in(i) for i in range(f.n_in())],
+                   [f.nnz_out(i) for i in range(f.n_out())])
+        for f in functions
+    }  # fmt: skip
+    return _loaded(path, shapes, lanes)
+
+
+def recorded_lane_library(recipe: str, make) -> LaneLibrary | None:
+    """:func:`lane_library` of ``make()``'s ``(functions, repeated, appendix)``, found
+    without calling ``make`` when this package's code has made it before.
+
+    The library itself is keyed by its C, which needs the SX functions built and
+    written out: 0.39 s for the batch kernel, in every process that simulates, most of
+    ``tmpopt nsga2``'s own work (measured). A record beside it, keyed by ``recipe`` (what
+    ``make`` builds, e.g. the model variant), the source of the ``tmpopt`` package, the
+    CasADi version and this machine's target, names the library and its functions'
+    shapes; any edit of the package, or another CasADi, makes the library anew (and
+    finds it by its C when that did not change).
+
+    Parameters
+    ----------
+    recipe : str
+        What ``make`` builds, as far as its arguments go.
+    make : callable
+        ``make() -> (functions, repeated, appendix)``, the arguments of
+        :func:`lane_library`.
+    """
+    chosen, cc = target(), compiler()
+    if chosen is None or cc is None:
+        return None
+    text = " ".join([recipe, package_digest(), ca.__version__, cc, repr(chosen), *_CFLAGS])
+    record = cache_dir() / f"lanes-made-{hashlib.sha256(text.encode()).hexdigest()[:20]}.json"
+    try:
+        found = json.loads(record.read_text())
+        library = record.with_name(found["library"])
+        if library.exists() and found["lanes"] == chosen[0]:
+            return _loaded(library, found["functions"], chosen[0])
+    except (OSError, ValueError, KeyError, TypeError):
+        pass  # no record yet, or one not readable: made again, and recorded
+    compiled = lane_library(*make())
+    if compiled is not None:
+        shapes = {name: (f.rows_in, f.rows_out) for name, f in compiled.functions.items()}
+        content = {"library": compiled.path.name, "lanes": chosen[0], "functions": shapes}
+        atomic_text(record, json.dumps(content))
+    return compiled
+
+
+def _loaded(path: Path, shapes: dict, lanes: int) -> LaneLibrary | None:
+    """The lane library at ``path`` with its functions of ``shapes`` (name ->
+    ``(rows_in, rows_out)``); None if it cannot be loaded."""
     try:
         loaded = ctypes.CDLL(str(path))
-    except OSError:
+        pointers = ctypes.POINTER(ctypes.c_void_p)
+        compiled = {}
+        for name, (rows_in, rows_out) in shapes.items():
+            entry = getattr(loaded, name)
+            entry.argtypes = [pointers, pointers, ctypes.c_long]
+            entry.restype = None
+            compiled[name] = LaneFunction(name, rows_in, rows_out, entry, lanes)
+    except (OSError, AttributeError):
         return None
-    compiled = {}
-    pointers = ctypes.POINTER(ctypes.c_void_p)
-    for f in functions:
-        entry = getattr(loaded, f.name())
-        entry.argtypes = [pointers, pointers, ctypes.c_long]
-        entry.restype = None
-        compiled[f.name()] = LaneFunction(f, entry, lanes)
-    return LaneLibrary(compiled, loaded)
+    return LaneLibrary(compiled, loaded, path)
 
 
 def _compile(cc: str, source: str, flags, library: Path) -> bool:

@@ -44,7 +44,7 @@ from tmpopt.numerics.batch.equations import (
     JumpEquations,
 )
 from tmpopt.numerics.batch.kernel import CUT, EVENTFUL, LOCATE_PASSES, kernel_pieces
-from tmpopt.numerics.batch.lane_code import LaneLibrary, lane_library
+from tmpopt.numerics.batch.lane_code import LaneLibrary, recorded_lane_library
 
 _STOP, _PHASE = CARRY_AT["stop"], CARRY_AT["phase"]
 #: Plain step attempts per round, at most: a vector of lanes stops at the first lane
@@ -81,8 +81,18 @@ class LaneKernel:
 @functools.lru_cache(maxsize=4)
 def lane_kernel(stiffening: bool, dissipative: bool) -> LaneKernel | None:
     """The lane kernel of one model variant (:attr:`~tmpopt.numerics.jumpmodel.JumpModel.
-    variant`; compiled on first use; None where this machine has no lane code,
-    :func:`tmpopt.numerics.batch.lane_code.lane_library`)."""
+    variant`; compiled on first use, then found by its record without building its SX
+    functions, :func:`~tmpopt.numerics.batch.lane_code.recorded_lane_library`; None where
+    this machine has no lane code)."""
+    recipe = f"lane_kernel(stiffening={stiffening}, dissipative={dissipative})"
+    compiled = recorded_lane_library(recipe, lambda: _kernel_code(stiffening, dissipative))
+    return None if compiled is None else LaneKernel(compiled)
+
+
+def _kernel_code(stiffening: bool, dissipative: bool) -> tuple[list, dict, str]:
+    """The lane kernel's ``(functions, repeated, appendix)`` for
+    :func:`~tmpopt.numerics.batch.lane_code.lane_library`: its SX pieces, their passes,
+    and the driver with the layout of the carry."""
     model = JumpEquations(stiffening, dissipative)
     pieces = kernel_pieces(stiffening, dissipative)
     # The crossings but the lift-off are located on the continuous extension.
@@ -98,5 +108,4 @@ def lane_kernel(stiffening: bool, dissipative: bool) -> LaneKernel | None:
     }  # fmt: skip
     driver = resources.files("tmpopt.numerics.batch").joinpath("lane_driver.c").read_text()
     defines = "".join(f"#define {name} {value}\n" for name, value in layout.items())
-    compiled = lane_library(list(pieces.values()), repeated, defines + driver)
-    return None if compiled is None else LaneKernel(compiled)
+    return list(pieces.values()), repeated, defines + driver
