@@ -8,6 +8,12 @@ import pytest
 import yaml
 
 import tmpopt
+from tmpopt.runtime.threads import one_blas_thread_per_process
+
+# Before any test loads a BLAS (importing tmpopt loads none): the suite's two xdist
+# workers each ran a BLAS thread per core otherwise, as the command line's workers did
+# (tmpopt/runtime/threads.py).
+one_blas_thread_per_process()
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"

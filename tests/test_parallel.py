@@ -39,3 +39,18 @@ def test_no_worker_count_means_the_available_cores():
     assert [value for value, _ in by_default] == [1, 25, 4, 25, 9]
     in_parent = {pid for _, pid in by_default} == {os.getpid()}
     assert in_parent == (default_workers() == 1)
+
+
+def test_the_command_line_runs_one_blas_thread_a_process_unless_told(monkeypatch):
+    # The workers are the parallelism: each gets one BLAS thread (tmpopt/runtime/threads.py)
+    # and a value the user set is theirs.
+    from tmpopt.runtime.threads import THREAD_VARIABLES, one_blas_thread_per_process
+
+    for name in THREAD_VARIABLES:
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "2")
+    monkeypatch.setenv("MKL_NUM_THREADS", " ")  # blank counts as not set
+    chosen = one_blas_thread_per_process()
+    assert chosen == {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    assert os.environ["OPENBLAS_NUM_THREADS"] == "2" and os.environ["OMP_NUM_THREADS"] == "1"
+    assert one_blas_thread_per_process() == {}

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from tmpopt.cli.common import PipeTolerantStream
 from tmpopt.cli.parser import EXIT_CODES, build_parser
 from tmpopt.errors import DesignWarning, TmpoptError
+from tmpopt.runtime.threads import one_blas_thread_per_process
 
 __all__ = ["EXIT_CODES", "build_parser", "main"]
 
@@ -22,6 +23,7 @@ __all__ = ["EXIT_CODES", "build_parser", "main"]
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    one_blas_thread_per_process()  # before any solver loads its BLAS (see the module)
     args = build_parser().parse_args(argv)
     args.argv = ["tmpopt", *argv]
     if not isinstance(sys.stdout, PipeTolerantStream):
