@@ -96,6 +96,11 @@ class ModelFit:
         return len(self.values)
 
     @property
+    def fitted(self) -> bool:
+        """Whether the model was fitted (:func:`unfitted` makes one that was not)."""
+        return self.status != NOT_FITTED
+
+    @property
     def rmse(self) -> float:
         """Root-mean-square residual over every value the model reaches [unit]."""
         finite = self.residual[np.isfinite(self.residual)]
@@ -109,6 +114,8 @@ class ModelFit:
         which needs no small-sample correction for its estimate.
         """
         n, k = self.n, self.k
+        if not math.isfinite(self.rss):
+            return math.inf  # not fitted (:func:`unfitted`)
         if self.known_noise:
             return self.rss + 2 * k
         return n * math.log(max(self.rss, 1e-300) / n) + 2 * k + 2 * k * (k + 1) / max(n - k - 1, 1)
@@ -162,6 +169,27 @@ class ModelFit:
                 "note": [self.ci_reason(i) or "" for i in range(self.k)],
             }
         )
+
+
+#: How the note of a model that could not be fitted begins (the declared model's, when no
+#: start of its fit converged).
+CANNOT_BE_FITTED = "the declared model cannot be fitted to these data"
+#: The status of such a model.
+NOT_FITTED = "not fitted"
+
+
+def unfitted(n_values: int, unit: str, known_noise: bool, note: str) -> ModelFit:
+    """A model that could not be fitted: no parameters, NaN residuals at its ``n_values``
+    values and an infinite residual sum, so that its AICc is infinite and any model that
+    can be fitted is better; ``note`` says why."""
+    empty = np.zeros(0)
+    return ModelFit(
+        effects=(), names=(), units=(), roles=(), values=empty, ci95=empty,
+        identification=(), starts=empty, lower=empty, upper=empty,
+        correlation=np.zeros((0, 0)), residual=np.full(n_values, np.nan),
+        model=np.full(n_values, np.nan), rss=math.inf, n=n_values, status=NOT_FITTED,
+        unit=unit, known_noise=known_noise, notes=(note,),
+    )  # fmt: skip
 
 
 def assess(G, values, layout_lower, layout_upper, rss, n, known_noise=False):

@@ -17,6 +17,7 @@ import pandas as pd
 
 from tmpopt.calibration import residuals
 from tmpopt.calibration.effects import CYCLES, SUMMARIES, TRAJECTORIES
+from tmpopt.calibration.fit import unfitted
 
 #: Contiguous blocks a single cycle or trial is split into for cross-validation.
 BLOCKS = 5
@@ -60,6 +61,11 @@ class Fitter:
     def value_rows(self, data, rows: np.ndarray) -> np.ndarray:
         """A per-row mask as a mask of the fitted values."""
         return np.concatenate([rows, rows])
+
+    def unfitted(self, data, note: str):
+        """The :func:`~tmpopt.calibration.fit.unfitted` model of these data."""
+        n_values = int(self.value_rows(data, np.ones(len(data.frame), bool)).size)
+        return unfitted(n_values, self.unit, self.kind == SUMMARIES, note)
 
     def folds(self, data) -> Folds:
         """Leave one cycle or trial out; with one only, contiguous blocks of it."""

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from tmpopt.calibration.effects import LIBRARY, SCALES
-from tmpopt.calibration.fit import ModelFit
+from tmpopt.calibration.fit import CANNOT_BE_FITTED, ModelFit
 from tmpopt.calibration.summaries import DECLARED_CANNOT_SIMULATE, RELEASE_SCATTER
 from tmpopt.calibration.trajectory.solve import MODEL_MISTIMES
 
@@ -49,7 +49,7 @@ class Note:
 
 def baseline_note(text: str) -> Note:
     """A note of the declared model's fit, as the selection reports it."""
-    if text.startswith(DECLARED_CANNOT_SIMULATE):
+    if text.startswith((DECLARED_CANNOT_SIMULATE, CANNOT_BE_FITTED)):
         return Note(DECLARED_MODEL, text)
     if text.startswith(MODEL_MISTIMES):
         return Note(DECLARED_MISTIMES, f"the declared model: {text}")
@@ -146,7 +146,11 @@ def closing_notes(fitter, data, baseline, current, tried, chosen, rivals, notes)
                 f"{name} is not identified by these data: held at its start value",
             )
         )
-    consistent, test = fitter.whiteness(data, current)
+    # A final model that is the baseline not fitted (rivals but no claim) has no residual
+    # to test, and is not an account of the data.
+    consistent, test = (
+        fitter.whiteness(data, current) if current.fitted else (False, "no model fitted")
+    )
     if not consistent and rivals:
         notes.append(
             Note(
@@ -177,12 +181,14 @@ def closing_notes(fitter, data, baseline, current, tried, chosen, rivals, notes)
         )
     if chosen and not consistent:
         effects = ", ".join(e.name for e in chosen)
+        estimate = (
+            "no effect is claimed, so the parameters reported are the declared model's refit"
+            if baseline.fitted
+            else "no effect is claimed and the declared model could not be fitted, so no "
+            "parameters are estimated"
+        )
         notes.append(
-            Note(
-                ESTIMATE,
-                f"no effect is claimed, so the parameters reported are the declared model's "
-                f"refit; the partial model with {effects} is reported apart",
-            )
+            Note(ESTIMATE, f"{estimate}; the partial model with {effects} is reported apart")
         )
         notes += bound_notes(baseline, "the declared model's refit")
         notes += bound_notes(current, f"the partial model with {effects}")

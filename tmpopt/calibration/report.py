@@ -248,7 +248,9 @@ def candidate_rows(data, selection: Selection) -> list[tuple[str, ...]]:
     fitter = fitter_for(data)
 
     def text(fit):
-        return "-" if fit is None else fitter.error_text(fitter.error(data, fit))
+        if fit is None or not fit.fitted:
+            return "-"
+        return fitter.error_text(fitter.error(data, fit))
 
     def cv(value):
         return "n/a" if not math.isfinite(value) else f"{value:.4g}"
@@ -260,9 +262,9 @@ def candidate_rows(data, selection: Selection) -> list[tuple[str, ...]]:
             "baseline",
             "-",
             text(baseline),
-            f"{baseline.aicc:.1f}",
+            f"{baseline.aicc:.1f}" if baseline.fitted else "-",
             cv(selection.baseline_cv_rmse),
-            "declared model",
+            "declared model" if baseline.fitted else "declared model: could not be fitted",
         )
     )
     for c in selection.candidates:

@@ -21,9 +21,12 @@ LJUNG_BOX_LAGS = 10
 
 
 def ljung_box(residual: np.ndarray, lags: int = LJUNG_BOX_LAGS) -> tuple[float, float]:
-    """Ljung-Box statistic Q and its p-value for ``lags`` autocorrelations (white: p large)."""
+    """Ljung-Box statistic Q and its p-value for ``lags`` autocorrelations (white: p large;
+    NaN for no residual at all, e.g. a model that could not be fitted)."""
+    n = np.size(residual)
+    if n == 0:
+        return math.nan, math.nan
     x = np.asarray(residual, float) - np.mean(residual)
-    n = x.size
     denominator = float(x @ x)
     if denominator == 0.0:
         return 0.0, 1.0

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tmpopt.calibration.effects import LIBRARY, SCALES, effect_of
-from tmpopt.calibration.fit import ModelFit
+from tmpopt.calibration.fit import CANNOT_BE_FITTED, ModelFit
 from tmpopt.calibration.fitters import fitter_for
 from tmpopt.calibration.identified import cross_validation_rmse, fit_identified
 from tmpopt.calibration.notes import (
@@ -304,8 +304,17 @@ def _baseline(fitter, problem, data, bar):
     """The declared model's fit: the folds, the fit, its held-out error and its notes."""
     bar.set_postfix_str("baseline")
     folds = fitter.folds(data)
-    baseline = fit_identified(fitter, problem, data, ())
-    baseline_cv = cross_validation_rmse(fitter, problem, data, (), folds, baseline)
+    try:
+        baseline = fit_identified(fitter, problem, data, ())
+    except SolveError as exc:
+        # The declared model may be unable to follow a jump that a model with one effect
+        # more follows (issue 40's light jumper filmed near full extension: its declared
+        # model's bellow reaches full extension, where the force law diverges, and no start
+        # of the fit converges). The calibration goes on: the baseline is reported as not
+        # fitted, with an infinite AICc, and each candidate is judged by its own fit.
+        baseline, baseline_cv = fitter.unfitted(data, f"{CANNOT_BE_FITTED} ({exc})"), math.nan
+    else:
+        baseline_cv = cross_validation_rmse(fitter, problem, data, (), folds, baseline)
     bar.update()
     notes = [baseline_note(t) for t in baseline.notes]
     if not folds.available:
@@ -330,7 +339,9 @@ def _forward(fitter, problem, data, pool, baseline, baseline_cv, max_effects, wo
         results = _round(problem, data, pool, chosen, current, current_cv, round_, workers, bar)
         tried += results
         results = [c for c in results if c.fit is not None]
-        decisive = sorted((c for c in results if c.decisive), key=lambda c: c.delta_aicc)
+        # By the AICc itself, not its fall: against a baseline that could not be fitted
+        # every fall is infinite.
+        decisive = sorted((c for c in results if c.decisive), key=lambda c: c.fit.aicc)
         if not decisive:
             if round_ == 1:
                 notes.append(
@@ -345,7 +356,7 @@ def _forward(fitter, problem, data, pool, baseline, baseline_cv, max_effects, wo
             rivals += [best.effect, *others]
             notes.append(confounded_note(best))
             break
-        close = [c for c in decisive[1:] if c.delta_aicc - best.delta_aicc < AICC_MARGIN]
+        close = [c for c in decisive[1:] if c.fit.aicc - best.fit.aicc < AICC_MARGIN]
         if best.effect not in LIBRARY:  # an opt-in nuisance: a condition of the bench
             if close:  # as like an effect as not: neither is claimed
                 rivals += [best.effect, close[0].effect]
@@ -393,10 +404,19 @@ def select_effects(problem, data, candidates=None, max_effects=2, progress=None,
     pool = [LIBRARY[n] for n in (candidates or LIBRARY) if data.kind in LIBRARY[n].applies_to]
     bar = (progress or silent)("fits", None)
     folds, baseline, baseline_cv, notes = _baseline(fitter, problem, data, bar)
-    declared_simulates = not any(t.startswith(DECLARED_CANNOT_SIMULATE) for t in baseline.notes)
+    declared_simulates = not any(
+        t.startswith((DECLARED_CANNOT_SIMULATE, CANNOT_BE_FITTED)) for t in baseline.notes
+    )
     problem, chosen, current, current_cv, tried, rivals, round_ = _forward(
         fitter, problem, data, pool, baseline, baseline_cv, max_effects, workers, bar, notes
     )
+    if not current.fitted and not any(c.fit is not None for c in tried):
+        bar.close()
+        failed = "; ".join(f"{c.effect}: {c.message}" for c in tried if c.failed)
+        raise SolveError(
+            f"{baseline.notes[0]}, and no candidate effect could be fitted either"
+            + (f" ({failed})" if failed else "")
+        )
     if len(chosen) > 1:
         chosen, current, current_cv = _backward(
             problem, data, chosen, current, current_cv, workers, bar, tried, notes, round_ + 1

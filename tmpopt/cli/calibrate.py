@@ -92,9 +92,14 @@ def run(args) -> int:
     summary = report(problem, data, selection, extra)
     _print_selection(data, selection, claimed, estimate)
     written = ["calibration.json", "calibration.csv", "residuals.csv", "fit.png", "residuals.png"]
-    if args.write_problem:
+    if not estimate.fitted and (args.write_problem or args.predict):
+        # The final model explains the data only in part and the declared model could not
+        # be fitted: there are no parameters to write or to predict with.
+        print("  --write-problem, --predict: skipped: no effect is claimed and the declared "
+              "model could not be fitted, so no parameters are estimated")  # fmt: skip
+    elif args.write_problem:
         _write_problem(args, problem, estimate, claimed, summary)
-    if args.predict:
+    if args.predict and estimate.fitted:
         summary["prediction"] = _predict(args, problem, estimate, claimed)
     files.write_json(out / "calibration.json", summary)
     files.write_csv(out / "calibration.csv", models_frame(data, selection))
@@ -158,7 +163,8 @@ def _print_selection(data, selection, claimed, estimate) -> None:
         else (f"n/a ({reason})")
     )
     print(
-        f"  error before {before_text}, after {fitter.error_text(error_of(data, final))}; "
+        f"  error before {before_text}, after "
+        f"{fitter.error_text(error_of(data, final)) if final.fitted else 'n/a (no model fitted)'}; "
         f"residual consistent with noise: {'yes' if selection.consistent_with_noise else 'no'} "
         f"({selection.whiteness_test})"
     )
