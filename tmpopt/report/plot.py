@@ -240,24 +240,29 @@ def plot_calibration_fit(axes, data, baseline, final, selected: str):
     Summaries: air-time and clearance per row with their spread.
     """
     label_after = f"corrected ({selected})" if selected else "corrected (no effect selected)"
+    # A declared model that could not be fitted has no curve: its label says so.
+    fitted = "fitted" if baseline.fitted else "could not be fitted"
+    label_before = f"declared model ({fitted})"
     draw = _CALIBRATION_FIT_PLOTS.get(data.kind, _fit_summaries)
-    draw(axes, data.frame, baseline, final, label_after)
+    draw(axes, data.frame, baseline, final, (label_before, label_after))
     np.atleast_1d(axes)[0].legend(fontsize=8, loc="best")
     return axes
 
 
-def _fit_cycles(axes, frame, baseline, final, label_after):
+def _fit_cycles(axes, frame, baseline, final, labels):
     (ax,) = np.atleast_1d(axes)[:1]
+    label_before, label_after = labels
     u = frame.displacement_m.to_numpy() * 1e3
     ax.plot(u, frame.force_N, ".", color="0.6", markersize=2, label="measured")
-    ax.plot(u, baseline.model, color="tab:blue", lw=1, label="declared model (fitted)")
+    ax.plot(u, baseline.model, color="tab:blue", lw=1, label=label_before)
     ax.plot(u, final.model, color="tab:red", lw=1, ls="--", label=label_after)
     ax.set_xlabel("compression u [mm]")
     ax.set_ylabel("force F [N]")
 
 
-def _fit_trajectories(axes, frame, baseline, final, label_after):
+def _fit_trajectories(axes, frame, baseline, final, labels):
     (ax,) = np.atleast_1d(axes)[:1]
+    label_before, label_after = labels
     n = len(frame)
     for column, offset, name in (("y1_m", 0, "$y_1$"), ("y2_m", n, "$y_2$")):
         for trial, part in frame.groupby("trial", sort=True):
@@ -276,7 +281,7 @@ def _fit_trajectories(axes, frame, baseline, final, label_after):
                 baseline.model[offset + rows] * 1e3,
                 color="tab:blue",
                 lw=1,
-                label="declared model (fitted)" if first and offset == 0 else None,
+                label=label_before if first and offset == 0 else None,
             )
             ax.plot(
                 part.time_s,
@@ -290,8 +295,9 @@ def _fit_trajectories(axes, frame, baseline, final, label_after):
     ax.set_ylabel("height above the platform [mm]")
 
 
-def _fit_summaries(axes, frame, baseline, final, label_after):
+def _fit_summaries(axes, frame, baseline, final, labels):
     axes = np.atleast_1d(axes)
+    label_before, label_after = labels
     n = len(frame)
     for ax, column, offset, scale, unit, std in (
         (axes[0], "airtime_s", 0, 1.0, "s", "airtime_std_s"),
@@ -313,7 +319,7 @@ def _fit_summaries(axes, frame, baseline, final, label_after):
             baseline.model[offset : offset + n] * scale,
             "s",
             color="tab:blue",
-            label="declared model",
+            label=label_before,
         )
         ax.plot(
             x, final.model[offset : offset + n] * scale, "D", color="tab:red", label=label_after
