@@ -110,3 +110,37 @@ def test_when_nothing_can_be_fitted_the_error_names_the_declared_model_and_every
         assert (f"{name}: the trajectory fit ({name})" in text) == (
             TRAJECTORIES in effect.applies_to
         )
+
+
+class CountedFolds(GivenFits):
+    """:class:`GivenFits` with two folds, counting the fold fits of each model."""
+
+    def __init__(self, rss):
+        super().__init__(rss)
+        self.fold_fits: dict[tuple[str, ...], int] = {}
+
+    def fit(self, problem, data, effects=(), *, fit_rows=None, **options):
+        if fit_rows is not None:
+            names = tuple(e.name for e in effects)
+            self.fold_fits[names] = self.fold_fits.get(names, 0) + 1
+        return super().fit(problem, data, effects, fit_rows=fit_rows, **options)
+
+    def folds(self, data):
+        first = np.arange(ROWS) < ROWS // 2
+        return Folds((first, ~first), "two halves")
+
+
+def test_a_held_out_error_is_computed_only_where_it_can_decide(monkeypatch, video):
+    # A candidate decides only if its AICc falls by 10 (then its held-out error must fall
+    # by 10 % too): the folds of the others are not fitted, and their verdicts are those
+    # of the AICc alone. 100 log(rss / 100): viscous damping falls by 69, hysteresis by 1.
+    fitter = CountedFolds({(): 1e-4, ("viscous_damping",): 5e-5, ("hysteresis",): 0.99e-4})
+    monkeypatch.setattr(selection, "fitter_for", lambda data: fitter)
+    chosen = selection.select_effects(None, video, max_effects=1)
+    assert chosen.selected == ("viscous_damping",)
+    assert fitter.fold_fits == {(): 2, ("viscous_damping",): 2}
+    by_effect = {c.effect: c for c in chosen.candidates}
+    assert math.isnan(by_effect["hysteresis"].cv_rmse)
+    assert by_effect["hysteresis"].message == "not decisive (delta AICc 1.0)"
+    # A held-out error is the RMSE of the held-out halves: sqrt(rss / 100) here.
+    assert by_effect["viscous_damping"].cv_rmse == pytest.approx(math.sqrt(5e-5 / 100))

@@ -108,12 +108,21 @@ class Selection:
 
 
 def _candidate_task(task):
-    """Fit one candidate model and its cross-validation (a task for parallel workers)."""
-    problem, data, names, start, smaller = task
+    """Fit one candidate model and its cross-validation (a task for parallel workers).
+
+    ``task[5]``, when not None, is the AICc of the model the candidate extends: a
+    candidate whose AICc does not fall by :data:`~tmpopt.calibration.notes.AICC_MARGIN`
+    below it is not decisive whatever its held-out error, so that error is not computed
+    (NaN). The folds were 40-45 % of a video's selection, measured on the 150-frame video of
+    ``bench_calibrate`` (2.7 s of 6.0 s in one process), half of them for such candidates.
+    """
+    problem, data, names, start, smaller, to_beat = task
     fitter, effects = fitter_for(data), [LIBRARY[n] for n in names]
     warm = smaller if fitter.nested_warm_start else None
     try:
         fit = fit_identified(fitter, problem, data, effects, start=start, warm=warm)
+        if to_beat is not None and not fit.aicc - to_beat <= -AICC_MARGIN:
+            return fit, math.nan, ""
         cv = cross_validation_rmse(fitter, problem, data, effects, fitter.folds(data), fit)
         return fit, cv, ""
     except SolveError as exc:
@@ -201,7 +210,8 @@ def _backward(problem, data, chosen, current, current_cv, workers, bar, tried, n
         reduced = [tuple(e.name for e in chosen if e is not dropped) for dropped in chosen]
         outcomes = run_tasks(
             _candidate_task,
-            [(problem, data, names, start, current.solution) for names in reduced],
+            # Every held-out error: the model without an effect may become the final one.
+            [(problem, data, names, start, current.solution, None) for names in reduced],
             workers=workers,
             progress=_CandidateBar(bar, round_, len(reduced)),
             longest_first=_parameter_count,
@@ -256,12 +266,13 @@ def _round(problem, data, pool, chosen, current, current_cv, round_, workers, ba
     # Every candidate extends the current model: its fit may start from the current one's
     # solution, the added effect at its null value (tmpopt.calibration.trajectory.fit).
     smaller = current.solution
-    tasks = [(problem, data, (*names, effect.name), start, smaller) for effect in todo]
+    to_beat = current.aicc
+    tasks = [(problem, data, (*names, effect.name), start, smaller, to_beat) for effect in todo]
     # The opt-in nuisances not yet on, each tried on the chosen effects (nothing added).
     nuisances = [
         n for n in OPT_IN_NUISANCES.get(data.kind, {}) if n not in problem.calibrate.nuisance
     ]
-    tasks += [(_with_nuisance(problem, n), data, names, start, None) for n in nuisances]
+    tasks += [(_with_nuisance(problem, n), data, names, start, None, to_beat) for n in nuisances]
     outcomes = run_tasks(
         _candidate_task,
         tasks,
@@ -287,12 +298,14 @@ def _round(problem, data, pool, chosen, current, current_cv, round_, workers, ba
             # AICc fell by 91).
             better_cv = math.isnan(current_cv) or (not math.isnan(cv) and cv <= current_cv)
         decisive = delta <= -AICC_MARGIN and better_cv
-        message = (
-            "decisive"
-            if decisive
-            else f"not decisive (delta AICc {delta:.1f}, held-out RMSE {cv:.4g} vs "
-            f"{current_cv:.4g})"
-        )
+        if decisive:
+            message = "decisive"
+        elif delta > -AICC_MARGIN:  # its held-out error was not needed (_candidate_task)
+            message = f"not decisive (delta AICc {delta:.1f})"
+        else:
+            message = (
+                f"not decisive (delta AICc {delta:.1f}, held-out RMSE {cv:.4g} vs {current_cv:.4g})"
+            )
         candidate = Candidate(
             round_, label, fit, delta, cv, decisive, _confounded_with(fit, new), message
         )
