@@ -93,8 +93,11 @@ _TARGETS = {
     "avx2": (4, "_ZGVdN4", ("-mavx2", "-mfma")),
 }
 #: Optimised, position independent, no contracted multiply-adds (the scalar code's rule),
-#: no errno from maths (so that the square root is one instruction).
-_CFLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-math-errno")
+#: no errno from maths (so that the square root is one instruction). -O3 rather than -O2:
+#: 1-2 % more jumps a second, the same air-times to the bit (bench_throughput's cases,
+#: alternating processes, two rounds each: Monte Carlo 3004 and 3000 jumps/s against 2949
+#: and 2968); without -ffast-math GCC reorders no floating-point operation at either level.
+_CFLAGS = ("-O3", "-fPIC", "-shared", "-ffp-contract=off", "-fno-math-errno")
 
 
 @functools.lru_cache(maxsize=1)
