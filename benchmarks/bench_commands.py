@@ -16,8 +16,11 @@ in one run says anything. The commands:
 * ``pareto problems/thesis_optimum.yaml --points 21``;
 * ``solve problems/thesis_optimum_scatter.yaml --robust``.
 
-Each run's answer is checked against the other tree's: the optimum's air-time (solve,
-NSGA-II, the robust design's) or the front's points. Prints a table and writes
+Each run's answer is checked against the other tree's: the best air-time per N (solve,
+NSGA-II), the front's points, or the robust design and its Monte Carlo statistics (the
+mean and the 10 % quantile, in their standard errors). ``--only TEXT`` runs the commands
+whose section has it and keeps the other sections of an earlier run against the same
+baseline in the CSV. Prints a table and writes
 results/benchmarks/commands.csv (section, name, value, unit). Nothing here is a test.
 """
 
@@ -40,16 +43,22 @@ from worktrees import short_commit  # noqa: E402
 
 from tmpopt.runtime import files  # noqa: E402
 
-#: ``(section, arguments, file whose numbers must agree, its columns)``.
+#: ``(section, arguments, file whose numbers must agree, its columns, their key)``: the
+#: key ``"N"`` compares each N's best value (a design table's other rows are the starts,
+#: which a screening may choose differently), a list of columns aligns the rows by them,
+#: None compares the rows in order (a front's points).
 COMMANDS = (
-    ("solve", ["solve", "problems/thesis_optimum.yaml"], "design.csv", ("N", "airtime_s")),
+    ("solve", ["solve", "problems/thesis_optimum.yaml"], "design.csv", ("N", "airtime_s"), "N"),
     ("nsga2", ["solve", "problems/thesis_optimum.yaml", "--method", "nsga2"], "design.csv",
-     ("N", "airtime_s")),
+     ("N", "airtime_s"), "N"),
     ("pareto", ["pareto", "problems/thesis_optimum.yaml", "--points", "21"], "front.csv",
-     ("airtime_s", "clearance_m")),
+     ("airtime_s", "clearance_m"), None),
     ("robust", ["solve", "problems/thesis_optimum_scatter.yaml", "--robust"], "robust.csv",
-     ("N", "airtime_s")),
+     ("design", "statistic", "N", "c", "d", "l", "m", "alpha_deg", "value"),
+     ["design", "statistic"]),
 )  # fmt: skip
+#: The Monte Carlo statistics of robust.csv compared in their own standard errors.
+STANDARD_ERRORS = {"mean": "mean_se", "q10": "q10_se"}
 
 rows: list[dict] = []
 
@@ -73,25 +82,30 @@ def timed(tree: Path, arguments, out: Path, cache: Path) -> float:
     return elapsed
 
 
-def answer(out: Path, name: str, columns) -> pd.DataFrame:
-    """The numbers of the command's answer file that both trees must agree on: a design
-    table's best value per N (its other rows are the starts, which a screening may
-    choose differently), a front's points."""
+def answer(out: Path, name: str, columns, key) -> pd.DataFrame:
+    """The numbers of the command's answer file that both trees must agree on (see
+    :data:`COMMANDS`); refuses a file without them, so that a check never compares
+    nothing."""
     frame = pd.read_csv(out / name)
-    frame = frame[[c for c in columns if c in frame.columns]]
-    if "N" in frame.columns:
-        frame = frame.groupby("N").max()
-    return frame.reset_index(drop=True)
+    missing = [c for c in columns if c not in frame.columns]
+    if missing:
+        raise SystemExit(f"{out / name} has no column {', '.join(missing)}")
+    frame = frame[list(columns)]
+    if key == "N":
+        return frame.groupby("N").max().reset_index(drop=True)
+    if key:
+        return frame.set_index(key)
+    return frame
 
 
-def run(section, arguments, name, columns, trees, rounds, folder) -> None:
+def run(section, arguments, name, columns, key, trees, rounds, folder) -> None:
     times = {label: [] for label in trees}
     answers = {}
     for label, tree in trees.items():
         cache = folder / f"cache-{label}"
         cold = timed(tree, arguments, folder / f"{section}-{label}", cache)
         record(section, f"{label}: first run (empty cache)", round(cold, 2), "s")
-        answers[label] = answer(folder / f"{section}-{label}", name, columns)
+        answers[label] = answer(folder / f"{section}-{label}", name, columns, key)
     for _ in range(rounds):
         for label, tree in trees.items():
             out = folder / f"{section}-{label}"
@@ -102,11 +116,32 @@ def run(section, arguments, name, columns, trees, rounds, folder) -> None:
     if "baseline" in trees:
         ratio = statistics.median(times["baseline"]) / statistics.median(times["this tree"])
         record(section, "speed-up, warm", round(ratio, 2), "x")
-        a, b = answers["this tree"], answers["baseline"]
-        same = a.shape == b.shape and bool(((a - b).abs() <= 1e-6).all().all())
-        record(section, f"{name} within 1e-6 of the baseline's", same, "bool")
-        if a.shape == b.shape:
-            record(section, f"{name} largest difference", float((a - b).abs().max().max()), "-")
+        compare(section, name, answers["this tree"], answers["baseline"])
+
+
+def compare(section: str, name: str, a: pd.DataFrame, b: pd.DataFrame) -> None:
+    """Record whether the two trees' answers agree to 1e-6, and by how much they differ
+    (robust.csv: the design to 1e-6, and its Monte Carlo statistics in their standard
+    errors)."""
+    if not a.index.equals(b.index) or a.shape != b.shape:
+        record(section, f"{name} the same rows as the baseline's", False, "bool")
+        return
+    difference = (a - b).abs()
+    if section == "robust":
+        design = difference.loc["robust", ["N", "c", "d", "l", "m", "alpha_deg"]]
+        worst = float(design.max().max())
+        record(section, "robust design within 1e-6 of the baseline's", worst <= 1e-6, "bool")
+        record(section, "robust design largest difference", worst, "-")
+        for statistic, se in STANDARD_ERRORS.items():
+            for design_name in ("robust", "nominal"):
+                gap = difference.loc[(design_name, statistic), "value"]
+                units = gap / float(a.loc[(design_name, se), "value"])
+                record(section, f"{design_name} {statistic}: difference in standard errors",
+                       round(units, 4), "-")  # fmt: skip
+        return
+    worst = float(difference.max().max())
+    record(section, f"{name} within 1e-6 of the baseline's", worst <= 1e-6, "bool")
+    record(section, f"{name} largest difference", worst, "-")
 
 
 def main(argv=None) -> int:
@@ -120,13 +155,31 @@ def main(argv=None) -> int:
         trees["baseline"] = args.baseline.resolve()
         record("setup", "baseline", short_commit(trees["baseline"]), "-")
     with tempfile.TemporaryDirectory() as folder:
-        for section, arguments, name, columns in COMMANDS:
+        for section, arguments, name, columns, key in COMMANDS:
             if args.only in section:
-                run(section, arguments, name, columns, trees, args.rounds, Path(folder))
+                run(section, arguments, name, columns, key, trees, args.rounds, Path(folder))
     target = ROOT / "results" / "benchmarks" / "commands.csv"
-    files.write_csv(target, pd.DataFrame(rows))
+    files.write_csv(target, merged(target, pd.DataFrame(rows)))
     print(f"wrote {target.relative_to(ROOT)}")
     return 0
+
+
+def merged(target: Path, new: pd.DataFrame) -> pd.DataFrame:
+    """``new`` with the rows of ``target`` (an earlier run) for the sections not run now,
+    when both runs compared against the same baseline commit (``--only`` then replaces its
+    sections and keeps the others); ``new`` alone otherwise."""
+    if not target.exists():
+        return new
+    old = pd.read_csv(target)
+
+    def baseline(frame):
+        picked = frame[(frame.section == "setup") & (frame.name == "baseline")].value
+        return picked.iloc[0] if len(picked) else None
+
+    if baseline(old) != baseline(new):
+        return new
+    kept = old[~old.section.isin(set(new.section))]
+    return pd.concat([new[new.section == "setup"], kept, new[new.section != "setup"]])
 
 
 if __name__ == "__main__":
