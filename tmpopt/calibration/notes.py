@@ -179,19 +179,25 @@ def closing_notes(fitter, data, baseline, current, tried, chosen, rivals, notes)
                 f"data hold an effect the library does not describe{partly}",
             )
         )
-    if chosen and not consistent:
-        effects = ", ".join(e.name for e in chosen)
-        estimate = (
-            "no effect is claimed, so the parameters reported are the declared model's refit"
-            if baseline.fitted
-            else "no effect is claimed and the declared model could not be fitted, so no "
-            "parameters are estimated"
-        )
-        notes.append(
-            Note(ESTIMATE, f"{estimate}; the partial model with {effects} is reported apart")
-        )
-        notes += bound_notes(baseline, "the declared model's refit")
-        notes += bound_notes(current, f"the partial model with {effects}")
-    else:
-        notes += bound_notes(current, "the final model")
+    notes += _estimate_notes(baseline, current, chosen, consistent)
     return consistent, test
+
+
+def _estimate_notes(baseline, current, chosen, consistent: bool) -> list[Note]:
+    """Which model the reported parameters come from, when the chosen effects explain the
+    data only in part (the declared model's refit, if it could be fitted), and the
+    parameters on a bound of each model reported."""
+    if not (chosen and not consistent):
+        return bound_notes(current, "the final model")
+    effects = ", ".join(e.name for e in chosen)
+    estimate = (
+        "no effect is claimed, so the parameters reported are the declared model's refit"
+        if baseline.fitted
+        else "no effect is claimed and the declared model could not be fitted, so no "
+        "parameters are estimated"
+    )
+    return [
+        Note(ESTIMATE, f"{estimate}; the partial model with {effects} is reported apart"),
+        *bound_notes(baseline, "the declared model's refit"),
+        *bound_notes(current, f"the partial model with {effects}"),
+    ]

@@ -320,11 +320,9 @@ def _baseline(fitter, problem, data, bar):
     try:
         baseline = fit_identified(fitter, problem, data, ())
     except SolveError as exc:
-        # The declared model may be unable to follow a jump that a model with one effect
-        # more follows (issue 40's light jumper filmed near full extension: its declared
-        # model's bellow reaches full extension, where the force law diverges, and no start
-        # of the fit converges). The calibration goes on: the baseline is reported as not
-        # fitted, with an infinite AICc, and each candidate is judged by its own fit.
+        # A declared model may not follow a jump that one with an effect more follows (the
+        # light jumper near full extension of issue 40, whose force diverges there): it is
+        # reported not fitted, its AICc infinite, and each candidate judged on its own fit.
         baseline, baseline_cv = fitter.unfitted(data, f"{CANNOT_BE_FITTED} ({exc})"), math.nan
     else:
         baseline_cv = cross_validation_rmse(fitter, problem, data, (), folds, baseline)
