@@ -103,6 +103,11 @@ def test_a_recorded_lane_library_is_found_without_making_its_functions(tmp_path,
         record.write_text("{not json")
     recorded_lane_library("every operation", make)
     assert len(made) == 3
+    # A record naming a function its library lacks: made anew, not left to the fallback.
+    (record,) = [r for r in tmp_path.glob("lanes-made-*.json") if "every_operation" in
+                 r.read_text()]  # fmt: skip
+    record.write_text(record.read_text().replace("every_operation", "no_such_function"))
+    assert recorded_lane_library("every operation", make) is not None and len(made) == 4
     first.path.unlink()
     remade = recorded_lane_library("every operation", make)
-    assert len(made) == 4 and remade.path.exists()
+    assert len(made) == 5 and remade.path.exists()

@@ -295,12 +295,12 @@ def recorded_lane_library(recipe: str, make) -> LaneLibrary | None:
     without calling ``make`` when this package's code has made it before.
 
     The library itself is keyed by its C, which needs the SX functions built and
-    written out: 0.39 s for the batch kernel, in every process that simulates, most of
-    ``tmpopt nsga2``'s own work (measured). A record beside it, keyed by ``recipe`` (what
-    ``make`` builds, e.g. the model variant), the source of the ``tmpopt`` package, the
-    CasADi version and this machine's target, names the library and its functions'
-    shapes; any edit of the package, or another CasADi, makes the library anew (and
-    finds it by its C when that did not change).
+    written out: 0.39 s for the batch kernel in every process that simulates (measured;
+    ``tmpopt solve --method nsga2`` took 1.8 s in all). A record beside it, keyed by
+    ``recipe`` (what ``make`` builds, e.g. the model variant), the source of the
+    ``tmpopt`` package, the CasADi version and this machine's target, names the library
+    and its functions' shapes; any edit of the package, or another CasADi, makes the
+    library anew (and finds it by its C when that did not change).
 
     Parameters
     ----------
@@ -318,10 +318,13 @@ def recorded_lane_library(recipe: str, make) -> LaneLibrary | None:
     try:
         found = json.loads(record.read_text())
         library = record.with_name(found["library"])
+        loaded = None
         if library.exists() and found["lanes"] == chosen[0]:
-            return _loaded(library, found["functions"], chosen[0])
+            loaded = _loaded(library, found["functions"], chosen[0])
+        if loaded is not None:
+            return loaded
     except (OSError, ValueError, KeyError, TypeError):
-        pass  # no record yet, or one not readable: made again, and recorded
+        pass  # no record yet, or one not readable (or its library): made again, recorded
     compiled = lane_library(*make())
     if compiled is not None:
         shapes = {name: (f.rows_in, f.rows_out) for name, f in compiled.functions.items()}
