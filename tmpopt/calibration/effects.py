@@ -2,8 +2,8 @@
 
 An effect knows everything about itself: its parameters (name, start, bounds, unit), the
 data kinds it can be fitted to, the force it adds between the masses, how it changes the
-crease angles or the moving mass, the design NLP's parameters it sets (for jump
-summaries), and the problem-file keys that hold it (``--write-problem``). Adding an
+crease angles or the moving mass, and the problem-file keys that hold it (jump summaries
+are simulated with them, ``--write-problem`` writes them). Adding an
 effect is one class in this file, listed in :data:`LIBRARY`.
 """
 
@@ -70,11 +70,6 @@ class Effect:
         """The share of the sheet mass lumped at each end mass [-] (Appendix C: 1)."""
         return declared
 
-    def design_parameters(self, values, problem) -> dict:
-        """The design NLP's parameters (:mod:`tmpopt.numerics.nlp.jump_nlp`) this effect sets,
-        as expressions of ``values`` (jump summaries are fitted through that NLP)."""
-        return {}
-
     def problem_updates(self, values: dict, problem) -> dict:
         """Dotted problem-file updates that hold the fitted ``values`` (name -> value)."""
         return {}
@@ -95,10 +90,6 @@ class ViscousDamping(Effect):
     @override
     def force_term(self, values, elastic, extension_rate, direction):
         return -values[0] * extension_rate
-
-    @override
-    def design_parameters(self, values, problem):
-        return {"damping": problem.jumper.damping_Ns_m + values[0]}
 
     @override
     def problem_updates(self, values, problem):
@@ -122,10 +113,6 @@ class Hysteresis(Effect):
         return motion.hysteresis_term(values[0], elastic, direction)
 
     @override
-    def design_parameters(self, values, problem):
-        return {"hysteresis_eta": problem.jumper.hysteresis_eta + values[0]}
-
-    @override
     def problem_updates(self, values, problem):
         return {"jumper.hysteresis_eta": problem.jumper.hysteresis_eta + values["eta"]}
 
@@ -142,10 +129,6 @@ class CoulombFriction(Effect):
     @override
     def force_term(self, values, elastic, extension_rate, direction):
         return motion.coulomb_term(values[0], direction)
-
-    @override
-    def design_parameters(self, values, problem):
-        return {"coulomb_friction": problem.jumper.coulomb_friction_N + values[0]}
 
     @override
     def problem_updates(self, values, problem):
@@ -166,11 +149,6 @@ class FoldLimit(Effect):
     @override
     def crease_angles(self, values, theta_M0, theta_1, theta_2):
         return theta_M0, theta_1 + values[0], theta_2 + values[1]
-
-    @override
-    def design_parameters(self, values, problem):
-        crease = problem.crease_model()
-        return {"theta_1": crease.theta_1 + values[0], "theta_2": crease.theta_2 + values[1]}
 
     @override
     def problem_updates(self, values, problem):
@@ -196,10 +174,6 @@ class RestAngle(Effect):
         return theta_M0 + values[0], theta_1, theta_2
 
     @override
-    def design_parameters(self, values, problem):
-        return {"theta_M0": problem.crease_model().theta_M0 + values[0]}
-
-    @override
     def problem_updates(self, values, problem):
         theta = problem.crease_model().theta_M0 + values["delta_theta_M0"]
         return {"crease.theta_M0_deg": math.degrees(theta)}
@@ -219,10 +193,6 @@ class DistributedMass(Effect):
     @override
     def mass_share(self, values, declared):
         return values[0]
-
-    @override
-    def design_parameters(self, values, problem):
-        return {"mass_share": values[0]}
 
     @override
     def problem_updates(self, values, problem):
