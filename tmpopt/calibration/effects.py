@@ -79,24 +79,34 @@ class Effect:
         return tuple(p.start for p in self.parameters)
 
 
-class ViscousDamping(Effect):
+class _AddsToJumper(Effect):
+    """An effect of one parameter that adds to a value of the problem's ``jumper:``
+    section, :attr:`jumper_field`, whose term the simulator and the design NLP have."""
+
+    jumper_field: ClassVar[str]
+
+    @override
+    def problem_updates(self, values, problem):
+        (parameter,) = self.parameters
+        declared = getattr(problem.jumper, self.jumper_field)
+        return {f"jumper.{self.jumper_field}": declared + values[parameter.name]}
+
+
+class ViscousDamping(_AddsToJumper):
     """A force proportional to the extension rate (Eq. 3.3-3.5)."""
 
     name = "viscous_damping"
     description = "force proportional to the compression rate (Eq. 3.3-3.5)"
     parameters = (Parameter("C", 0.0, 0.0, 100.0, "N s/m"),)
     applies_to = (CYCLES, TRAJECTORIES, SUMMARIES)
+    jumper_field = "damping_Ns_m"
 
     @override
     def force_term(self, values, elastic, extension_rate, direction):
         return -values[0] * extension_rate
 
-    @override
-    def problem_updates(self, values, problem):
-        return {"jumper.damping_Ns_m": problem.jumper.damping_Ns_m + values["C"]}
 
-
-class Hysteresis(Effect):
+class Hysteresis(_AddsToJumper):
     """A rate-independent loss factor: elastic force times 1 + eta loading, 1 - eta
     unloading (:func:`tmpopt.model.motion.hysteresis_term`)."""
 
@@ -107,17 +117,14 @@ class Hysteresis(Effect):
     )
     parameters = (Parameter("eta", 0.0, 0.0, 0.9, "-"),)
     applies_to = (CYCLES, TRAJECTORIES)
+    jumper_field = "hysteresis_eta"
 
     @override
     def force_term(self, values, elastic, extension_rate, direction):
         return motion.hysteresis_term(values[0], elastic, direction)
 
-    @override
-    def problem_updates(self, values, problem):
-        return {"jumper.hysteresis_eta": problem.jumper.hysteresis_eta + values["eta"]}
 
-
-class CoulombFriction(Effect):
+class CoulombFriction(_AddsToJumper):
     """A constant-magnitude force opposing the motion
     (:func:`tmpopt.model.motion.coulomb_term`)."""
 
@@ -125,14 +132,11 @@ class CoulombFriction(Effect):
     description = "constant-magnitude force opposing the motion"
     parameters = (Parameter("F_c", 0.0, 0.0, 10.0, "N"),)
     applies_to = (CYCLES, TRAJECTORIES)
+    jumper_field = "coulomb_friction_N"
 
     @override
     def force_term(self, values, elastic, extension_rate, direction):
         return motion.coulomb_term(values[0], direction)
-
-    @override
-    def problem_updates(self, values, problem):
-        return {"jumper.coulomb_friction_N": problem.jumper.coulomb_friction_N + values["F_c"]}
 
 
 class FoldLimit(Effect):
