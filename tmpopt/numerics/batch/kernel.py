@@ -275,11 +275,10 @@ def _flags(model: JumpEquations) -> ca.Function:
     )  # fmt: skip
 
 
-def kernel_pieces(stiffening: bool, dissipative: bool) -> dict[str, ca.Function]:
-    """The kernel's SX functions by name, for code that drives them itself
+def kernel_pieces(model: JumpEquations) -> dict[str, ca.Function]:
+    """The kernel's SX functions of ``model`` by name, for code that drives them itself
     (:mod:`tmpopt.numerics.batch.lanes`): ``start``, ``attempt``, ``flags``,
     ``illinois``, ``state_at``, ``cut_point`` and ``resolve``."""
-    model = JumpEquations(stiffening, dissipative)
     return {
         "start": _start(model), "attempt": _attempt(model), "flags": _flags(model),
         "illinois": _illinois(model), "state_at": _state_at(model),

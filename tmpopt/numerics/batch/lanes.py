@@ -93,8 +93,8 @@ def _kernel_code(stiffening: bool, dissipative: bool) -> tuple[list, dict, str]:
     """The lane kernel's ``(functions, repeated, appendix)`` for
     :func:`~tmpopt.numerics.batch.lane_code.lane_library`: its SX pieces, their passes,
     and the driver with the layout of the carry."""
-    model = JumpEquations(stiffening, dissipative)
-    pieces = kernel_pieces(stiffening, dissipative)
+    model = JumpEquations(stiffening, dissipative)  # one set of symbols for every piece
+    pieces = kernel_pieces(model)
     # The crossings but the lift-off are located on the continuous extension.
     pieces |= {"event_times": event_times(model), "kink_times": kink_times(model)}
     repeated = {
