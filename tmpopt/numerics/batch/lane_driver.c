@@ -171,7 +171,6 @@ static void cut(const double* carry, const double* k, const double* step, long m
                 double* out) {
   double *crossed = block(NE, mp), *kinks = block(NK, mp), *taus = block(NK, mp);
   double *tau = block(1, mp), *first = block(1, mp), *cut_step = block(STEP, mp);
-  (void)m;
   {
     const double* arg[] = {carry, step};
     double* res[] = {crossed, kinks};
