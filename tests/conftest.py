@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+import math
 from pathlib import Path
 
 import pytest
@@ -17,6 +19,24 @@ one_blas_thread_per_process()
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"
+
+
+@functools.lru_cache(maxsize=1)
+def lane_code_here() -> bool:
+    """Whether this machine can run lane code at all (x86-64 with AVX2, a C compiler,
+    glibc's libmvec): a one-function lane library with a transcendental compiles and runs.
+    Where it does, a lane kernel that does not compile is a defect the tests must show,
+    not a reason to skip them (the kernel falls back to CasADi's without a word)."""
+    import casadi as ca
+
+    from tmpopt.numerics.batch.lane_code import lane_library
+
+    x = ca.SX.sym("x")
+    probe = lane_library([ca.Function("lane_probe", [x], [ca.sin(x)])])
+    if probe is None:
+        return False
+    (value,) = probe.functions["lane_probe"]([0.5])
+    return abs(float(value[0, 0]) - math.sin(0.5)) < 1e-15
 
 
 @pytest.fixture(scope="session")

@@ -27,10 +27,9 @@ from tmpopt.design.search.samples import SCREEN_AIRTIME_ERROR_S, SCREEN_SETTINGS
 from tmpopt.design.search.starts import sample_feasible
 from tmpopt.numerics.batch import simulate as batch_simulate
 from tmpopt.numerics.batch import simulate_batch
-from tmpopt.numerics.batch.lanes import lane_kernel
 from tmpopt.numerics.simulate import JumpModel, SimulationSettings, simulate_model
 
-from .conftest import PROBLEMS, ROOT
+from .conftest import PROBLEMS, ROOT, lane_code_here
 
 EXACT = (
     "liftoff_time_s",
@@ -50,7 +49,7 @@ DESIGN_PROBLEMS = sorted((ROOT / "benchmarks" / "design_problems").glob("*.yaml"
 def path(request, monkeypatch):
     """The batch's path for the test: CasADi's kernel, or the lane kernel."""
     lanes = request.param == "lanes"
-    if lanes and lane_kernel(True, False) is None:
+    if lanes and not lane_code_here():
         pytest.skip("no lane code on this machine (x86-64 AVX2, a C compiler, libmvec)")
     monkeypatch.setattr(batch_simulate, "LANES", lanes)
     return request.param

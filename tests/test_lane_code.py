@@ -11,16 +11,22 @@ import tmpopt
 from tmpopt.design.search.starts import sample_feasible
 from tmpopt.numerics.batch import simulate as batch_simulate
 from tmpopt.numerics.batch import simulate_batch
-from tmpopt.numerics.batch.lane_code import lane_library, recorded_lane_library, target
+from tmpopt.numerics.batch.lane_code import lane_library, recorded_lane_library
 from tmpopt.numerics.batch.lanes import lane_kernel
 from tmpopt.numerics.simulate import JumpModel, SimulationSettings
 
-from .conftest import PROBLEMS
+from .conftest import PROBLEMS, lane_code_here
 
 pytestmark = pytest.mark.skipif(
-    target() is None or lane_kernel(True, False) is None,
-    reason="no lane code on this machine (x86-64 AVX2, a C compiler, libmvec)",
+    not lane_code_here(), reason="no lane code on this machine (x86-64 AVX2, a C compiler, libmvec)"
 )
+
+
+@pytest.mark.parametrize("variant", [(False, False), (True, False), (False, True), (True, True)])
+def test_every_model_variant_has_its_lane_kernel_where_lane_code_runs(variant):
+    # A lane kernel that fails to compile falls back to CasADi's kernel silently: the
+    # batch is then right but 8x slower, and the lane tests would only have been skipped.
+    assert lane_kernel(*variant) is not None
 
 
 def _every_operation() -> ca.Function:
