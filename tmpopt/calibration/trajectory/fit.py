@@ -222,8 +222,10 @@ def _result(solved, layout, effects, trials, rows, n_rows, noise, covariance) ->
     """The ModelFit of a solved trajectory NLP: residuals by row of the file, the free
     model parameters and each fitted trial's nuisances, and their intervals."""
     _, nlp, w, p, bounds, status, (lam_x, lam_g), edge_notes = solved
-    r_fit, J = (np.asarray(v) for v in nlp.residual_fn(w, p))
-    r_fit = r_fit.ravel()
+    # The Jacobian stays CasADi's sparse matrix: made dense, it and its conversion back to
+    # sparse took 1.2 s of a 300-frame video's 12.5 s of fits (measured in one process).
+    r_fit, J = nlp.residual_fn(w, p)
+    r_fit = np.asarray(r_fit).ravel()
     residual, fitted, measured_by_row = _by_row(r_fit, trials, rows, n_rows)
     columns, fit_layout = _fitted_columns(nlp, layout, trials, rows, w, bounds[0], bounds[1])
     values = w[columns]
