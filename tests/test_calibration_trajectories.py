@@ -13,7 +13,10 @@ import tmpopt
 from tmpopt.calibration.data import read_measurements
 from tmpopt.calibration.fitters import fitter_for
 from tmpopt.calibration.selection import select_effects
-from tmpopt.calibration.trajectory.shooting import SUBSTEPS
+from tmpopt.calibration.trajectory.shooting import MAX_SUBSTEPS, SUBSTEPS
+from tmpopt.calibration.trajectory.solve import STEP_ERROR_NOISES, trajectory_nlp
+from tmpopt.calibration.trajectory.step_accuracy import interval_errors
+from tmpopt.calibration.trajectory.trials import tracking_noise
 
 from .calibration_checks import assert_recovered, assert_selected, video_truth
 from .conftest import PROBLEMS
@@ -104,7 +107,19 @@ def test_noise_below_the_ground_and_beyond_full_extension_is_fitted_and_counted(
     assert mask.sum() > 300
     truth_rmse = float(np.sqrt(np.mean(truth_residual[mask] ** 2)))
     assert fit.rmse <= truth_rmse * (1 + 1e-3), (fit.rmse, truth_rmse)
-    assert fit.solution["substeps"] > SUBSTEPS  # the check asked for finer steps
+    # The check asked for finer steps at the bounce, and only there: most frame
+    # intervals keep the first count.
+    counts = np.concatenate(fit.solution["substeps"])
+    assert counts.max() > SUBSTEPS and np.mean(counts == SUBSTEPS) > 0.5, np.bincount(counts)
+    # ... and with them every checked interval is within a tenth of the noise, integrated
+    # again with 64 steps in time (or has the most substeps there are).
+    nlp = trajectory_nlp(
+        problem, (), fit.solution["keys"], tracking_noise(data), fit.solution["substeps"]
+    )
+    errors = np.concatenate(interval_errors(nlp, fit.solution["w"]))
+    checked = ~np.isnan(errors) & (np.concatenate(nlp.steps) < MAX_SUBSTEPS)
+    assert checked.sum() > 100
+    assert errors[checked].max() <= STEP_ERROR_NOISES * tracking_noise(data)
     notes = " ".join(fit.notes)
     assert "below the ground" in notes and "beyond full extension" in notes
     assert main(["check-data", str(tmp_path / "video.csv")]) == 0
@@ -222,6 +237,14 @@ def test_the_assembled_fit_derivatives_equal_casadis_of_the_nlp_with_the_steps_w
         if trials is one_trial:
             assert shooting_points.template.cache_info().hits == hits + 2
         _check_assembled_derivatives(nlp, dynamics, trials)
+    # Substeps per frame interval, as a fit refines them at the bounce: runs of 8 and 16
+    # in both phases, the release's and the lift-off's intervals among them.
+    plan = [np.full(t.times.size - 1, 4) for t in two_trials]
+    plan[0][[5, 6, 7, 16, 17, 30, 31]] = (8, 8, 16, 16, 8, 16, 16)
+    plan[1][[2, 9, 10, 11]] = (16, 8, 8, 16)
+    nlp = ShootingNLP(dynamics, two_trials, NOISE_M, substeps=tuple(map(tuple, plan)))
+    assert [list(s) for s in nlp.steps] == [list(s) for s in plan]
+    _check_assembled_derivatives(nlp, dynamics, two_trials)
 
 
 def _check_assembled_derivatives(nlp, dynamics, trials):
@@ -246,27 +269,28 @@ def _check_assembled_derivatives(nlp, dynamics, trials):
     # The constraints as the docstring of tmpopt.calibration.trajectory.shooting states them,
     # step by step from the model's own compiled steps: the check that every interval's point
     # reads its own node, length and parameters (which the written-in NLP shares).
-    steps = {ph: dynamics.step_tau(ph, 4) for ph in ("prejump", "flight")}
     q0, full = x0[: nlp.n_q], dynamics.full_height
 
-    def step(phase, theta_v, length):
-        return np.asarray(steps[phase](np.r_[theta_v, 0.0], q0, length * nlp.frame)).ravel()
+    def step(phase, theta_v, length, count):
+        stepped = dynamics.step_tau(phase, int(count))(np.r_[theta_v, 0.0], q0, length * nlp.frame)
+        return np.asarray(stepped).ravel()
 
     equalities, inequalities = [], []
-    for block, trial in zip(nlp.blocks, trials, strict=True):
+    for block, trial, counts in zip(nlp.blocks, trials, nlp.steps, strict=True):
         t, r, a = trial.times, trial.rest, trial.liftoff
         nodes, lengths = x0[block["nodes"]].reshape(-1, 2), x0[block["lengths"]]
         T_rel, T_lo = x0[block["release"]], x0[block["liftoff"]]
-        z = step("prejump", [np.arcsin(x0[block["h0"]] / full), 0.0], lengths[0])
+        z = step("prejump", [np.arcsin(x0[block["h0"]] / full), 0.0], lengths[0], counts[r])
         equalities.append(z - np.r_[nodes[0], t[r + 1] - T_rel])
         for k in range(r + 1, t.size - 1):
             if k != a:
-                z = step("prejump" if k < a else "flight", nodes[k - r - 1], lengths[k - r])
+                phase = "prejump" if k < a else "flight"
+                z = step(phase, nodes[k - r - 1], lengths[k - r], counts[k])
                 equalities.append(z - np.r_[nodes[k - r], t[k + 1] - t[k]])
             else:
-                lift = step("prejump", nodes[a - r - 1], lengths[-2])
+                lift = step("prejump", nodes[a - r - 1], lengths[-2], counts[a])
                 equalities.append([lift[2] - (T_lo - t[a])])
-                z = step("flight", lift[:2], lengths[-1])
+                z = step("flight", lift[:2], lengths[-1], counts[a])
                 equalities.append(z - np.r_[nodes[a - r], t[a + 1] - T_lo])
         equalities.append(np.asarray(dynamics.reaction_c(lift[:2], q0)).ravel())
         inequalities += [np.asarray(dynamics.reaction_c(nodes[k - r - 1], q0)).ravel()

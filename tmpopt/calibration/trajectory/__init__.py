@@ -16,6 +16,9 @@ shooting NLP, its starts and solves.
 * :mod:`~tmpopt.calibration.trajectory.solve`: one solve of a trajectory fit from one start:
   its starting point, the stage that places the bench's nuisances, the moves of the release
   and lift-off frames, and the check of the integration steps.
+* :mod:`~tmpopt.calibration.trajectory.step_accuracy`: how accurate a trajectory fit's
+  Runge-Kutta steps are, frame interval by frame interval, and the substeps that make them
+  as accurate as the data ask.
 * :mod:`~tmpopt.calibration.trajectory.trials`: the trials of a video: their frames, the
   first guesses of their nuisances, and the model's own jump on their frames (the start of a
   trajectory fit).
@@ -26,8 +29,9 @@ from tmpopt.calibration.trajectory.jump_dynamics import JumpDynamics, rk4_step
 from tmpopt.calibration.trajectory.shooting import (
     ShootingNLP,
     TrialFrames,
-    integration_error,
+    interval_substeps,
     noise_floor,
+    substep_plan,
 )
 from tmpopt.calibration.trajectory.shooting_points import PhaseIntervals, template
 from tmpopt.calibration.trajectory.shooting_starts import fill_lengths, transfer
@@ -39,6 +43,11 @@ from tmpopt.calibration.trajectory.solve import (
     solve_from_start,
     trajectory_nlp,
     within_domain,
+)
+from tmpopt.calibration.trajectory.step_accuracy import (
+    integration_error,
+    interval_errors,
+    refined_substeps,
 )
 from tmpopt.calibration.trajectory.trials import (
     Trial,
@@ -63,13 +72,17 @@ __all__ = [
     "fold_angle",
     "frames_for",
     "integration_error",
+    "interval_errors",
+    "interval_substeps",
     "jump_dynamics",
     "measured_states",
     "noise_floor",
+    "refined_substeps",
     "release_guess",
     "rk4_step",
     "simulate_frames",
     "solve_from_start",
+    "substep_plan",
     "template",
     "tracking_noise",
     "trajectory_nlp",

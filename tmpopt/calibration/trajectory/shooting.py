@@ -23,26 +23,33 @@ Frames at rest read ``(off1, h0 + off2)``; before the lift-off the lower mass is
 ground; in flight the centre of mass is ballistic from the lift-off state, so the heights
 are algebra of the nodes. The measured heights and which frames are fitted (weights) are
 NLP parameters: a fold of cross-validation reuses the built solver.
+
+The Runge-Kutta substeps are chosen per frame interval (:func:`interval_substeps`): only
+the intervals of the bounce off full extension need many, and a fit whose every interval
+took the bounce's count spent 52 ms an iteration against 8 ms (measured on a light
+jumper's video, 24 of its 200 intervals short at 4 substeps).
 """
 
 from __future__ import annotations
 
+import itertools
 import math
+from collections import Counter
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
 from tmpopt.calibration.trajectory.shooting_points import PhaseIntervals
-from tmpopt.calibration.trajectory.trials import FINE_SUBSTEPS
 from tmpopt.numerics import ipopt
 from tmpopt.numerics.estimation import BOUND_TOLERANCE
 from tmpopt.numerics.pointwise import pointwise_nlp
 
 #: Classical Runge-Kutta substeps per frame interval, in transformed time (at 240
 #: frames/s about 1 ms each away from full extension, a fraction of that at the bounce).
-#: The first try: a fit whose steps are less accurate than the data is rebuilt with twice
-#: as many (:func:`integration_error`), up to :data:`MAX_SUBSTEPS`.
+#: The first try: a fit whose steps are less accurate than the data is rebuilt with more
+#: where they fall short (:mod:`tmpopt.calibration.trajectory.step_accuracy`), up to
+#: :data:`MAX_SUBSTEPS`.
 SUBSTEPS = 4
 MAX_SUBSTEPS = 32
 #: IPOPT iterations of one solve before it counts as failed.
@@ -76,6 +83,36 @@ class TrialFrames:
         return (tuple(np.round(self.times, 12)), self.rest, self.liftoff)
 
 
+def interval_substeps(substeps, trials: list[TrialFrames]) -> list[np.ndarray]:
+    """Per trial, the Runge-Kutta substeps of each frame interval ``k -> k + 1`` (``n - 1``
+    entries; those before the release are never stepped).
+
+    Parameters
+    ----------
+    substeps : int or tuple of tuple of int
+        One count for every interval, or a count per interval of each trial (the
+        hashable form a fit's NLP is cached and warm-started by).
+    trials : list of TrialFrames
+    """
+    if isinstance(substeps, int):
+        return [np.full(t.times.size - 1, substeps, int) for t in trials]
+    plan = [np.asarray(s, int) for s in substeps]
+    if len(plan) != len(trials) or any(
+        s.shape != (t.times.size - 1,) for s, t in zip(plan, trials, strict=True)
+    ):
+        raise ValueError("a substep count is needed for every frame interval of every trial")
+    return plan
+
+
+def substep_plan(steps: list[np.ndarray]):
+    """The hashable form of per-interval substeps: one int where every interval of every
+    trial has the same count (as a fit starts), else a tuple per trial."""
+    counts = {int(c) for s in steps for c in s}
+    if len(counts) == 1:
+        return counts.pop()
+    return tuple(tuple(int(c) for c in s) for s in steps)
+
+
 class ShootingNLP:
     """One built trajectory-fit NLP for a model and the frames of every trial.
 
@@ -92,10 +129,11 @@ class ShootingNLP:
     # Long: the multiple-shooting NLP built in one pass over the trials (variables, the
     # continuity and event constraints, the residual), each trial's blocks indexed as
     # they are made; split, every part would need the index bookkeeping of the others.
-    def __init__(
-        self, dynamics, trials: list[TrialFrames], noise_m: float, substeps: int = SUBSTEPS
-    ):
-        self.dynamics, self.trials, self.substeps = dynamics, trials, substeps
+    def __init__(self, dynamics, trials: list[TrialFrames], noise_m: float, substeps=SUBSTEPS):
+        self.dynamics, self.trials = dynamics, trials
+        #: Per trial, the substeps of each frame interval; ``substeps`` their hashable form.
+        self.steps = interval_substeps(substeps, trials)
+        self.substeps = substep_plan(self.steps)
         n_q = self.n_q = len(dynamics.layout)
         #: The unit of the tau-length variables: the frames' median interval [s].
         self.frame = float(np.median(np.concatenate([np.diff(t.times) for t in trials])))
@@ -104,19 +142,23 @@ class ShootingNLP:
         total = m1 + m2
         variables, parameters = [q], []
         defects, reactions, residuals, weights = [], [], [], []
-        # The frame intervals within a phase, as point functions (shooting_points); the
-        # release and the lift-off interval are steps in the NLP's own graph.
+        # The frame intervals within a phase with the same substeps, as point functions
+        # (shooting_points); the release and the lift-off interval are steps in the NLP's
+        # own graph.
+        counts = Counter()
+        for trial, steps in zip(trials, self.steps, strict=True):
+            r, a, n = trial.rest, trial.liftoff, trial.times.size
+            counts.update(("prejump", int(steps[k])) for k in range(r + 1, a))
+            counts.update(("flight", int(steps[k])) for k in range(a + 1, n - 1))
+        # The pre-jump's first, as when a phase had one count (the Hessian's sums in the
+        # same order: a fit at one count is the same to the bit).
         intervals = {
-            phase: PhaseIntervals(dynamics, phase, count, substeps)
-            for phase, count in (
-                ("prejump", sum(t.liftoff - t.rest - 1 for t in trials)),
-                ("flight", sum(t.times.size - t.liftoff - 2 for t in trials)),
-            )
+            key: PhaseIntervals(dynamics, key[0], count, key[1])
+            for key, count in sorted(counts.items(), key=lambda kv: (kv[0][0] != "prejump", kv))
         }
-        step_pre, step_flight = (dynamics.step_tau(ph, substeps) for ph in ("prejump", "flight"))
         self.blocks = []
         offset, p_offset = n_q, 0
-        for trial in trials:
+        for trial, steps in zip(trials, self.steps, strict=True):
             t, r, a = trial.times, trial.rest, trial.liftoff
             n = t.size
             h0, off1, off2, T_rel, T_lo = (
@@ -133,28 +175,41 @@ class ShootingNLP:
             def node(k, X=X, r=r):
                 return X[:, k - r - 1]
 
-            def mapped(phase, ks, nodes_at=nodes_at, lengths_at=lengths_at, X=X, r=r, t=t):
-                """The defects of the frame intervals ``k -> k + 1`` for ``k`` in ``ks``."""
-                return intervals[phase].defects(
-                    [nodes_at + 2 * (k - r - 1) for k in ks],
-                    [lengths_at + k - r for k in ks],
-                    X[:, [k - r for k in ks]],
-                    [t[k + 1] - t[k] for k in ks],
-                )
+            def mapped(phase, ks, nodes_at=nodes_at, lengths_at=lengths_at, X=X, r=r, t=t,
+                       steps=steps):  # fmt: skip
+                """The defects of the frame intervals ``k -> k + 1`` for ``k`` in ``ks``, in
+                their order (a run of equal substeps at a time)."""
+                parts = []
+                for count, run in itertools.groupby(ks, key=lambda k: int(steps[k])):
+                    run = list(run)
+                    parts += intervals[phase, count].defects(
+                        [nodes_at + 2 * (k - r - 1) for k in run],
+                        [lengths_at + k - r for k in run],
+                        X[:, [k - r for k in run]],
+                        [t[k + 1] - t[k] for k in run],
+                    )
+                return parts
+
+            def step_pre(*args, count):
+                return dynamics.step_tau("prejump", int(count))(*args)
+
+            def step_flight(*args, count):
+                return dynamics.step_tau("flight", int(count))(*args)
 
             y1_data, y2_data, w = ca.MX.sym("y1", n), ca.MX.sym("y2", n), ca.MX.sym("w", n)
 
-            def joined(step, start, end, span, tau):
-                z = step(ca.vertcat(start, 0), q, tau)
+            def joined(step, start, end, span, tau, count):
+                z = step(ca.vertcat(start, 0), q, tau, count=count)
                 return ca.vertcat(z[:2] - end, z[2] - span)
 
             theta0 = ca.asin(h0 / dynamics.full_height)
-            parts = [joined(step_pre, ca.vertcat(theta0, 0), node(r + 1), t[r + 1] - T_rel, L[0])]
+            parts = [joined(step_pre, ca.vertcat(theta0, 0), node(r + 1), t[r + 1] - T_rel, L[0],
+                            steps[r])]  # fmt: skip
             parts += mapped("prejump", range(r + 1, a))
-            z_lo = step_pre(ca.vertcat(node(a), 0), q, L[-2])
+            z_lo = step_pre(ca.vertcat(node(a), 0), q, L[-2], count=steps[a])
             x_lo = z_lo[:2]
             parts.append(z_lo[2] - (T_lo - t[a]))
-            parts.append(joined(step_flight, x_lo, node(a + 1), t[a + 1] - T_lo, L[-1]))
+            parts.append(joined(step_flight, x_lo, node(a + 1), t[a + 1] - T_lo, L[-1], steps[a]))
             parts += mapped("flight", range(a + 1, n - 1))
             defects.append(ca.vertcat(*[ca.vec(p) for p in parts], dynamics.reaction_c(x_lo, q)))
             reactions.append(
@@ -202,7 +257,7 @@ class ShootingNLP:
         points = [i.point_function(self.frame) for i in intervals.values() if i.count]
         self.pointwise = pointwise_nlp(
             w_all, p_all, objective, ca.vertcat(equalities, inequalities), points,
-            f"trajectory_fit_{substeps}",
+            f"trajectory_fit_{max(int(s.max()) for s in self.steps)}",
         )  # fmt: skip
         self.options = ipopt.options(
             tol=1e-9,
@@ -331,42 +386,3 @@ def noise_floor(values: np.ndarray) -> float:
     if second.size == 0:
         return math.nan
     return float(np.median(np.abs(second)) / 0.6745 / math.sqrt(6.0))
-
-
-def integration_error(nlp: ShootingNLP, w: np.ndarray) -> float:
-    """The largest error of the NLP's Runge-Kutta steps at a solution, in bellow height [m].
-
-    Each frame interval between two nodes of the same phase is integrated again from its
-    start node with ``video_trials.FINE_SUBSTEPS`` steps in time, over the interval's real
-    duration, and compared with the end node. Near full extension the force of Eq. 2.1
-    grows like ``1 / cos(theta_M)`` and a few steps per frame fall short (measured: a
-    linear jumper reaching s = 0.998, fitted at 4 steps per frame, misfit its clean video
-    by 0.96 mm rms against 0.51 mm at the truth; at 8 steps the fit reached the noise).
-    """
-    q = w[: nlp.n_q]
-    full = nlp.dynamics.full_height
-    starts, ends, spans = ({"prejump": [], "flight": []} for _ in range(3))
-    for block, trial in zip(nlp.blocks, nlp.trials, strict=True):
-        t, r, a = trial.times, trial.rest, trial.liftoff
-        nodes = w[block["nodes"]].reshape(-1, 2)
-        for k in range(r + 1, t.size - 1):
-            if k == a:
-                continue  # the lift-off interval changes phase inside it
-            phase = "prejump" if k < a else "flight"
-            starts[phase].append(nodes[k - r - 1])
-            ends[phase].append(nodes[k - r, 0])
-            spans[phase].append(t[k + 1] - t[k])
-    worst = 0.0
-    for phase, begun in starts.items():
-        if not begun:
-            continue
-        # Nodes are (theta_M, height rate); the steps in time take (height, rate). Every
-        # interval of the phase in one mapped call.
-        begun = np.array(begun).T
-        x = np.vstack([full * np.sin(begun[0]), begun[1]])
-        step = nlp.dynamics.step(phase, FINE_SUBSTEPS).map(x.shape[1])
-        reached = np.asarray(step(x, q, np.array(spans[phase])[None, :]))
-        if not np.all(np.isfinite(reached)):
-            return math.inf
-        worst = max(worst, float(np.abs(reached[0] - full * np.sin(ends[phase])).max()))
-    return worst

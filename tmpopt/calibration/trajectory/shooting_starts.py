@@ -41,47 +41,52 @@ def fill_lengths(nlp: ShootingNLP, w: np.ndarray) -> np.ndarray:
     its start node (a secant on each step: the starting point of a solve is then
     consistent in time, and its node defects are those of the nodes alone).
 
-    Every interval of a phase is solved at once, in one mapped call per secant step
-    (:func:`_covering_lengths`); the piece of the lift-off interval after the lift-off
+    Every interval of a phase and substep count is solved at once, in one mapped call per
+    secant step (:func:`_covering_lengths`); the piece of the lift-off interval after the lift-off
     starts where the piece before it ends, so it is solved after them.
     """
     out = w.copy()
     q = w[: nlp.n_q]
-    steps = {ph: nlp.dynamics.step_tau(ph, nlp.substeps) for ph in ("prejump", "flight")}
-    requests, lift_offs = [], []  # (phase, start node, time span); per trial its indices
-    for block, trial in zip(nlp.blocks, nlp.trials, strict=True):
+    # (phase and substeps, start node, time span); per trial the indices of its lift-off
+    requests, lift_offs = [], []
+    for block, trial, steps in zip(nlp.blocks, nlp.trials, nlp.steps, strict=True):
         t, r, a = trial.times, trial.rest, trial.liftoff
         nodes = w[block["nodes"]].reshape(-1, 2)
         first = len(requests)
         requests.append(
-            ("prejump", np.array([w[block["h0"]], 0.0]), t[r + 1] - w[block["release"]])
+            (("prejump", steps[r]), np.array([w[block["h0"]], 0.0]), t[r + 1] - w[block["release"]])
         )
         for k in range(r + 1, t.size - 1):
-            requests.append(("prejump" if k < a else "flight", nodes[k - r - 1], t[k + 1] - t[k]))
-        requests.append(("prejump", nodes[a - r - 1], w[block["liftoff"]] - t[a]))
+            phase = "prejump" if k < a else "flight"
+            requests.append(((phase, steps[k]), nodes[k - r - 1], t[k + 1] - t[k]))
+        requests.append((("prejump", steps[a]), nodes[a - r - 1], w[block["liftoff"]] - t[a]))
         lift_offs.append((first, len(requests) - 1))
-    lengths = _covering_lengths(steps, q, requests)
+    lengths = _covering_lengths(nlp.dynamics, q, requests)
     after = []  # the flight piece of each lift-off interval, from the lift-off state
     for (_, before), block, trial in zip(lift_offs, nlp.blocks, nlp.trials, strict=True):
-        start = np.r_[requests[before][1], 0.0]
-        z = np.asarray(steps["prejump"](start, q, lengths[before])).ravel()
-        after.append(("flight", z[:2], trial.times[trial.liftoff + 1] - w[block["liftoff"]]))
-    lengths_after = _covering_lengths(steps, q, after)
+        (_, count), start = requests[before][0], np.r_[requests[before][1], 0.0]
+        z = np.asarray(nlp.dynamics.step_tau("prejump", int(count))(start, q, lengths[before]))
+        after.append(
+            (("flight", count), z.ravel()[:2], trial.times[trial.liftoff + 1] - w[block["liftoff"]])
+        )
+    lengths_after = _covering_lengths(nlp.dynamics, q, after)
     for (first, before), block, last in zip(lift_offs, nlp.blocks, lengths_after, strict=True):
         out[block["lengths"]] = np.r_[lengths[first : before + 1], last] / nlp.frame
     return out
 
 
-def _covering_lengths(steps: dict, q: np.ndarray, requests: list) -> np.ndarray:
-    """The tau-length of each ``(phase, start, span)`` whose step from ``start`` covers
-    ``span`` of time (0 for an empty span): a bracket by doubling from ``span /
-    cos(theta_M)``, then regula falsi to 1e-14 of the span, on every request of a phase
-    at once (a request that has converged keeps its length while the others go on)."""
+def _covering_lengths(dynamics, q: np.ndarray, requests: list) -> np.ndarray:
+    """The tau-length of each ``((phase, substeps), start, span)`` whose step from
+    ``start`` covers ``span`` of time (0 for an empty span): a bracket by doubling from
+    ``span / cos(theta_M)``, then regula falsi to 1e-14 of the span, on every request of a
+    phase and substeps at once (a request that has converged keeps its length while the
+    others go on)."""
     lengths = np.zeros(len(requests))
-    for phase, step in steps.items():
-        index = [i for i, (ph, _, span) in enumerate(requests) if ph == phase and span > 0]
+    for key in sorted({(phase, int(count)) for (phase, count), _, _ in requests}):
+        index = [i for i, (k, _, span) in enumerate(requests) if k == key and span > 0]
         if not index:
             continue
+        step = dynamics.step_tau(*key)
         starts = np.array([np.r_[requests[i][1], 0.0] for i in index]).T
         span = np.array([requests[i][2] for i in index])
         mapped = step.map(len(index))

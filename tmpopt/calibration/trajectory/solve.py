@@ -13,14 +13,9 @@ import functools
 import numpy as np
 
 from tmpopt.calibration.trajectory.jump_dynamics import JumpDynamics
-from tmpopt.calibration.trajectory.shooting import (
-    MAX_SUBSTEPS,
-    SUBSTEPS,
-    ShootingNLP,
-    TrialFrames,
-    integration_error,
-)
+from tmpopt.calibration.trajectory.shooting import SUBSTEPS, ShootingNLP, TrialFrames
 from tmpopt.calibration.trajectory.shooting_starts import fill_lengths, transfer
+from tmpopt.calibration.trajectory.step_accuracy import refined_substeps
 from tmpopt.calibration.trajectory.trials import Trial, release_guess, simulate_frames
 from tmpopt.errors import SolveError
 from tmpopt.numerics import ipopt
@@ -141,11 +136,11 @@ def solve_from_start(problem, effects, dynamics, layout, trials, rows, noise, q0
             staged_moves += 1
         else:
             last = (float(solution["f"]), nlp, w, p, bounds, status, _multipliers(solution))
-            if moved is None and not _steps_too_coarse(nlp, w, noise):
+            finer = None if moved is not None else _finer_steps(nlp, w, noise)
+            if moved is None and finer is None:
                 return (*last, ())
-            if moved is None:  # the same frames with twice the steps, from this solution
-                finer = trajectory_nlp(problem, names, _keys(nlp.trials), noise,
-                                       2 * nlp.substeps)  # fmt: skip
+            if moved is None:  # the same frames with more steps where short, from here
+                finer = trajectory_nlp(problem, names, _keys(nlp.trials), noise, finer)
                 w, nlp = fill_lengths(finer, transfer(nlp, finer, w, None)), finer
                 continue
             if moves == max_moves:
@@ -228,12 +223,11 @@ def _moved(problem, names, dynamics, noise, nlp, w, moved):
     return fill_lengths(new, transfer(nlp, new, w, model_state)), new
 
 
-def _steps_too_coarse(nlp: ShootingNLP, w: np.ndarray, noise: float) -> bool:
-    """Whether the fit's Runge-Kutta steps are off by more than
-    :data:`STEP_ERROR_NOISES` of the tracking noise (and finer steps are allowed)."""
-    if nlp.substeps >= MAX_SUBSTEPS:
-        return False
-    return integration_error(nlp, w) > STEP_ERROR_NOISES * noise
+def _finer_steps(nlp: ShootingNLP, w: np.ndarray, noise: float):
+    """The substeps of a fit whose Runge-Kutta steps are off by more than
+    :data:`STEP_ERROR_NOISES` of the tracking noise in some frame interval (more there,
+    the others as they are), or None where they are not (or cannot be made finer)."""
+    return refined_substeps(nlp, w, STEP_ERROR_NOISES * noise)
 
 
 def _early(frames: list[dict], nlp: ShootingNLP) -> list[dict]:
