@@ -120,6 +120,17 @@ def test_noise_below_the_ground_and_beyond_full_extension_is_fitted_and_counted(
     checked = ~np.isnan(errors) & (np.concatenate(nlp.steps) < MAX_SUBSTEPS)
     assert checked.sum() > 100
     assert errors[checked].max() <= STEP_ERROR_NOISES * tracking_noise(data)
+    # A fold of cross-validation starts from the fit and keeps its steps, even steps that
+    # fall short (folds that refined them again took 500 iterations each to no optimum on
+    # a light jumper): from the fit at 4 steps everywhere, which the check refines, it
+    # stays at 4.
+    folds = fitter_for(data).folds(data)
+    coarse = {**fit.solution, "substeps": SUBSTEPS}
+    fold = fitter_for(data).fit(
+        problem, data, fit_rows=~folds.held_out[0], covariance=False, warm=coarse
+    )
+    assert fold.solution["substeps"] == SUBSTEPS
+    assert np.isfinite(fold.rss) and fold.rss < fit.rss  # fewer frames fitted
     notes = " ".join(fit.notes)
     assert "below the ground" in notes and "beyond full extension" in notes
     assert main(["check-data", str(tmp_path / "video.csv")]) == 0

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from tmpopt.calibration.effects import LIBRARY, SCALES
 from tmpopt.calibration.fit import CANNOT_BE_FITTED, ModelFit
 from tmpopt.calibration.summaries import DECLARED_CANNOT_SIMULATE, RELEASE_SCATTER
-from tmpopt.calibration.trajectory.solve import MODEL_MISTIMES
+from tmpopt.calibration.trajectory.solve import MODEL_MISTIMES, STEPS_SHORT
 
 #: Evidence needed to add an effect: AICc lower by at least this much (decisive on the usual
 #: scale, a likelihood ratio above e^5) and a held-out RMSE lower by this fraction.
@@ -37,6 +37,7 @@ DECLARED_MISTIMES = "declared_mistimes"
 DROPPED = "dropped"
 NUISANCE = "nuisance"
 SCATTER_INTERVALS = "release_scatter_intervals"
+COARSE_STEPS = "coarse_steps"
 
 
 @dataclass(frozen=True)
@@ -53,6 +54,8 @@ def baseline_note(text: str) -> Note:
         return Note(DECLARED_MODEL, text)
     if text.startswith(MODEL_MISTIMES):
         return Note(DECLARED_MISTIMES, f"the declared model: {text}")
+    if text.startswith(STEPS_SHORT):
+        return Note(COARSE_STEPS, f"the declared model: {text}")
     return Note(MEASUREMENT, text)
 
 
@@ -139,6 +142,12 @@ def closing_notes(fitter, data, baseline, current, tried, chosen, rivals, notes)
         for text in current.notes
         if text.startswith(RELEASE_SCATTER) and text not in said
     ]
+    if current is not baseline:
+        notes += [
+            Note(COARSE_STEPS, f"the final model: {text}")
+            for text in current.notes
+            if text.startswith(STEPS_SHORT)
+        ]
     for name in current.not_identified():
         notes.append(
             Note(

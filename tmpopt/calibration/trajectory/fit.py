@@ -22,6 +22,7 @@ from tmpopt.calibration.effects import TRAJECTORIES, check_applicable
 from tmpopt.calibration.fit import ModelFit, assess, without_intervals
 from tmpopt.calibration.layout import NUISANCE, ParameterLayout, Slot
 from tmpopt.calibration.trajectory.solve import (
+    MODEL_MISTIMES,
     frames_for,
     jump_dynamics,
     solve_from_start,
@@ -116,7 +117,7 @@ def _starts(layout, effects, start, warm, held) -> list[tuple[str, object]]:
     starts.append(("the measured heights", ("data", layout.start)))
     names = tuple(e.name for e in effects)
     if warm is not None and warm["effects"] == names and not held:
-        starts.insert(0, (FULL_FIT, warm))
+        starts.insert(0, (FULL_FIT, {**warm, "fold": True}))
     elif warm is not None and set(warm["effects"]) < set(names) and not held:
         starts.insert(0, (SMALLER_FIT, extended_start(warm, names, layout)))
     elif warm is not None and set(warm["effects"]) > set(names) and not held:
@@ -262,7 +263,7 @@ def _result(solved, layout, effects, trials, rows, n_rows, noise, covariance) ->
             "names": layout.names,
             # A fit that ends with an event on the edge of its frame interval: a fold
             # started from it does not move the event again (the same edge, refitted).
-            "mistimed": bool(edge_notes),
+            "mistimed": any(n.startswith(MODEL_MISTIMES) for n in edge_notes),
             "keys": tuple(t.key for t in nlp.trials),
             "substeps": nlp.substeps,
             "w": w,

@@ -22,6 +22,8 @@ from tmpopt.numerics import ipopt
 
 #: How a fit whose events are still moving when the moves run out begins its note.
 MODEL_MISTIMES = "the model cannot time the jump as measured"
+#: How a fit whose steps could not be made as accurate as the data ask begins its note.
+STEPS_SHORT = "the fit's Runge-Kutta steps are coarser than the data ask"
 #: The frames that place the nuisances reach this many pre-jump durations past the lift-off.
 EARLY_FLIGHT = 1.0
 #: The largest fold state s = h / (N d) a node is started at. A measured height within
@@ -95,10 +97,13 @@ def solve_from_start(problem, effects, dynamics, layout, trials, rows, noise, q0
     nlp, w, warm = _start(problem, names, dynamics, trials, noise, q0)
     # A cold start is staged: the nuisances first (see the comment above the function).
     staged = warm is None
-    max_moves = _moves_allowed(warm)
+    max_moves, refine = _moves_allowed(warm), _refines(warm)
     q_start = w[: nlp.n_q].copy()
     last = placed = None  # the last whole fit; the last converged staged solve
     staged_moves = moves = 0
+    # Whether the solve is one with finer steps than the last fit's: from its solution
+    # and multipliers ("warm"), or with the steps' lengths filled in anew ("cold").
+    refining = None
     while True:
         bounds = nlp.bounds(*((q_start, q_start) if staged else (layout.lower, layout.upper)),
                             held_out, heights)  # fmt: skip
@@ -112,6 +117,12 @@ def solve_from_start(problem, effects, dynamics, layout, trials, rows, noise, q0
             # that converged: the whole fit moves the events itself.
             (nlp, w), placed, staged = placed, None, False
             continue
+        if not ipopt.converged(status) and refining == "warm":
+            # The finer steps from the last fit's point, their lengths filled in anew.
+            w, refining = fill_lengths(nlp, transfer(last[1], nlp, last[2], None)), "cold"
+            continue
+        if not ipopt.converged(status) and refining == "cold":
+            return (*last, (_steps_short(status),))
         if not ipopt.converged(status) and last is not None:
             break  # a move of the whole fit failed: the last fit, its event on an edge
         if not ipopt.converged(status) and staged and _finite(solution):
@@ -136,29 +147,18 @@ def solve_from_start(problem, effects, dynamics, layout, trials, rows, noise, q0
             staged_moves += 1
         else:
             last = (float(solution["f"]), nlp, w, p, bounds, status, _multipliers(solution))
-            finer = None if moved is not None else _finer_steps(nlp, w, noise)
+            finer = None if moved is not None or not refine else _finer_steps(nlp, w, noise)
             if moved is None and finer is None:
                 return (*last, ())
-            if moved is None:  # the same frames with more steps where short, from here
-                finer = trajectory_nlp(problem, names, _keys(nlp.trials), noise, finer)
-                w, nlp = fill_lengths(finer, transfer(nlp, finer, w, None)), finer
+            refining = "warm" if moved is None else None
+            if refining:  # the same frames with more steps where they fall short
+                nlp, warm = _finer(problem, names, noise, last, finer)
                 continue
             if moves == max_moves:
                 break
             moves += 1
         w, nlp = _moved(problem, names, dynamics, noise, nlp, w, moved)
-    # Still moving after every allowed move (or the fit after a move failed): the model
-    # wants the event further than the frames it can be placed between, as a model that
-    # lacks an effect does (its jump too short or too long). The last fit is a
-    # least-squares optimum with the event on the edge of its interval, reported as such,
-    # not a failure that loses the fit.
-    return (
-        *last,
-        (
-            f"{MODEL_MISTIMES}: the release or lift-off of a trial still sits on the edge of "
-            f"its frame interval after {MAX_EVENT_MOVES} moves",
-        ),
-    )
+    return (*last, (_mistimed(),))
 
 
 def _moves_allowed(warm) -> int:
@@ -167,6 +167,46 @@ def _moves_allowed(warm) -> int:
     (measured: a rest-angle candidate's folds, 7 s each of cold solves after a 5-iteration
     warm one), else :data:`MAX_EVENT_MOVES`."""
     return 0 if warm is not None and warm.get("mistimed") else MAX_EVENT_MOVES
+
+
+def _refines(warm) -> bool:
+    """Whether the fit may refine its steps: not in a fold of cross-validation, which keeps
+    the full fit's (its held-out error is of the model as fitted, and a full fit whose
+    finer steps did not converge left its folds to try them again, 500 iterations each to
+    no optimum: measured, a light jumper's hysteresis candidate, 38 s of its folds' 39 s)."""
+    return not (warm is not None and warm.get("fold"))
+
+
+def _finer(problem, names, noise, last, substeps):
+    """The NLP of the last fit's frames with ``substeps``, and its warm start.
+
+    The same frames and events: the same variables and constraints in the same order, so
+    the last fit's solution and multipliers start the finer NLP (measured: a light
+    jumper's baseline, whose finer NLP started from lengths filled in anew at an invalid
+    number, so that the coarse fit was kept, converged from there)."""
+    nlp = trajectory_nlp(problem, names, _keys(last[1].trials), noise, substeps)
+    return nlp, {"lam_x": last[6][0], "lam_g": last[6][1]}
+
+
+def _mistimed() -> str:
+    """The note of a fit still moving an event after every allowed move (or whose fit
+    after a move failed): the model wants the event further than the frames it can be
+    placed between, as a model that lacks an effect does (its jump too short or too long).
+    The last fit is a least-squares optimum with the event on the edge of its interval,
+    reported as such, not a failure that loses the fit."""
+    return (
+        f"{MODEL_MISTIMES}: the release or lift-off of a trial still sits on the edge of its "
+        f"frame interval after {MAX_EVENT_MOVES} moves"
+    )
+
+
+def _steps_short(status: str) -> str:
+    """The note of a fit whose finer steps did not converge (IPOPT's ``status``): the last
+    fit, with the steps it had, is reported, said to be coarser than the data ask."""
+    return (
+        f"{STEPS_SHORT}: a solve with more steps where they fall short did not converge "
+        f"({status}), so the fit with fewer is reported"
+    )
 
 
 def _finite(solution) -> bool:
