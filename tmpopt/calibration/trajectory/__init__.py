@@ -44,11 +44,7 @@ from tmpopt.calibration.trajectory.solve import (
     trajectory_nlp,
     within_domain,
 )
-from tmpopt.calibration.trajectory.step_accuracy import (
-    integration_error,
-    interval_errors,
-    refined_substeps,
-)
+from tmpopt.calibration.trajectory.step_accuracy import interval_errors, refined_substeps
 from tmpopt.calibration.trajectory.trials import (
     Trial,
     check_limits,
@@ -71,7 +67,6 @@ __all__ = [
     "fit_trajectories",
     "fold_angle",
     "frames_for",
-    "integration_error",
     "interval_errors",
     "interval_substeps",
     "jump_dynamics",

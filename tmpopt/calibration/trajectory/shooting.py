@@ -190,26 +190,24 @@ class ShootingNLP:
                     )
                 return parts
 
-            def step_pre(*args, count):
-                return dynamics.step_tau("prejump", int(count))(*args)
-
-            def step_flight(*args, count):
-                return dynamics.step_tau("flight", int(count))(*args)
+            def step(phase, k, steps=steps):
+                """The Runge-Kutta steps of frame interval ``k`` in ``phase``."""
+                return dynamics.step_tau(phase, int(steps[k]))
 
             y1_data, y2_data, w = ca.MX.sym("y1", n), ca.MX.sym("y2", n), ca.MX.sym("w", n)
 
-            def joined(step, start, end, span, tau, count):
-                z = step(ca.vertcat(start, 0), q, tau, count=count)
+            def joined(step, start, end, span, tau):
+                z = step(ca.vertcat(start, 0), q, tau)
                 return ca.vertcat(z[:2] - end, z[2] - span)
 
             theta0 = ca.asin(h0 / dynamics.full_height)
-            parts = [joined(step_pre, ca.vertcat(theta0, 0), node(r + 1), t[r + 1] - T_rel, L[0],
-                            steps[r])]  # fmt: skip
+            release = step("prejump", r)
+            parts = [joined(release, ca.vertcat(theta0, 0), node(r + 1), t[r + 1] - T_rel, L[0])]
             parts += mapped("prejump", range(r + 1, a))
-            z_lo = step_pre(ca.vertcat(node(a), 0), q, L[-2], count=steps[a])
+            z_lo = step("prejump", a)(ca.vertcat(node(a), 0), q, L[-2])
             x_lo = z_lo[:2]
             parts.append(z_lo[2] - (T_lo - t[a]))
-            parts.append(joined(step_flight, x_lo, node(a + 1), t[a + 1] - T_lo, L[-1], steps[a]))
+            parts.append(joined(step("flight", a), x_lo, node(a + 1), t[a + 1] - T_lo, L[-1]))
             parts += mapped("flight", range(a + 1, n - 1))
             defects.append(ca.vertcat(*[ca.vec(p) for p in parts], dynamics.reaction_c(x_lo, q)))
             reactions.append(

@@ -18,20 +18,6 @@ from tmpopt.calibration.trajectory.shooting import MAX_SUBSTEPS, ShootingNLP, su
 from tmpopt.calibration.trajectory.trials import FINE_SUBSTEPS
 
 
-def integration_error(nlp: ShootingNLP, w: np.ndarray) -> float:
-    """The largest error of the NLP's Runge-Kutta steps at a solution, in bellow height [m]
-    (the largest of :func:`interval_errors`; infinite where a step cannot be taken).
-
-    Near full extension the force of Eq. 2.1 grows like ``1 / cos(theta_M)`` and a few
-    steps per frame fall short (measured: a linear jumper reaching s = 0.998, fitted at 4
-    steps per frame, misfit its clean video by 0.96 mm rms against 0.51 mm at the truth;
-    at 8 steps the fit reached the noise).
-    """
-    errors = np.concatenate(interval_errors(nlp, w))
-    checked = errors[~np.isnan(errors)]
-    return float(checked.max()) if checked.size else 0.0
-
-
 def interval_errors(nlp: ShootingNLP, w: np.ndarray) -> list[np.ndarray]:
     """Per trial, the error of each frame interval's Runge-Kutta steps at a solution, in
     bellow height [m] (``n - 1`` entries, NaN for the intervals not checked: those at
@@ -40,7 +26,10 @@ def interval_errors(nlp: ShootingNLP, w: np.ndarray) -> list[np.ndarray]:
 
     Each frame interval between two nodes of the same phase is integrated again from its
     start node with ``trials.FINE_SUBSTEPS`` steps in time, over the interval's real
-    duration, and compared with the end node.
+    duration, and compared with the end node. Near full extension the force of Eq. 2.1
+    grows like ``1 / cos(theta_M)`` and a few steps per frame fall short (measured: a
+    linear jumper reaching s = 0.998, fitted at 4 steps per frame, misfit its clean video
+    by 0.96 mm rms against 0.51 mm at the truth; at 8 steps the fit reached the noise).
     """
     q = w[: nlp.n_q]
     full = nlp.dynamics.full_height
