@@ -258,6 +258,39 @@ def run(case: Case, folder: Path, baseline: Path | None = None) -> dict:
     out = folder / "out"
     done, wall = calibrate(ROOT, problem, data, out)
     row = _row(case, data, done, wall, out)
+    return _against(row, case, problem, data, folder, baseline)
+
+
+def run_batch(todo: list[Case], folder: Path, baseline: Path | None = None) -> list[dict]:
+    """The cases through one ``tmpopt calibrate-batch`` of this tree (one process, the
+    runs over its two workers), and then, with ``baseline``, each in that tree's fresh
+    ``tmpopt calibrate`` process as :func:`run` does. Each row's ``wall_time_s`` is its
+    run's time inside the batch; ``batch_wall_time_s`` the whole batch command's."""
+    listing, paths = ["problem,data,name,out"], []
+    for i, case in enumerate(todo):
+        sub = folder / f"case{i}"
+        sub.mkdir()
+        paths.append((problem_file(case, sub / "problem.yaml"), data_file(case, sub / "data.csv")))
+        listing.append(f"{paths[-1][0]},{paths[-1][1]},case{i},{sub / 'out'}")
+    (folder / "runs.csv").write_text("\n".join(listing) + "\n")
+    began = time.perf_counter()
+    command = [sys.executable, "-m", "tmpopt", "calibrate-batch", str(folder / "runs.csv"),
+               "--out", str(folder / "batch")]  # fmt: skip
+    subprocess.run(command, capture_output=True, text=True, cwd=ROOT)
+    batch_wall = time.perf_counter() - began
+    runs = pd.read_csv(folder / "batch" / "runs.csv", keep_default_na=False).set_index("name")
+    rows = []
+    for i, (case, (problem, data)) in enumerate(zip(todo, paths, strict=True)):
+        ran = runs.loc[f"case{i}"]
+        done = subprocess.CompletedProcess([], int(ran.exit_code), "", str(ran.get("message", "")))
+        row = _row(case, data, done, float(ran.wall_time_s), folder / f"case{i}" / "out")
+        row["batch_wall_time_s"] = round(batch_wall, 2)
+        rows.append(_against(row, case, problem, data, folder / f"case{i}", baseline))
+    return rows
+
+
+def _against(row: dict, case: Case, problem: Path, data: Path, folder: Path, baseline) -> dict:
+    """``row`` with the baseline tree's run of the same files beside it."""
     if baseline is not None:
         done, wall = calibrate(baseline, problem, data, folder / "baseline")
         other = _row(case, data, done, wall, folder / "baseline")
@@ -323,15 +356,51 @@ def summary(frame: pd.DataFrame) -> list[str]:
         f"selected it, {len(named)} named it among rivals the data cannot tell apart"
     )
     lines += [f"  wrong: {r.case}: {r.outcome}" for r in wrong.itertuples()]
+    batched = "batch_wall_time_s" in frame
+    if batched:
+        walls = frame.groupby("batch").batch_wall_time_s.first()
+        lines.append(
+            f"calibrate-batch: {len(walls)} command(s), {walls.sum():.0f} s in all (the runs "
+            f"inside them {frame.wall_time_s.sum():.0f} s, two at a time)"
+        )
     if "baseline_wall_time_s" in frame:
-        ours, theirs = frame.wall_time_s.sum(), frame.baseline_wall_time_s.sum()
+        ours = walls.sum() if batched else frame.wall_time_s.sum()
+        theirs = frame.baseline_wall_time_s.sum()
         same = (frame.effects_selected == frame.baseline_effects_selected).sum()
         lines.append(
-            f"commands: {ours:.0f} s here, {theirs:.0f} s on the baseline, run side by side: "
+            f"commands: {ours:.0f} s here{' (calibrate-batch)' if batched else ''}, "
+            f"{theirs:.0f} s on the baseline (a fresh tmpopt calibrate each), run side by side: "
             f"{theirs / ours:.2f}x; the same selection in {same} of {len(frame)} cases, right "
             f"on the baseline: {int(frame.baseline_right.sum())}"
         )
     return lines
+
+
+def _chunks(todo: list[Case], batch: bool) -> list[list[Case]]:
+    """The cases a command at a time: each alone, or, with ``batch``, a kind and seed
+    together (one height's summaries with the summaries)."""
+    if not batch:
+        return [[case] for case in todo]
+    chunks: dict[tuple, list[Case]] = {}
+    for case in todo:
+        chunks.setdefault((case.seed, case.kind.split("_")[0]), []).append(case)
+    return list(chunks.values())
+
+
+def _print(i: int, n: int, case: Case, row: dict, baseline) -> None:
+    mark = "right" if row["right"] else "WRONG"
+    against = (
+        f" (baseline {row['baseline_wall_time_s']:.1f} s, selected "
+        f"{row['baseline_effects_selected'] or '-'})"
+        if baseline
+        else ""
+    )
+    print(
+        f"[{i:>3}/{n}] {mark:<5} {row['wall_time_s']:>6.1f} s  exit {row['exit_code']}"
+        f"  {case.name}: selected {row['effects_selected'] or '-'} ({row['outcome']})"
+        f"{against}",
+        flush=True,
+    )
 
 
 def main() -> None:
@@ -340,6 +409,11 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=2, help="noise seeds per case")
     parser.add_argument("--output", type=Path, default=OUTPUT)
     parser.add_argument("--only", help="run only the cases whose name contains this text")
+    parser.add_argument(
+        "--batch", action="store_true",
+        help="calibrate through tmpopt calibrate-batch, one command per data kind and seed "
+        "(as a bench with many files would), instead of a fresh tmpopt calibrate per case",
+    )  # fmt: skip
     parser.add_argument(
         "--baseline", type=Path,
         help="a git worktree of older code: every case runs there too, right after this "
@@ -351,23 +425,17 @@ def main() -> None:
     todo = [c for c in cases(kinds, range(args.seeds)) if not args.only or args.only in c.name]
     rows: list[dict] = []
     print(f"tmpopt calibrate robustness matrix: {len(todo)} cases")
-    for i, case in enumerate(todo, 1):
+    for chunk in _chunks(todo, args.batch):
         with tempfile.TemporaryDirectory() as folder:
-            row = run(case, Path(folder), args.baseline)
-        rows.append(row)
-        mark = "right" if row["right"] else "WRONG"
-        against = (
-            f" (baseline {row['baseline_wall_time_s']:.1f} s, selected "
-            f"{row['baseline_effects_selected'] or '-'})"
-            if args.baseline
-            else ""
-        )
-        print(
-            f"[{i:>3}/{len(todo)}] {mark:<5} {row['wall_time_s']:>6.1f} s  exit {row['exit_code']}"
-            f"  {case.name}: selected {row['effects_selected'] or '-'} ({row['outcome']})"
-            f"{against}",
-            flush=True,
-        )
+            if args.batch:
+                done = run_batch(chunk, Path(folder), args.baseline)
+                for row in done:
+                    row["batch"] = f"{chunk[0].kind.split('_')[0]}/seed{chunk[0].seed}"
+            else:
+                done = [run(chunk[0], Path(folder), args.baseline)]
+        for case, row in zip(chunk, done, strict=True):
+            rows.append(row)
+            _print(len(rows), len(todo), case, row, args.baseline)
         files.write_csv(args.output, pd.DataFrame(rows))
     frame = pd.DataFrame(rows)
     print("\n".join(summary(frame)))

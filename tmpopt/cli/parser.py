@@ -6,6 +6,7 @@ import argparse
 
 from tmpopt.cli import (
     calibrate,
+    calibrate_batch,
     check,
     fit_linear,
     pareto,
@@ -30,8 +31,8 @@ EXIT_CODES = {
 }
 #: The command modules, in the order ``tmpopt --help`` lists them.
 COMMANDS = (
-    check, simulate, solve, pareto, fit_linear, sweep, calibrate, scatter, plan, reproduce,
-    pattern, report,
+    check, simulate, solve, pareto, fit_linear, sweep, calibrate, calibrate_batch, scatter, plan,
+    reproduce, pattern, report,
 )  # fmt: skip
 
 

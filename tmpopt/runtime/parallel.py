@@ -35,6 +35,7 @@ def run_tasks(
     description: str | None = None,
     meanwhile: Callable[[], object] | None = None,
     longest_first: Callable[[object], float] | None = None,
+    on_result: Callable[[int, object], object] | None = None,
 ) -> list:
     """``[function(t) for t in tasks]``, possibly in parallel, in task order.
 
@@ -67,6 +68,10 @@ def run_tasks(
         ``longest_first(task)``: an estimate of how long a task takes (any unit). The
         tasks are handed out longest first, so that a long one does not start last while
         the other workers stand idle; the results stay in task order.
+    on_result : callable, optional
+        ``on_result(index, result)``, called here as each task's result arrives (in the
+        order they finish, not in task order), e.g. to print it or write it at once; not
+        called for the results a journal already held.
 
     Returns
     -------
@@ -81,6 +86,8 @@ def run_tasks(
         results[i] = result
         if journal is not None:
             journal.put(keys[i], result)
+        if on_result is not None:
+            on_result(i, result)
 
     if longest_first is not None:
         todo.sort(key=lambda i: -longest_first(tasks[i]))  # stable: ties keep their order

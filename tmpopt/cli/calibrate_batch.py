@@ -1,0 +1,174 @@
+"""``tmpopt calibrate-batch``: every calibration of a listing, in one command.
+
+Each row of the listing (:mod:`tmpopt.cli.run_listing`) is one ``tmpopt calibrate``, with
+the same files written to its own folder and what it printed kept in
+``calibrate.txt`` there. The runs share one process's imports and spread over the
+workers (one run each; a listing of one run spreads its candidates instead), which is
+what makes a bench's files a matter of seconds each: a fresh ``tmpopt calibrate`` spends
+1.5-2 s importing before it reads a file. A run that fails is said and the others go on;
+``runs.csv`` holds one row per finished run, written as each finishes.
+"""
+
+from __future__ import annotations
+
+import io
+import sys
+import time
+from contextlib import redirect_stderr, redirect_stdout
+from pathlib import Path
+
+from tmpopt.cli import options
+
+
+def register(sub) -> None:
+    """Add the command to the parser."""
+    p = sub.add_parser(
+        "calibrate-batch",
+        help="every tmpopt calibrate of a listing (a CSV of problem, data files and options)",
+    )
+    p.add_argument(
+        "listing",
+        help="CSV with the columns problem, data (one file, or a tracker's two separated by "
+        "';') and optionally name, out and options (tmpopt calibrate's options); paths "
+        "relative to the listing's folder",
+    )
+    p.add_argument(
+        "--out", help="output folder of runs.csv and of the runs without an out "
+        "(default results/calibrate-batch/<listing name>/)",
+    )  # fmt: skip
+    options.workers(p, 2, "the runs (a single run: over its candidates)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    """Calibrate every run of the listing; write each run's files and ``runs.csv``."""
+    # Imported here, before the workers fork, so that no run imports them again.
+    import tmpopt.calibration.report
+    import tmpopt.calibration.selection
+    import tmpopt.report.plot  # noqa: F401
+    from tmpopt.cli.run_listing import read_listing
+    from tmpopt.runtime import files
+    from tmpopt.runtime.parallel import run_tasks
+
+    listing = Path(args.listing)
+    out = Path(args.out) if args.out else Path("results", "calibrate-batch", listing.stem)
+    runs = read_listing(listing, out)
+    _check_options(listing, runs)
+    spread = max(1, min(args.workers, len(runs)))
+    inner = args.workers if spread == 1 else 1
+    print(f"{listing}: {len(runs)} calibration(s), {spread} at a time; each run's output "
+          "in its folder, with what it printed in calibrate.txt")  # fmt: skip
+    rows: dict[int, dict] = {}
+    began = time.perf_counter()
+
+    def finished(i: int, row: dict) -> None:
+        rows[i] = row
+        print(f"[{len(rows):>{len(str(len(runs)))}}/{len(runs)}] {_line(row)}", flush=True)
+        files.write_csv(out / "runs.csv", _table(rows))
+
+    tasks = [(r.name, r.argv(inner), r.out) for r in runs]
+    run_tasks(_calibrate, tasks, workers=spread, on_result=finished)
+    failed = [rows[i] for i in sorted(rows) if rows[i]["exit_code"]]
+    record = files.run_record(args.argv, listing=str(listing), runs=len(runs),
+                              failed=len(failed))  # fmt: skip
+    files.write_json(out / "run.json", record)
+    print(f"{len(runs) - len(failed)} of {len(runs)} run(s) calibrated in "
+          f"{time.perf_counter() - began:.1f} s; wrote {out}/runs.csv, run.json")  # fmt: skip
+    if failed:
+        names = ", ".join(f"{r['name']} (exit {r['exit_code']})" for r in failed)
+        print(f"tmpopt calibrate-batch: failed: {names}; see their calibrate.txt", file=sys.stderr)
+        return failed[0]["exit_code"]
+    return 0
+
+
+def _check_options(listing: Path, runs) -> None:
+    """Every run's options parsed before any run starts: argparse's refusal would end a
+    worker, not say which line it was.
+
+    Raises
+    ------
+    ProblemError
+        Naming each line whose options ``tmpopt calibrate`` refuses, with argparse's reason.
+    """
+    from tmpopt.cli.parser import build_parser
+    from tmpopt.errors import ProblemError
+
+    parser, refused = build_parser(), []
+    for r in runs:
+        said = io.StringIO()
+        try:
+            with redirect_stderr(said):
+                parser.parse_args(r.argv(1))
+        except SystemExit:
+            reason = said.getvalue().strip().splitlines()[-1:] or ["refused"]
+            refused.append(f"line {r.line} ({r.name}): {reason[0].partition('error: ')[2]}")
+    if refused:
+        raise ProblemError(f"{listing}: options tmpopt calibrate refuses: " + "; ".join(refused))
+
+
+def _calibrate(task) -> dict:
+    """One run: ``tmpopt calibrate`` with its output in ``calibrate.txt``, and its row of
+    ``runs.csv`` (module-level: forked workers call it)."""
+    from tmpopt.cli import main
+
+    name, argv, out = task
+    out.mkdir(parents=True, exist_ok=True)
+    began = time.perf_counter()
+    with open(out / "calibrate.txt", "w", encoding="utf-8") as log:
+        with redirect_stdout(log), redirect_stderr(log):
+            code = main(argv)
+    wall = time.perf_counter() - began
+    return _row(name, argv, out, code, wall)
+
+
+def _row(name: str, argv: list[str], out: Path, code: int, wall: float) -> dict:
+    """A run's row: how it ended, what it selected, its errors and its estimate."""
+    import json
+    import shlex
+
+    row = {"name": name, "exit_code": code, "wall_time_s": round(wall, 2),
+           "out": str(out), "command": shlex.join(["tmpopt", *argv])}  # fmt: skip
+    if code:
+        said = (out / "calibrate.txt").read_text(encoding="utf-8").strip().splitlines()
+        errors = [text for text in said if text.startswith("tmpopt:")]
+        return {**row, "message": (errors or said or [""])[-1]}
+    report = json.loads((out / "calibration.json").read_text())
+    row.update(
+        data_kind=report["data_kind"],
+        selected_effects="+".join(report["selected_effects"]) or "none",
+        rivals="+".join(report["rivals"]),
+        residual_consistent_with_noise=report["residual_consistent_with_noise"],
+        estimate=report["estimate"],
+        error_unit=report["unit"],
+        **_flat("error_before", report["error_before"]),
+        **_flat("error_after", report["error_after"]),
+    )
+    for label, entries in (("", report["parameters"]), ("nuisance ", report["nuisance"])):
+        for key, entry in entries.items():
+            row[f"{label}{key} [{entry['unit']}]"] = entry["value"]
+            row[f"{label}{key} ci95 [{entry['unit']}]"] = entry["ci95_half_width"]
+    return row
+
+
+def _flat(prefix: str, error) -> dict:
+    """An error, or a summary's dict of errors, as columns."""
+    if isinstance(error, dict):
+        return {f"{prefix}_{k}": v for k, v in error.items()}
+    return {prefix: error}
+
+
+def _table(rows: dict[int, dict]):
+    """``runs.csv``: the finished runs in the listing's order."""
+    import pandas as pd
+
+    return pd.DataFrame([rows[i] for i in sorted(rows)])
+
+
+def _line(row: dict) -> str:
+    """A finished run in one line."""
+    head = f"{row['wall_time_s']:6.1f} s  exit {row['exit_code']}  {row['name']}: "
+    if row["exit_code"]:
+        return head + row["message"]
+    rivals = f", rivals {row['rivals'].replace('+', ', ')}" if row["rivals"] else ""
+    white = "white" if row["residual_consistent_with_noise"] else "not white"
+    return head + f"selected {row['selected_effects']}{rivals}; residual {white}"
