@@ -21,8 +21,10 @@ Each case runs once with an empty cache of compiled functions (a new machine's f
 and then warm. With ``--baseline`` (a ``git worktree`` of an older commit) every case runs
 in both trees, alternately, and the table gives their warm times and the ratio: this
 machine's speed swings by 2x between hours, so only a ratio measured in one run says
-anything. Prints the table and writes results/benchmarks/calibrate.csv (section, name,
-value, unit). Nothing here is a test.
+anything. Last, a bench's afternoon: ten 150-frame videos of the same jumper (other noise
+seeds), stiffness held, calibrated by one ``tmpopt calibrate-batch`` of this tree, and by
+ten fresh ``tmpopt calibrate`` in each tree. Prints the table and writes
+results/benchmarks/calibrate.csv (section, name, value, unit). Nothing here is a test.
 """
 
 from __future__ import annotations
@@ -126,6 +128,53 @@ def run(section: str, problem: Path, data: Path, folder: Path, trees: dict) -> N
         record(section, "speed-up, warm", round(warm["baseline"] / warm["this tree"], 2), "x")
 
 
+#: The noise seeds of the bench's afternoon of videos.
+AFTERNOON_SEEDS = tuple(range(12, 22))
+
+
+def afternoon(folder: Path, problem: Path, trees: dict) -> None:
+    """Ten held 150-frame videos: one calibrate-batch here, ten fresh commands in each tree
+    (in turns: the batch, then each tree's ten), the same selections asked of all."""
+    frames, fps = VIDEOS[0]
+    listing = ["problem,data,name"]
+    for seed in AFTERNOON_SEEDS:
+        table, _ = bench.video_trajectories(
+            NONLINEAR, folder / f"afternoon_{seed}.csv", compressions_m=(0.110,),
+            effects=Effects(viscous=0.0657), fps=fps, seed=seed,
+        )  # fmt: skip
+        table.iloc[:frames].to_csv(folder / f"afternoon_{seed}.csv", index=False)
+        listing.append(f"{problem},{folder / f'afternoon_{seed}.csv'},seed{seed}")
+    (folder / "afternoon.csv").write_text("\n".join(listing) + "\n")
+    began = time.perf_counter()
+    done = subprocess.run(
+        [sys.executable, "-m", "tmpopt", "calibrate-batch", str(folder / "afternoon.csv"),
+         "--out", str(folder / "afternoon-batch")],
+        capture_output=True, text=True, cwd=ROOT,
+        env={**os.environ, "TMPOPT_CACHE_DIR": str(folder / "afternoon-cache")},
+    )  # fmt: skip
+    batch = time.perf_counter() - began
+    if done.returncode:
+        raise SystemExit(f"calibrate-batch: {done.stderr}{done.stdout}")
+    runs = pd.read_csv(folder / "afternoon-batch" / "runs.csv").set_index("name")
+    section = "ten_videos_150_held"
+    record(section, "this tree: calibrate-batch", round(batch, 1), "s")
+    walls = {}
+    for label, tree in trees.items():
+        walls[label] = 0.0
+        for seed in AFTERNOON_SEEDS:
+            wall, report = timed(tree, problem, folder / f"afternoon_{seed}.csv",
+                                 folder / f"afternoon-{label}-{seed}",
+                                 folder / f"afternoon-{label}-cache")  # fmt: skip
+            walls[label] += wall
+            ours = runs.loc[f"seed{seed}", "selected_effects"]
+            if (" ".join(report["selected_effects"]) or "none") != ours.replace("+", " "):
+                raise SystemExit(f"{section}: seed {seed}: {label} selected otherwise")
+        record(section, f"{label}: ten commands", round(walls[label], 1), "s")
+    record(section, "selected (all)", " ".join(sorted(set(runs.selected_effects))), "-")
+    if "baseline" in walls:
+        record(section, "speed-up, batch", round(walls["baseline"] / batch, 2), "x")
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--baseline", type=Path, help="a worktree of the code to compare with")
@@ -147,6 +196,7 @@ def main(argv=None) -> None:
             video_file(data, frames, fps)
             run(f"video_{frames}_held", held, data, folder, trees)
             run(f"video_{frames}_free", free, data, folder, trees)
+        afternoon(folder, held, trees)
     files.write_csv(ROOT / "results" / "benchmarks" / "calibrate.csv", pd.DataFrame(rows))
     print("wrote results/benchmarks/calibrate.csv")
 

@@ -3,15 +3,20 @@
 Each row of the listing (:mod:`tmpopt.cli.run_listing`) is one ``tmpopt calibrate``, with
 the same files written to its own folder and what it printed kept in
 ``calibrate.txt`` there. The runs share one process's imports and spread over the
-workers (one run each; a listing of one run spreads its candidates instead), which is
-what makes a bench's files a matter of seconds each: a fresh ``tmpopt calibrate`` spends
-1.5-2 s importing before it reads a file. A run that fails is said and the others go on;
-``runs.csv`` holds one row per finished run, written as each finishes.
+workers, which is what makes a bench's files a matter of seconds each: a fresh
+``tmpopt calibrate`` spends 1.5-2 s importing before it reads a file. Each run spreads its
+candidates over as many workers again: its fits before and between the candidates' rounds
+are serial, and a long run that ends the listing would otherwise have one core (measured on
+the matrix's 16 videos of one seed, two runs at a time: 188 s with each run's candidates on
+two workers, 263 s on one, 201 s with the runs one at a time on two). A run that fails is
+said and the others go on; ``runs.csv`` holds one row per finished run, written as each
+finishes.
 """
 
 from __future__ import annotations
 
 import io
+import os
 import sys
 import time
 from contextlib import redirect_stderr, redirect_stdout
@@ -36,7 +41,7 @@ def register(sub) -> None:
         "--out", help="output folder of runs.csv and of the runs without an out "
         "(default results/calibrate-batch/<listing name>/)",
     )  # fmt: skip
-    options.workers(p, 2, "the runs (a single run: over its candidates)")
+    options.workers(p, 2, "the runs, and of each run over its candidates")
     p.set_defaults(func=run)
 
 
@@ -55,7 +60,6 @@ def run(args) -> int:
     runs = read_listing(listing, out)
     _check_options(listing, runs)
     spread = max(1, min(args.workers, len(runs)))
-    inner = args.workers if spread == 1 else 1
     print(f"{listing}: {len(runs)} calibration(s), {spread} at a time; each run's output "
           "in its folder, with what it printed in calibrate.txt")  # fmt: skip
     rows: dict[int, dict] = {}
@@ -66,7 +70,7 @@ def run(args) -> int:
         print(f"[{len(rows):>{len(str(len(runs)))}}/{len(runs)}] {_line(row)}", flush=True)
         files.write_csv(out / "runs.csv", _table(rows))
 
-    tasks = [(r.name, r.argv(inner), r.out) for r in runs]
+    tasks = [(r.name, r.argv(args.workers), r.out, r.folder) for r in runs]
     run_tasks(_calibrate, tasks, workers=spread, on_result=finished)
     failed = [rows[i] for i in sorted(rows) if rows[i]["exit_code"]]
     record = files.run_record(args.argv, listing=str(listing), runs=len(runs),
@@ -107,16 +111,20 @@ def _check_options(listing: Path, runs) -> None:
 
 
 def _calibrate(task) -> dict:
-    """One run: ``tmpopt calibrate`` with its output in ``calibrate.txt``, and its row of
-    ``runs.csv`` (module-level: forked workers call it)."""
+    """One run: ``tmpopt calibrate`` in the listing's folder with its output in
+    ``calibrate.txt``, and its row of ``runs.csv`` (module-level: forked workers call it)."""
     from tmpopt.cli import main
 
-    name, argv, out = task
+    name, argv, out, folder = task
     out.mkdir(parents=True, exist_ok=True)
-    began = time.perf_counter()
-    with open(out / "calibrate.txt", "w", encoding="utf-8") as log:
-        with redirect_stdout(log), redirect_stderr(log):
-            code = main(argv)
+    began, here = time.perf_counter(), os.getcwd()
+    try:
+        os.chdir(folder)
+        with open(out / "calibrate.txt", "w", encoding="utf-8") as log:
+            with redirect_stdout(log), redirect_stderr(log):
+                code = main(argv)
+    finally:
+        os.chdir(here)
     wall = time.perf_counter() - began
     return _row(name, argv, out, code, wall)
 

@@ -11,12 +11,13 @@ A listing is a spreadsheet a person writes: a header row, then one row per calib
 mass) separated by ``;``. ``name`` names the run and its output folder (default: the data
 file's name without its extension, made unique); ``out`` is the run's output folder
 (default ``OUT/<name>/``); ``options`` are ``tmpopt calibrate`` options as typed on the
-command line. Paths are relative to the listing's folder. Lines starting with ``#`` are
-comments.
+command line. Every path, in the options too, is relative to the listing's folder (each run
+runs there). Lines starting with ``#`` are comments.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import shlex
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,6 +46,8 @@ class Run:
         The run's output folder.
     options : tuple of str
         Further ``tmpopt calibrate`` options.
+    folder : Path
+        The listing's folder, where the run runs (its options' paths are relative to it).
     """
 
     line: int
@@ -53,6 +56,7 @@ class Run:
     data: tuple[Path, ...]
     out: Path
     options: tuple[str, ...]
+    folder: Path
 
     def argv(self, workers: int) -> list[str]:
         """The run's ``tmpopt calibrate`` arguments, its candidates on ``workers``
@@ -106,7 +110,7 @@ def read_listing(path: str | Path, out: Path) -> list[Run]:
         )
     if frame.empty:
         raise ProblemError(f"{path}: the listing has no runs")
-    folder = path.parent
+    folder, out = path.resolve().parent, Path(out).resolve()
     problems: list[str] = []
     runs = [
         _run(folder, out, line, {c: str(row.get(c, "")).strip() for c in frame.columns},
@@ -162,7 +166,7 @@ def _run(folder: Path, out: Path, line: int, row: dict, problems: list[str]) -> 
         problems.append(f"line {line}: give the output folder in the out column, not --out")
     name = row.get("name", "") or (data[0].stem if data else f"line{line}")
     target = here(row["out"]) if row.get("out") else out / name
-    return Run(line, name, problem, data, target, options)
+    return Run(line, name, problem, data, target, options, folder)
 
 
 def _unique_names(runs: list[Run]) -> list[Run]:
@@ -180,6 +184,6 @@ def _unique_names(runs: list[Run]) -> list[Run]:
             and (run.out.name == run.name)
         ):
             name = f"{run.data[0].parent.name}_{run.name}"
-            run = Run(run.line, name, run.problem, run.data, run.out.parent / name, run.options)
+            run = dataclasses.replace(run, name=name, out=run.out.parent / name)
         renamed.append(run)
     return renamed
