@@ -134,8 +134,10 @@ def _row(name: str, argv: list[str], out: Path, code: int, wall: float) -> dict:
     import json
     import shlex
 
+    from tmpopt.cli.run_listing import shown
+
     row = {"name": name, "exit_code": code, "wall_time_s": round(wall, 2),
-           "out": str(out), "command": shlex.join(["tmpopt", *argv])}  # fmt: skip
+           "out": shown(out, Path.cwd()), "command": shlex.join(["tmpopt", *argv])}  # fmt: skip
     if code:
         said = (out / "calibrate.txt").read_text(encoding="utf-8").strip().splitlines()
         errors = [text for text in said if text.startswith("tmpopt:")]
@@ -151,10 +153,14 @@ def _row(name: str, argv: list[str], out: Path, code: int, wall: float) -> dict:
         **_flat("error_before", report["error_before"]),
         **_flat("error_after", report["error_after"]),
     )
-    for label, entries in (("", report["parameters"]), ("nuisance ", report["nuisance"])):
-        for key, entry in entries.items():
-            row[f"{label}{key} [{entry['unit']}]"] = entry["value"]
-            row[f"{label}{key} ci95 [{entry['unit']}]"] = entry["ci95_half_width"]
+    # The estimate's parameters, then its nuisances ("parameters" holds both); a value on
+    # a bound is no estimate, and said beside the table's numbers.
+    bounds = [f"{k} ({e['at_bound']})" for k, e in report["parameters"].items()
+              if e.get("at_bound")]  # fmt: skip
+    row["on_a_bound"] = ", ".join(bounds)
+    for key, entry in report["parameters"].items():
+        row[f"{key} [{entry['unit']}]"] = entry["value"]
+        row[f"{key} ci95 [{entry['unit']}]"] = entry["ci95_half_width"]
     return row
 
 

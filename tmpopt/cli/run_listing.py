@@ -18,6 +18,7 @@ runs there). Lines starting with ``#`` are comments.
 from __future__ import annotations
 
 import dataclasses
+import os
 import shlex
 from dataclasses import dataclass
 from pathlib import Path
@@ -59,12 +60,20 @@ class Run:
     folder: Path
 
     def argv(self, workers: int) -> list[str]:
-        """The run's ``tmpopt calibrate`` arguments, its candidates on ``workers``
-        processes unless its options say otherwise (argparse keeps the last)."""
-        return [
-            "calibrate", str(self.problem), *map(str, self.data), "--out", str(self.out),
-            "--workers", str(workers), *self.options,
-        ]  # fmt: skip
+        """The run's ``tmpopt calibrate`` arguments, to run in :attr:`folder`, its
+        candidates on ``workers`` processes unless its options say otherwise (argparse
+        keeps the last)."""
+        files = [shown(f, self.folder) for f in (self.problem, *self.data)]
+        return ["calibrate", *files, "--out", shown(self.out, self.folder),
+                "--workers", str(workers), *self.options]  # fmt: skip
+
+
+def shown(path: Path, start: Path) -> str:
+    """``path`` relative to the folder ``start`` where they share more than the root (the
+    records a run writes then hold no machine's absolute paths), else absolute."""
+    if os.path.commonpath([path, start]) == path.anchor:
+        return str(path)
+    return os.path.relpath(path, start)
 
 
 def read_listing(path: str | Path, out: Path) -> list[Run]:

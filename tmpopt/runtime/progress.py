@@ -49,7 +49,9 @@ def silent(description: str, total: int | None) -> _SilentBar:
 
 
 def tqdm_progress(description: str, total: int | None):
-    """A progress factory drawing a ``tqdm`` bar that disappears when done."""
+    """A progress factory drawing a ``tqdm`` bar that disappears when done, on a terminal
+    only: written to a file or a pipe (a log, ``tmpopt calibrate-batch``'s
+    ``calibrate.txt``) its carriage-return redraws are a line of junk per update."""
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=description, leave=False)
+    return tqdm(total=total, desc=description, leave=False, disable=None)
