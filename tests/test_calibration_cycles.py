@@ -10,8 +10,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
+import tmpopt
 from tmpopt.calibration.data import compression_rates, read_measurements
 from tmpopt.calibration.fitters import fitter_for
+from tmpopt.calibration.notes import NUISANCE_LOOKALIKE
 from tmpopt.calibration.selection import select_effects
 
 from .calibration_checks import (
@@ -20,6 +22,7 @@ from .calibration_checks import (
     assert_valid_json,
     bench_problem,
 )
+from .conftest import PROBLEMS
 from .independent import bench
 from .independent.bench import LINEAR, NONLINEAR, WIDE, Effects
 
@@ -151,10 +154,12 @@ PRELOADS = {
     # crosshead zeroed once the load cell reads a preload logs 0 a millimetre or two into
     # the stroke (negative); one zeroed early, before contact, logs 0 beyond it (positive).
     # (Seed 41 at 200 Hz fails the 1 % whiteness test with the true model and offset, on
-    # every design alike, p = 0.007: the noise itself, the test's false-alarm rate.)
-    "nonlinear_preload_20Hz": (NONLINEAR, -0.0015, 20.0, 41),
-    "nonlinear_early_zero_200Hz": (NONLINEAR, 0.002, 200.0, 43),
-    "linear_preload_50Hz": (LINEAR, -0.0015, 50.0, 47),
+    # every design alike, p = 0.007: the noise itself, the test's false-alarm rate.) Last,
+    # whether a rest-angle shift fits as well (AICc within 10 of the offset's): at 20 Hz it
+    # does, 2.3 above it; at 200 Hz it is 16 above, on the linear bellow 651.
+    "nonlinear_preload_20Hz": (NONLINEAR, -0.0015, 20.0, 41, True),
+    "nonlinear_early_zero_200Hz": (NONLINEAR, 0.002, 200.0, 43, False),
+    "linear_preload_50Hz": (LINEAR, -0.0015, 50.0, 47, False),
 }
 
 
@@ -165,7 +170,7 @@ def test_a_tester_zeroed_at_a_preload_is_found_without_being_declared(tmp_path, 
     # hold an effect the library does not describe. The selection now tries the opt-in
     # nuisance like an effect and keeps it: no effect, the residual white, the offset and
     # the stiffness right.
-    bellow, offset, hz, seed = PRELOADS[case]
+    bellow, offset, hz, seed, lookalike = PRELOADS[case]
     bench.tester_cycles(
         bellow, tmp_path / "log.csv", displacement_offset_m=offset, force_offset_N=0.02,
         sample_hz=hz, seed=seed,
@@ -176,6 +181,22 @@ def test_a_tester_zeroed_at_a_preload_is_found_without_being_declared(tmp_path, 
     truth = {"displacement_offset_m": offset, "kM_scale": 1.0, "kS_scale": 1.0}
     assert_recovered(selection.final, truth, relative=0.1)
     assert [n.kind for n in selection.notes].count("nuisance") == 1
+    said = [n.text for n in selection.notes if n.kind == NUISANCE_LOOKALIKE]
+    assert bool(said) == lookalike and all(t.startswith("rest_angle fits") for t in said)
+
+
+def test_a_zero_offset_that_a_rest_angle_shift_fits_as_well_is_said():
+    # A build of the shipped batch (tests/independent/builds.py): its rest angle 1.84 deg
+    # below the design, its zero right. The zero offset is taken for it (-3.0 mm), and
+    # kM_scale then ends at 1.60 +- 0.14 against its true 1.01; the rest-angle shift fits
+    # 7 AICc better. The report must say that the data cannot tell the two apart.
+    problem = tmpopt.load_problem(PROBLEMS / "nonlinear_jumper.yaml")
+    selection = select_effects(problem, read_measurements(PROBLEMS / "data/builds/jumper_07.txt"))
+    truth = pd.read_csv(PROBLEMS / "data/builds/truth.csv").set_index("file").loc["jumper_07.txt"]
+    assert truth.delta_theta_M0_deg == pytest.approx(-1.84, abs=0.01)
+    [said] = [n.text for n in selection.notes if n.kind == NUISANCE_LOOKALIKE]
+    assert said.startswith("rest_angle fits these data as well as displacement_offset")
+    assert "kM_scale, kS_scale are estimated with the nuisance as the cause" in said
 
 
 def test_a_load_cell_drift_outside_the_library_is_not_forced_onto_an_effect(tmp_path):

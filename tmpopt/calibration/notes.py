@@ -36,6 +36,7 @@ DECLARED_MODEL = "declared_model"
 DECLARED_MISTIMES = "declared_mistimes"
 DROPPED = "dropped"
 NUISANCE = "nuisance"
+NUISANCE_LOOKALIKE = "nuisance_lookalike"
 SCATTER_INTERVALS = "release_scatter_intervals"
 COARSE_STEPS = "coarse_steps"
 
@@ -82,6 +83,24 @@ def nuisance_note(best) -> Note:
         f"{best.effect} is estimated as a nuisance of the bench ({values}): the fit improves "
         f"decisively with it (delta AICc {best.delta_aicc:.1f}), as when a tester is zeroed at a "
         f"preload; declare calibrate: nuisance: [{best.effect}] to fit it always",
+    )
+
+
+def nuisance_lookalike_note(nuisance, effect) -> Note:
+    """The note of an opt-in nuisance taken while an effect (a candidate of the same round,
+    decisive or not) fits the data about as well: the nuisance is kept, as the bench's
+    condition, and the parameters both correlate with are estimated under it."""
+    scales = ", ".join(effect.confounded_with)
+    under = (
+        f"; {scales} are estimated with the nuisance as the cause and would differ with "
+        f"{effect.effect}" if scales else ""
+    )
+    return Note(
+        NUISANCE_LOOKALIKE,
+        f"{effect.effect} fits these data as well as {nuisance.effect} or better (AICc "
+        f"{effect.fit.aicc - nuisance.fit.aicc:+.1f} against it): these data cannot tell one "
+        f"from the other, and the nuisance is kept as the bench's condition{under}. A crease "
+        "stiffness measured otherwise and held (calibrate: free: []) would decide",
     )
 
 

@@ -34,6 +34,7 @@ from tmpopt.calibration.notes import (
     baseline_note,
     closing_notes,
     confounded_note,
+    nuisance_lookalike_note,
     nuisance_note,
     rivals_note,
 )
@@ -375,6 +376,14 @@ def _forward(fitter, problem, data, pool, baseline, baseline_cv, max_effects, wo
                 break
             problem = _with_nuisance(problem, best.effect)
             notes.append(nuisance_note(best))
+            # An effect that fits as well but was not decisive on its own held-out error
+            # (measured: a build's rest-angle shift of -1.8 deg, AICc 7 below the zero
+            # offset taken, kM_scale then 1.60 +- 0.14 against its true 1.01): said.
+            like = sorted((c for c in results if c.effect in LIBRARY
+                           and c.fit.aicc - best.fit.aicc < AICC_MARGIN),
+                          key=lambda c: c.fit.aicc)  # fmt: skip
+            if like:
+                notes.append(nuisance_lookalike_note(best, like[0]))
             current, current_cv = best.fit, best.cv_rmse
             continue
         rival = close[0].effect if close else None
