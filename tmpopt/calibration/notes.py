@@ -93,7 +93,9 @@ def nuisance_lookalike_note(nuisance, effect) -> Note:
     scales = ", ".join(effect.confounded_with)
     under = (
         f"; {scales} are estimated with the nuisance as the cause and would differ with "
-        f"{effect.effect}" if scales else ""
+        f"{effect.effect}"
+        if scales
+        else ""
     )
     return Note(
         NUISANCE_LOOKALIKE,

@@ -8,8 +8,8 @@ and, where the data can be split, the held-out RMSE by at least :data:`CV_GAIN`.
 decisive one is selected unless it is confounded with the declared parameters or an
 earlier effect, or a rival comes as close: then the data cannot tell them apart and
 nothing is claimed (:class:`Selection` names the rivals). The opt-in nuisances a problem
-file leaves off (:data:`OPT_IN_NUISANCES`: a tester's displacement zero) compete in the
-rounds too, so that a user need not know their names. Every decision is made on fields,
+file leaves off (:mod:`tmpopt.calibration.opt_in`: a tester's displacement zero) compete in
+the rounds too, so that a user need not know their names. Every decision is made on fields,
 never on the wording of a note.
 """
 
@@ -38,15 +38,16 @@ from tmpopt.calibration.notes import (
     nuisance_note,
     rivals_note,
 )
+from tmpopt.calibration.opt_in import (
+    OPT_IN_NUISANCES,
+    lookalike,
+    nuisance_stands,
+    with_nuisance,
+)
 from tmpopt.calibration.summaries import DECLARED_CANNOT_SIMULATE
 from tmpopt.errors import SolveError
 from tmpopt.runtime.parallel import run_tasks
 from tmpopt.runtime.progress import silent
-
-#: Nuisances a problem file may leave off that the selection tries like effects, per data
-#: kind, with their parameters: a tester zeroed at a preload logs displacement 0 a
-#: millimetre or two into the compression (``calibrate: nuisance:`` declares them always).
-OPT_IN_NUISANCES = {"tester_cycles": {"displacement_offset": ("displacement_offset_m",)}}
 
 #: A decisive effect also lowers the held-out RMSE by this fraction (and the AICc by
 #: :data:`~tmpopt.calibration.notes.AICC_MARGIN`).
@@ -158,23 +159,6 @@ class _CandidateBar:
         pass
 
 
-def _nuisance_stands(candidate: Candidate, data) -> bool:
-    """Whether a decisive opt-in nuisance is taken although it correlates with the
-    declared scales: its own interval excludes zero, so the data tell it from none. (A
-    zero offset of a tester log correlates with kM_scale and kS_scale above 0.95 on the
-    Table 3.4 nonlinear design, and is still found to 2 % with the scales right.)"""
-    if candidate.effect in LIBRARY:
-        return False
-    fit = candidate.fit
-    indices = [fit.names.index(n) for n in OPT_IN_NUISANCES[data.kind][candidate.effect]]
-    return all(np.isfinite(fit.ci95[i]) and fit.ci95[i] < abs(fit.values[i]) for i in indices)
-
-
-def _with_nuisance(problem, name: str):
-    """The problem with the opt-in nuisance ``name`` declared (``calibrate.nuisance``)."""
-    return problem.with_updates({"calibrate.nuisance": [*problem.calibrate.nuisance, name]})
-
-
 def _confounded_with(fit: ModelFit, names) -> tuple[str, ...]:
     """The declared parameters and earlier effects' parameters the new parameters
     ``names`` correlate with beyond :data:`~tmpopt.calibration.notes.CONFOUNDED` (the
@@ -273,7 +257,7 @@ def _round(problem, data, pool, chosen, current, current_cv, round_, workers, ba
     nuisances = [
         n for n in OPT_IN_NUISANCES.get(data.kind, {}) if n not in problem.calibrate.nuisance
     ]
-    tasks += [(_with_nuisance(problem, n), data, names, start, None, to_beat) for n in nuisances]
+    tasks += [(with_nuisance(problem, n), data, names, start, None, to_beat) for n in nuisances]
     outcomes = run_tasks(
         _candidate_task,
         tasks,
@@ -363,7 +347,7 @@ def _forward(fitter, problem, data, pool, baseline, baseline_cv, max_effects, wo
                 )
             break
         best = decisive[0]
-        if best.confounded_with and not _nuisance_stands(best, data):
+        if best.confounded_with and not nuisance_stands(best, data):
             others = sorted({(effect_of(n) or n) for n in best.confounded_with} - set(SCALES))
             rivals += [best.effect, *others]
             notes.append(confounded_note(best))
@@ -374,16 +358,11 @@ def _forward(fitter, problem, data, pool, baseline, baseline_cv, max_effects, wo
                 rivals += [best.effect, close[0].effect]
                 notes.append(rivals_note(best.effect, close[0].effect))
                 break
-            problem = _with_nuisance(problem, best.effect)
+            problem = with_nuisance(problem, best.effect)
             notes.append(nuisance_note(best))
-            # An effect that fits as well but was not decisive on its own held-out error
-            # (measured: a build's rest-angle shift of -1.8 deg, AICc 7 below the zero
-            # offset taken, kM_scale then 1.60 +- 0.14 against its true 1.01): said.
-            like = sorted((c for c in results if c.effect in LIBRARY
-                           and c.fit.aicc - best.fit.aicc < AICC_MARGIN),
-                          key=lambda c: c.fit.aicc)  # fmt: skip
-            if like:
-                notes.append(nuisance_lookalike_note(best, like[0]))
+            like = lookalike(results, best)
+            if like is not None:
+                notes.append(nuisance_lookalike_note(best, like))
             current, current_cv = best.fit, best.cv_rmse
             continue
         rival = close[0].effect if close else None

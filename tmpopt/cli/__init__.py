@@ -2,19 +2,18 @@
 one library function and printing.
 
 Errors that tmpopt raises on purpose become a one-line message and a documented exit
-code (:data:`tmpopt.cli.parser.EXIT_CODES`); ``-v`` shows the traceback instead.
+code (:data:`tmpopt.cli.parser.EXIT_CODES`); ``-v`` shows the traceback instead
+(:mod:`tmpopt.cli.running`).
 """
 
 from __future__ import annotations
 
 import sys
-import traceback
-import warnings
 from collections.abc import Sequence
 
 from tmpopt.cli.common import PipeTolerantStream
 from tmpopt.cli.parser import EXIT_CODES, build_parser
-from tmpopt.errors import DesignWarning, TmpoptError
+from tmpopt.cli.running import run_command
 from tmpopt.runtime.threads import one_blas_thread_per_process
 
 __all__ = ["EXIT_CODES", "build_parser", "main"]
@@ -28,36 +27,4 @@ def main(argv: Sequence[str] | None = None) -> int:
     args.argv = ["tmpopt", *argv]
     if not isinstance(sys.stdout, PipeTolerantStream):
         sys.stdout = PipeTolerantStream(sys.stdout)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("default", DesignWarning)
-            warnings.showwarning = _show_warning
-            return args.func(args)
-    except TmpoptError as exc:
-        if args.verbose:
-            traceback.print_exc()
-        print(f"tmpopt: error: {exc}", file=sys.stderr)
-        return exc.exit_code
-    except KeyboardInterrupt:
-        print("tmpopt: interrupted; finished results are kept", file=sys.stderr)
-        return 130
-    except Exception as exc:  # a bug: say so in one line unless -v
-        if args.verbose:
-            traceback.print_exc()
-        print(
-            f"tmpopt: internal error: {type(exc).__name__}: {exc} "
-            "(rerun with -v for the traceback)",
-            file=sys.stderr,
-        )
-        return 1
-
-
-_default_showwarning = warnings.showwarning
-
-
-def _show_warning(message, category, filename, lineno, file=None, line=None):
-    """A DesignWarning as one line, ``warning: ...``, on stderr; others as Python shows them."""
-    if issubclass(category, DesignWarning):
-        print(f"warning: {message}", file=sys.stderr)
-    else:
-        _default_showwarning(message, category, filename, lineno, file, line)
+    return run_command(args)

@@ -85,6 +85,18 @@ def run(args) -> int:
     return 0
 
 
+def _calibrate_parser():
+    """A parser of ``tmpopt calibrate`` alone (the whole command line's would import this
+    module again)."""
+    import argparse
+
+    from tmpopt.cli import calibrate
+
+    parser = argparse.ArgumentParser(prog="tmpopt")
+    calibrate.register(parser.add_subparsers(dest="command", required=True))
+    return parser
+
+
 def _check_options(listing: Path, runs) -> None:
     """Every run's options parsed before any run starts: argparse's refusal would end a
     worker, not say which line it was.
@@ -94,10 +106,9 @@ def _check_options(listing: Path, runs) -> None:
     ProblemError
         Naming each line whose options ``tmpopt calibrate`` refuses, with argparse's reason.
     """
-    from tmpopt.cli.parser import build_parser
     from tmpopt.errors import ProblemError
 
-    parser, refused = build_parser(), []
+    parser, refused = _calibrate_parser(), []
     for r in runs:
         said = io.StringIO()
         try:
@@ -113,7 +124,7 @@ def _check_options(listing: Path, runs) -> None:
 def _calibrate(task) -> dict:
     """One run: ``tmpopt calibrate`` in the listing's folder with its output in
     ``calibrate.txt``, and its row of ``runs.csv`` (module-level: forked workers call it)."""
-    from tmpopt.cli import main
+    from tmpopt.cli.running import run_command
 
     name, argv, out, folder = task
     out.mkdir(parents=True, exist_ok=True)
@@ -122,7 +133,9 @@ def _calibrate(task) -> dict:
         os.chdir(folder)
         with open(out / "calibrate.txt", "w", encoding="utf-8") as log:
             with redirect_stdout(log), redirect_stderr(log):
-                code = main(argv)
+                args = _calibrate_parser().parse_args(argv)  # checked: it parses
+                args.argv = ["tmpopt", *argv]
+                code = run_command(args)
     finally:
         os.chdir(here)
     wall = time.perf_counter() - began

@@ -95,13 +95,7 @@ def run_tasks(
     if not todo:
         meanwhile()
         return results
-    if scheduler is not None:
-        completions = _completions_on_dask(function, tasks, todo, scheduler, meanwhile)
-    elif workers <= 1 or len(todo) <= 1:
-        meanwhile()
-        completions = ((i, function(tasks[i])) for i in todo)
-    else:
-        completions = _completions_in_processes(function, tasks, todo, workers, meanwhile)
+    completions = _completions(function, tasks, todo, workers, scheduler, meanwhile)
     bar = (progress or silent)(description or stage, len(todo))
     try:
         for i, result in completions:
@@ -110,6 +104,17 @@ def run_tasks(
     finally:
         bar.close()
     return results
+
+
+def _completions(function, tasks, todo, workers, scheduler, meanwhile):
+    """``(index, result)`` pairs of the tasks ``todo`` as they finish: on Dask, here, or in
+    forked workers."""
+    if scheduler is not None:
+        return _completions_on_dask(function, tasks, todo, scheduler, meanwhile)
+    if workers <= 1 or len(todo) <= 1:
+        meanwhile()
+        return ((i, function(tasks[i])) for i in todo)
+    return _completions_in_processes(function, tasks, todo, workers, meanwhile)
 
 
 def _journalled(tasks: list, journal, stage: str) -> tuple[list, list, list]:

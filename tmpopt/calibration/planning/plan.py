@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tmpopt.calibration.effects import LIBRARY, SCALES
+from tmpopt.calibration.opt_in import OPT_IN_NUISANCES
 from tmpopt.calibration.planning.criteria import (
     Model,
     Precision,
@@ -40,7 +41,6 @@ from tmpopt.calibration.planning.experiments import (
 )
 from tmpopt.calibration.planning.predictions import Predictor, jump
 from tmpopt.calibration.planning.rivals import Rivals
-from tmpopt.calibration.selection import OPT_IN_NUISANCES
 from tmpopt.errors import DataError, ProblemError
 from tmpopt.runtime.parallel import run_tasks
 
