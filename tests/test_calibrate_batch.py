@@ -37,7 +37,7 @@ def bench_folder(tmp_path_factory):
         "problem,data,options\n"
         "# a comment line, and a blank line below\n\n"
         "a/problem.yaml,a/tester.csv,--candidates hysteresis --write-problem a/fitted.yaml\n"
-        "b/problem.yaml,b/tester.csv,\"--candidates hysteresis,fold_limit\"\n"
+        'b/problem.yaml,b/tester.csv,"--candidates hysteresis,fold_limit"\n'
     )
     return folder
 
@@ -79,18 +79,23 @@ def test_each_run_is_the_calibration_its_row_makes_alone(bench_folder, tmp_path,
 
 def test_a_failed_run_is_said_and_the_others_go_on(bench_folder, tmp_path, capsys):
     listing = bench_folder / "failing.csv"
+    (tmp_path / "a_file").write_text("not a folder")
     listing.write_text(
-        "problem,data,name,options\n"
-        "a/problem.yaml,a/tester.csv,wrong,--candidates nonsense\n"
-        "b/problem.yaml,b/tester.csv,right,--candidates hysteresis\n"
+        "problem,data,name,out,options\n"
+        "a/problem.yaml,a/tester.csv,wrong,,--candidates nonsense\n"
+        f"a/problem.yaml,a/tester.csv,unwritable,{tmp_path / 'a_file' / 'out'},\n"
+        "b/problem.yaml,b/tester.csv,right,,--candidates hysteresis\n"
     )
     assert main(["calibrate-batch", str(listing), "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
-    assert "failed: wrong (exit 2)" in err
+    assert "failed: wrong (exit 2), unwritable (exit 4)" in err
     runs = pd.read_csv(tmp_path / "runs.csv").set_index("name")
-    assert runs.loc["wrong", "exit_code"] == 2 and "unknown effect(s) nonsense" in (
-        runs.loc["wrong", "message"]
+    assert (
+        runs.loc["wrong", "exit_code"] == 2
+        and "unknown effect(s) nonsense" in (runs.loc["wrong", "message"])
     )
+    assert runs.loc["unwritable", "exit_code"] == 4
+    assert runs.loc["unwritable", "message"].startswith("tmpopt: error: cannot write")
     assert runs.loc["right", "exit_code"] == 0
     assert (tmp_path / "right" / "calibration.json").is_file()
 

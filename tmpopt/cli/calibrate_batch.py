@@ -80,7 +80,7 @@ def run(args) -> int:
           f"{time.perf_counter() - began:.1f} s; wrote {out}/runs.csv, run.json")  # fmt: skip
     if failed:
         names = ", ".join(f"{r['name']} (exit {r['exit_code']})" for r in failed)
-        print(f"tmpopt calibrate-batch: failed: {names}; see their calibrate.txt", file=sys.stderr)
+        print(f"tmpopt calibrate-batch: failed: {names}; see runs.csv", file=sys.stderr)
         return failed[0]["exit_code"]
     return 0
 
@@ -127,15 +127,21 @@ def _calibrate(task) -> dict:
     from tmpopt.cli.running import run_command
 
     name, argv, out, folder = task
-    out.mkdir(parents=True, exist_ok=True)
     began, here = time.perf_counter(), os.getcwd()
     try:
+        out.mkdir(parents=True, exist_ok=True)
         os.chdir(folder)
         with open(out / "calibrate.txt", "w", encoding="utf-8") as log:
             with redirect_stdout(log), redirect_stderr(log):
                 args = _calibrate_parser().parse_args(argv)  # checked: it parses
                 args.argv = ["tmpopt", *argv]
                 code = run_command(args)
+    except OSError as exc:  # its folder cannot be written: this run fails, not the batch
+        from tmpopt.runtime.files import OutputError
+
+        message = f"tmpopt: error: cannot write {out}: {exc}"
+        return {"name": name, "exit_code": OutputError.exit_code, "wall_time_s": 0.0,
+                "out": str(out), "message": message}  # fmt: skip
     finally:
         os.chdir(here)
     wall = time.perf_counter() - began
