@@ -23,8 +23,9 @@ in both trees, alternately, and the table gives their warm times and the ratio: 
 machine's speed swings by 2x between hours, so only a ratio measured in one run says
 anything. Last, a bench's afternoon: ten 150-frame videos of the same jumper (other noise
 seeds), stiffness held, calibrated by one ``tmpopt calibrate-batch`` of this tree, and by
-ten fresh ``tmpopt calibrate`` in each tree. Prints the table and writes
-results/benchmarks/calibrate.csv (section, name, value, unit). Nothing here is a test.
+ten fresh ``tmpopt calibrate`` in each tree, every tree's compiled functions warm. Prints
+the table and writes results/benchmarks/calibrate.csv (section, name, value, unit).
+Nothing here is a test.
 """
 
 from __future__ import annotations
@@ -134,8 +135,12 @@ AFTERNOON_SEEDS = tuple(range(12, 22))
 
 def afternoon(folder: Path, problem: Path, trees: dict) -> None:
     """Ten held 150-frame videos: one calibrate-batch here, ten fresh commands in each tree
-    (in turns: the batch, then each tree's ten), the same selections asked of all."""
+    (in turns: the batch, then each tree's ten), the same selections asked of all. Each
+    tree's compiled functions are those its 150-frame held video left in its cache (a
+    researcher's machine compiles them once: cold, the first run's compile is most of the
+    ten's difference)."""
     frames, fps = VIDEOS[0]
+    cache = {label: folder / f"video_{frames}_held-{label}-cache" for label in trees}
     listing = ["problem,data,name"]
     for seed in AFTERNOON_SEEDS:
         table, _ = bench.video_trajectories(
@@ -150,7 +155,7 @@ def afternoon(folder: Path, problem: Path, trees: dict) -> None:
         [sys.executable, "-m", "tmpopt", "calibrate-batch", str(folder / "afternoon.csv"),
          "--out", str(folder / "afternoon-batch")],
         capture_output=True, text=True, cwd=ROOT,
-        env={**os.environ, "TMPOPT_CACHE_DIR": str(folder / "afternoon-cache")},
+        env={**os.environ, "TMPOPT_CACHE_DIR": str(cache["this tree"])},
     )  # fmt: skip
     batch = time.perf_counter() - began
     if done.returncode:
@@ -164,7 +169,7 @@ def afternoon(folder: Path, problem: Path, trees: dict) -> None:
         for seed in AFTERNOON_SEEDS:
             wall, report = timed(tree, problem, folder / f"afternoon_{seed}.csv",
                                  folder / f"afternoon-{label}-{seed}",
-                                 folder / f"afternoon-{label}-cache")  # fmt: skip
+                                 cache[label])  # fmt: skip
             walls[label] += wall
             ours = runs.loc[f"seed{seed}", "selected_effects"]
             if (" ".join(report["selected_effects"]) or "none") != ours.replace("+", " "):

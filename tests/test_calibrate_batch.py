@@ -127,3 +127,24 @@ def test_a_listing_needs_its_columns(tmp_path):
     (tmp_path / "runs.csv").write_text("problem,file\nx.yaml,y.csv\n")
     with pytest.raises(ProblemError, match="missing data; unknown file"):
         read_listing(tmp_path / "runs.csv", tmp_path)
+
+
+def test_the_longest_runs_start_first(bench_folder, tmp_path):
+    from tmpopt.cli.calibrate_batch import _expected_length
+
+    bench.video_trajectories(NONLINEAR, tmp_path / "video.csv", seed=3)
+    (tmp_path / "garbled.csv").write_text("what,ever\n1,2\n")
+    problem = bench_folder / "a" / "problem.yaml"
+    (tmp_path / "runs.csv").write_text(
+        "problem,data\n"
+        f"{problem},{bench_folder / 'a' / 'tester.csv'}\n"
+        f"{problem},{bench_folder / 'b' / 'tester.csv'}\n"
+        f"{problem},{tmp_path / 'video.csv'}\n"
+        f"{problem},{tmp_path / 'garbled.csv'}\n"
+    )
+    runs = read_listing(tmp_path / "runs.csv", tmp_path)
+    length = [_expected_length(r) for r in runs]
+    # A video before any tester log, and a file that cannot be read first of all, to fail
+    # at once; a tester log by its rows.
+    assert length[3] == np.inf and length[2] > max(length[:2])
+    assert length[1] == len(pd.read_csv(bench_folder / "b" / "tester.csv"))

@@ -16,6 +16,7 @@ finishes.
 from __future__ import annotations
 
 import io
+import math
 import os
 import sys
 import time
@@ -71,7 +72,9 @@ def run(args) -> int:
         files.write_csv(out / "runs.csv", _table(rows))
 
     tasks = [(r.name, r.argv(args.workers), r.out, r.folder) for r in runs]
-    run_tasks(_calibrate, tasks, workers=spread, on_result=finished)
+    length = {r.name: _expected_length(r) for r in runs}
+    run_tasks(_calibrate, tasks, workers=spread, on_result=finished,
+              longest_first=lambda task: length[task[0]])  # fmt: skip
     failed = [rows[i] for i in sorted(rows) if rows[i]["exit_code"]]
     record = files.run_record(args.argv, listing=str(listing), runs=len(runs),
                               failed=len(failed))  # fmt: skip
@@ -83,6 +86,34 @@ def run(args) -> int:
         print(f"tmpopt calibrate-batch: failed: {names}; see runs.csv", file=sys.stderr)
         return failed[0]["exit_code"]
     return 0
+
+
+#: How long a run of each kind of data takes, as an order: videos (multiple shooting,
+#: minutes for a light jumper), then summaries (a jump simulated per value), then cycles.
+KIND_ORDER = {"jump_trajectories": 2, "jump_summaries": 1, "tester_cycles": 0}
+
+
+def _expected_length(run) -> float:
+    """An order of the runs' lengths, to start the longest first: a run started last that
+    takes long leaves the other workers idle (measured: the matrix's light jumper, 226
+    frames, last of its 16 videos: 75 s of a 129 s batch). Videos before summaries before
+    cycles, the most rows first (the rows correlate 0.6 with a video's time over the
+    matrix's 32). The data are read as the run will read them (4 ms a run); a run whose
+    files cannot be read goes first, to fail at once."""
+    from tmpopt.calibration.data import read_measurements
+    from tmpopt.cli.common import data_spec, load_problem, measurement_files
+
+    here = os.getcwd()
+    try:
+        os.chdir(run.folder)
+        args = _calibrate_parser().parse_args(run.argv(1))
+        problem = load_problem(args)
+        data = read_measurements(measurement_files(args.data), data_spec(args, problem))
+        return KIND_ORDER.get(data.kind, 0) * 1e9 + len(data.frame)
+    except Exception:  # noqa: BLE001 - the run itself will say what is wrong
+        return math.inf
+    finally:
+        os.chdir(here)
 
 
 def _calibrate_parser():
