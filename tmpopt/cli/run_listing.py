@@ -105,17 +105,11 @@ def read_listing(path: str | Path, out: Path) -> list[Run]:
     missing = [c for c in REQUIRED if c not in frame.columns]
     unknown = [c for c in frame.columns if c not in REQUIRED + OPTIONAL]
     if missing or unknown:
+        pairs = (("missing", missing), ("unknown", unknown))
+        wrong = [f"{what} {', '.join(columns)}" for what, columns in pairs if columns]
         raise ProblemError(
             f"{path}: a listing has the columns {', '.join(REQUIRED)} and optionally "
-            f"{', '.join(OPTIONAL)}; "
-            + "; ".join(
-                text
-                for text in (
-                    f"missing {', '.join(missing)}" if missing else "",
-                    f"unknown {', '.join(unknown)}" if unknown else "",
-                )
-                if text
-            )
+            f"{', '.join(OPTIONAL)}; " + "; ".join(wrong)
         )
     if frame.empty:
         raise ProblemError(f"{path}: the listing has no runs")
