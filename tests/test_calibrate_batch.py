@@ -70,6 +70,7 @@ def test_each_run_is_the_calibration_its_row_makes_alone(bench_folder, tmp_path,
             column = f"{name} [{entry['unit']}]"
             np.testing.assert_allclose(runs.loc[row.Index, column], entry["value"], rtol=1e-12)
         np.testing.assert_allclose(row.error_after, expected["error_after"], rtol=1e-12)
+        assert (row.notes if isinstance(row.notes, str) else "") == " | ".join(expected["notes"])
         printed = (tmp_path / "batch" / row.name / "calibrate.txt").read_text()
         assert "\r" not in printed  # no progress bar redrawn into the file
         assert f"selected: {', '.join(expected['selected_effects']) or 'none'}" in printed

@@ -208,6 +208,7 @@ def _row(name: str, argv: list[str], out: Path, code: int, wall: float) -> dict:
     bounds = [f"{k} ({e['at_bound']})" for k, e in report["parameters"].items()
               if e.get("at_bound")]  # fmt: skip
     row["on_a_bound"] = ", ".join(bounds)
+    row["notes"] = " | ".join(report["notes"])  # what the terminal said, for the table
     for key, entry in report["parameters"].items():
         row[f"{key} [{entry['unit']}]"] = entry["value"]
         row[f"{key} ci95 [{entry['unit']}]"] = entry["ci95_half_width"]
