@@ -4,6 +4,7 @@ Run from the repository root:
 
     python benchmarks/bench_calibrate_matrix.py            # every case (~20 min here)
     python benchmarks/bench_calibrate_matrix.py --kinds cycles --seeds 1
+    python benchmarks/bench_calibrate_matrix.py --batch    # through tmpopt calibrate-batch
 
 Every case is a data file made by ``tests/independent/bench.py`` (the Appendix A force law
 integrated by SciPy's LSODA, nothing from tmpopt) with the bench's nuisances in it: tester
@@ -11,7 +12,9 @@ logs on their own clock with an untared load cell and smooth crosshead turns; vi
 camera clock with frames at rest, a release between two frames, marker offsets, dropped
 frames and frames after the landing; jump summaries at several release heights with the
 release scattered. The case is then calibrated by the whole command, in a fresh process
-(``python -m tmpopt calibrate``), and judged from its ``calibration.json``:
+(``python -m tmpopt calibrate``), or with ``--batch`` through one ``tmpopt calibrate-batch``
+per data kind and seed (a row's time is then its run's inside the batch), and judged from
+its ``calibration.json``:
 
 * **right** when the claimed effects are exactly the ones put in; where the report says
   the data cannot tell candidates apart (one release height: damping against a lighter
@@ -276,8 +279,10 @@ def run_batch(todo: list[Case], folder: Path, baseline: Path | None = None) -> l
     began = time.perf_counter()
     command = [sys.executable, "-m", "tmpopt", "calibrate-batch", str(folder / "runs.csv"),
                "--out", str(folder / "batch")]  # fmt: skip
-    subprocess.run(command, capture_output=True, text=True, cwd=ROOT)
+    batch = subprocess.run(command, capture_output=True, text=True, cwd=ROOT)
     batch_wall = time.perf_counter() - began
+    if not (folder / "batch" / "runs.csv").is_file():  # the listing refused, or a crash
+        raise SystemExit(f"calibrate-batch wrote no runs.csv: {batch.stderr.strip()}")
     runs = pd.read_csv(folder / "batch" / "runs.csv", keep_default_na=False).set_index("name")
     rows = []
     for i, (case, (problem, data)) in enumerate(zip(todo, paths, strict=True)):

@@ -88,8 +88,10 @@ def nuisance_note(best) -> Note:
 
 def nuisance_lookalike_note(nuisance, effect) -> Note:
     """The note of an opt-in nuisance taken while an effect (a candidate of the same round,
-    decisive or not) fits the data about as well: the nuisance is kept, as the bench's
-    condition, and the parameters both correlate with are estimated under it."""
+    decisive or not) fits the data as well or better, its AICc within
+    :data:`AICC_MARGIN` of the nuisance's or below: the nuisance is kept, as the bench's
+    condition, and the declared parameters the effect is confounded with are estimated
+    under it."""
     scales = ", ".join(effect.confounded_with)
     under = (
         f"; {scales} are estimated with the nuisance as the cause and would differ with "
