@@ -33,13 +33,33 @@ def bench_folder(tmp_path_factory):
                               effects=Effects(eta=0.05), force_offset_N=0.02)  # fmt: skip
     exports.bluehill(log, folder / "a" / "tester.csv")
     bench.tester_cycles(WIDE, folder / "b" / "tester.csv", one_cycle=True, seed=7)
+    # A jumper filmed at 120 frames/s, one tracker export per mass (semicolons, decimal
+    # commas, mm; two frames missing from the upper one), damped as the thesis measured.
+    (folder / "c").mkdir()
+    video, _ = bench.video_trajectories(
+        NONLINEAR, folder / "c" / "si.csv", fps=120.0, seed=9, compressions_m=(0.110,),
+        effects=Effects(viscous=0.0657),
+    )  # fmt: skip
+    exports.tracker_per_mass(video, folder / "c" / "lower.csv", folder / "c" / "upper.csv")
+    raw = bench_problem(NONLINEAR, **{"calibrate.free": []}).model_dump(mode="json")
+    raw["compression"] = {"displacement_m": 0.110}
+    (folder / "c" / "problem.yaml").write_text(yaml.safe_dump(raw))
     (folder / "runs.csv").write_text(
         "problem,data,options\n"
         "# a comment line, and a blank line below\n\n"
         "a/problem.yaml,a/tester.csv,--candidates hysteresis --write-problem a/fitted.yaml\n"
         'b/problem.yaml,b/tester.csv,"--candidates hysteresis,fold_limit"\n'
+        "c/problem.yaml,c/lower.csv;c/upper.csv,--candidates viscous_damping\n"
     )
     return folder
+
+
+#: The runs of runs.csv: their data files and candidates.
+RUNS = {
+    "a_tester": (("a/tester.csv",), "hysteresis"),
+    "b_tester": (("b/tester.csv",), "hysteresis,fold_limit"),
+    "lower": (("c/lower.csv", "c/upper.csv"), "viscous_damping"),
+}
 
 
 def test_each_run_is_the_calibration_its_row_makes_alone(bench_folder, tmp_path, monkeypatch):
@@ -50,13 +70,12 @@ def test_each_run_is_the_calibration_its_row_makes_alone(bench_folder, tmp_path,
     assert fitted.startswith("# Written by tmpopt calibrate") and "hysteresis_eta: 0.05" in fitted
     runs = pd.read_csv(tmp_path / "batch" / "runs.csv")
     # Default names: the data file's, with its folder's name where two files share it.
-    assert list(runs.name) == ["a_tester", "b_tester"] and list(runs.exit_code) == [0, 0]
+    assert list(runs.name) == list(RUNS) and list(runs.exit_code) == [0, 0, 0]
     for row in runs.itertuples():
-        folder = row.name[0]
-        alone = tmp_path / f"alone_{folder}"
-        candidates = "hysteresis" if folder == "a" else "hysteresis,fold_limit"
-        argv = ["calibrate", str(bench_folder / folder / "problem.yaml"),
-                str(bench_folder / folder / "tester.csv"), "--out", str(alone),
+        data, candidates = RUNS[row.name]
+        alone = tmp_path / f"alone_{row.name}"
+        argv = ["calibrate", str(bench_folder / data[0][0] / "problem.yaml"),
+                *(str(bench_folder / f) for f in data), "--out", str(alone),
                 "--candidates", candidates]  # fmt: skip
         assert main(argv) == 0
         got = json.loads((tmp_path / "batch" / row.name / "calibration.json").read_text())
@@ -74,8 +93,8 @@ def test_each_run_is_the_calibration_its_row_makes_alone(bench_folder, tmp_path,
         printed = (tmp_path / "batch" / row.name / "calibrate.txt").read_text()
         assert "\r" not in printed  # no progress bar redrawn into the file
         assert f"selected: {', '.join(expected['selected_effects']) or 'none'}" in printed
-    # The hysteresis put into bellow a is found; bellow b is clean.
-    assert list(runs.selected_effects) == ["hysteresis", "none"]
+    # The hysteresis put into bellow a is found, bellow b is clean, jumper c is damped.
+    assert list(runs.selected_effects) == ["hysteresis", "none", "viscous_damping"]
 
 
 def test_a_failed_run_is_said_and_the_others_go_on(bench_folder, tmp_path, capsys):
