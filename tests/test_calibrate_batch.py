@@ -150,7 +150,7 @@ def test_a_listing_needs_its_columns(tmp_path):
 
 
 def test_the_longest_runs_start_first(bench_folder, tmp_path):
-    from tmpopt.cli.calibrate_batch import _expected_length
+    from tmpopt.cli.calibrate_batch import _expected_length, _parsed_options
 
     bench.video_trajectories(NONLINEAR, tmp_path / "video.csv", seed=3)
     (tmp_path / "garbled.csv").write_text("what,ever\n1,2\n")
@@ -163,7 +163,8 @@ def test_the_longest_runs_start_first(bench_folder, tmp_path):
         f"{problem},{tmp_path / 'garbled.csv'}\n"
     )
     runs = read_listing(tmp_path / "runs.csv", tmp_path)
-    length = [_expected_length(r) for r in runs]
+    parsed = _parsed_options(tmp_path / "runs.csv", runs, 1)
+    length = [_expected_length(r, a) for r, a in zip(runs, parsed, strict=True)]
     # A video before any tester log, and a file that cannot be read first of all, to fail
     # at once; a tester log by its rows.
     assert length[3] == np.inf and length[2] > max(length[:2])

@@ -20,7 +20,7 @@ import math
 import os
 import sys
 import time
-from contextlib import redirect_stderr, redirect_stdout
+from contextlib import contextmanager, redirect_stderr, redirect_stdout
 from pathlib import Path
 
 from tmpopt.cli import options
@@ -59,7 +59,7 @@ def run(args) -> int:
     listing = Path(args.listing)
     out = Path(args.out) if args.out else Path("results", "calibrate-batch", listing.stem)
     runs = read_listing(listing, out)
-    _check_options(listing, runs)
+    parsed = _parsed_options(listing, runs, args.workers)
     spread = max(1, min(args.workers, len(runs)))
     print(f"{listing}: {len(runs)} calibration(s), {spread} at a time; each run's output "
           "in its folder, with what it printed in calibrate.txt")  # fmt: skip
@@ -71,8 +71,11 @@ def run(args) -> int:
         print(f"[{len(rows):>{len(str(len(runs)))}}/{len(runs)}] {_line(row)}", flush=True)
         files.write_csv(out / "runs.csv", _table(rows))
 
-    tasks = [(r.name, r.argv(args.workers), r.out, r.folder) for r in runs]
-    length = {r.name: _expected_length(r) for r in runs}
+    tasks = [
+        (r.name, r.argv(args.workers), a, r.out, r.folder)
+        for r, a in zip(runs, parsed, strict=True)
+    ]
+    length = {r.name: _expected_length(r, a) for r, a in zip(runs, parsed, strict=True)}
     run_tasks(_calibrate, tasks, workers=spread, on_result=finished,
               longest_first=lambda task: length[task[0]])  # fmt: skip
     failed = [rows[i] for i in sorted(rows) if rows[i]["exit_code"]]
@@ -93,7 +96,7 @@ def run(args) -> int:
 KIND_ORDER = {"jump_trajectories": 2, "jump_summaries": 1, "tester_cycles": 0}
 
 
-def _expected_length(run) -> float:
+def _expected_length(run, args) -> float:
     """An order of the runs' lengths, to start the longest first: a run started last that
     takes long leaves the other workers idle (measured: the matrix's light jumper, 226
     frames, last of its 16 videos: 75 s of a 129 s batch). Videos before summaries before
@@ -103,15 +106,23 @@ def _expected_length(run) -> float:
     from tmpopt.calibration.data import read_measurements
     from tmpopt.cli.common import data_spec, load_problem, measurement_files
 
-    here = os.getcwd()
     try:
-        os.chdir(run.folder)
-        args = _calibrate_parser().parse_args(run.argv(1))
-        problem = load_problem(args)
-        data = read_measurements(measurement_files(args.data), data_spec(args, problem))
+        with _working_in(run.folder):
+            problem = load_problem(args)
+            data = read_measurements(measurement_files(args.data), data_spec(args, problem))
         return KIND_ORDER.get(data.kind, 0) * 1e9 + len(data.frame)
     except Exception:  # noqa: BLE001 - the run itself will say what is wrong
         return math.inf
+
+
+@contextmanager
+def _working_in(folder: Path):
+    """The working directory ``folder`` for the block, the old one back after it (a run's
+    paths, its options' too, are its listing folder's)."""
+    here = os.getcwd()
+    os.chdir(folder)
+    try:
+        yield
     finally:
         os.chdir(here)
 
@@ -128,9 +139,15 @@ def _calibrate_parser():
     return parser
 
 
-def _check_options(listing: Path, runs) -> None:
-    """Every run's options parsed before any run starts: argparse's refusal would end a
-    worker, not say which line it was.
+def _parsed_options(listing: Path, runs, workers: int) -> list:
+    """Every run's ``tmpopt calibrate`` command line parsed (its candidates on
+    ``workers``) before any run starts: argparse's refusal would end a worker, not say
+    which line it was.
+
+    Returns
+    -------
+    list of argparse.Namespace
+        Per run, its parsed command line (the worker runs it as it is).
 
     Raises
     ------
@@ -139,17 +156,18 @@ def _check_options(listing: Path, runs) -> None:
     """
     from tmpopt.errors import ProblemError
 
-    parser, refused = _calibrate_parser(), []
+    parser, refused, parsed = _calibrate_parser(), [], []
     for r in runs:
         said = io.StringIO()
         try:
             with redirect_stderr(said):
-                parser.parse_args(r.argv(1))
+                parsed.append(parser.parse_args(r.argv(workers)))
         except SystemExit:
             reason = said.getvalue().strip().splitlines()[-1:] or ["refused"]
             refused.append(f"line {r.line} ({r.name}): {reason[0].partition('error: ')[2]}")
     if refused:
         raise ProblemError(f"{listing}: options tmpopt calibrate refuses: " + "; ".join(refused))
+    return parsed
 
 
 def _calibrate(task) -> dict:
@@ -157,14 +175,12 @@ def _calibrate(task) -> dict:
     ``calibrate.txt``, and its row of ``runs.csv`` (module-level: forked workers call it)."""
     from tmpopt.cli.running import run_command
 
-    name, argv, out, folder = task
-    began, here = time.perf_counter(), os.getcwd()
+    name, argv, args, out, folder = task
+    began = time.perf_counter()
     try:
         out.mkdir(parents=True, exist_ok=True)
-        os.chdir(folder)
-        with open(out / "calibrate.txt", "w", encoding="utf-8") as log:
+        with _working_in(folder), open(out / "calibrate.txt", "w", encoding="utf-8") as log:
             with redirect_stdout(log), redirect_stderr(log):
-                args = _calibrate_parser().parse_args(argv)  # checked: it parses
                 args.argv = ["tmpopt", *argv]
                 code = run_command(args)
     except OSError as exc:  # its folder cannot be written: this run fails, not the batch
@@ -173,8 +189,6 @@ def _calibrate(task) -> dict:
         message = f"tmpopt: error: cannot write {out}: {exc}"
         return {"name": name, "exit_code": OutputError.exit_code, "wall_time_s": 0.0,
                 "out": str(out), "message": message}  # fmt: skip
-    finally:
-        os.chdir(here)
     wall = time.perf_counter() - began
     return _row(name, argv, out, code, wall)
 
