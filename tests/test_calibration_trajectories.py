@@ -161,6 +161,9 @@ def test_a_held_out_trial_is_predicted_from_its_own_rest(nonlinear, tmp_path, mo
         warm=full.solution,
     )  # fmt: skip
     predicted = fold.residual[fitter.value_rows(data, held_out)]
+    # Its folds leave a trial out, whose nuisances are then guesses: solved, never
+    # linearized (tmpopt.calibration.trajectory.held_out).
+    assert fitter.linearized_held_out(nonlinear, data, full, fitter.folds(data)) is None
     # A prediction from the measured rest alone, with the marker offsets guessed equal: a
     # few millimetres, not the metres of a model that does not know the trial.
     assert abs(predicted[~(predicted != predicted)]).max() < 0.015

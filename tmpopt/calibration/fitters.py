@@ -90,6 +90,11 @@ class Fitter:
             f"one {self.group_column} only: leave one of {BLOCKS} contiguous blocks out",
         )
 
+    def linearized_held_out(self, problem, data, full, folds) -> float | None:
+        """The held-out RMSE of ``folds`` from the full fit's linearization where it is
+        checked to hold, or None: then every fold is fitted (the default)."""
+        return None
+
     def report(self, data, residual) -> dict:
         """:mod:`tmpopt.calibration.residuals` statistics of a residual."""
         raise NotImplementedError
@@ -157,6 +162,11 @@ class TrajectoriesFitter(Fitter):
         from tmpopt.calibration.trajectory.fit import fit_trajectories
 
         return fit_trajectories(problem, data, effects, fit_rows, covariance, start, held, warm)
+
+    def linearized_held_out(self, problem, data, full, folds):
+        from tmpopt.calibration.trajectory.held_out import linearized_held_out_rmse
+
+        return linearized_held_out_rmse(problem, data, full, folds)
 
     def report(self, data, residual):
         return residuals.trajectories_report(data, residual)

@@ -104,9 +104,17 @@ def cross_validation_rmse(fitter, problem, data, effects, folds, full=None) -> f
     and a parameter the fold's fit reports as not identified is held at its start, as in
     :func:`fit_identified` (a tester fit always reports identification; the others skip
     it in a fold).
+
+    Where the fitter can take every fold as one checked step from the full fit's
+    linearization (:meth:`~tmpopt.calibration.fitters.Fitter.linearized_held_out`: a
+    video of one jump), the folds are not fitted.
     """
     if not folds.available:
         return math.nan
+    if full is not None:
+        linearized = fitter.linearized_held_out(problem, data, full, folds)
+        if linearized is not None:
+            return linearized
     squared = []
     warm = None if full is None else full.solution
     for held_out in folds.held_out:

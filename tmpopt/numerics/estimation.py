@@ -39,7 +39,9 @@ RANK_PIVOT_RATIO = 1e-12
 DENSE_SENSITIVITY_MAX = 3000
 
 
-def total_jacobian(residual_jacobian, constraint_jacobian, parameters, dependent) -> np.ndarray:
+def total_jacobian(
+    residual_jacobian, constraint_jacobian, parameters, dependent, with_sensitivity=False
+):
     """The derivative of the fitted residuals by the parameters alone.
 
     The active constraints ``c(w) = 0`` make the dependent variables (states, event
@@ -55,16 +57,20 @@ def total_jacobian(residual_jacobian, constraint_jacobian, parameters, dependent
         Jacobian of the active constraints (None without constraints).
     parameters, dependent : sequence of int
         Columns of the parameters and of the dependent variables.
+    with_sensitivity : bool
+        Also return ``dw_dep / dw_par``.
 
     Returns
     -------
-    (n, k) array
+    G : (n, k) array
+    sensitivity : (len(dependent), k) array
+        With ``with_sensitivity`` only.
     """
     J = scipy.sparse.csc_matrix(residual_jacobian)
     parameters, dependent = list(parameters), list(dependent)
     G = J[:, parameters].toarray()
     if not dependent:
-        return G
+        return (G, np.zeros((0, G.shape[1]))) if with_sensitivity else G
     A = scipy.sparse.csr_matrix(constraint_jacobian)
     # Rows that are identically zero (a constraint that holds by construction) say nothing.
     A = A[np.flatnonzero(np.diff(A.indptr) > 0)].tocsc()
@@ -77,7 +83,8 @@ def total_jacobian(residual_jacobian, constraint_jacobian, parameters, dependent
             sensitivity = None
     if sensitivity is None:
         sensitivity = -_least_squares(A_dep, A_par)
-    return G + J[:, dependent] @ sensitivity
+    G = G + J[:, dependent] @ sensitivity
+    return (G, sensitivity) if with_sensitivity else G
 
 
 def _least_squares(A, B: np.ndarray) -> np.ndarray:

@@ -232,10 +232,12 @@ def _result(solved, layout, effects, trials, rows, n_rows, noise, covariance) ->
     values = w[columns]
     rss = float(r_fit[fitted] @ r_fit[fitted])
     n = int(fitted.sum())
+    linearization = None
     if covariance:
-        identification, ci95, correlation = _intervals(
+        identification, ci95, correlation, linearization = _intervals(
             nlp, w, p, J, bounds, fitted, columns, fit_layout, values, rss, n
         )
+        linearization.update(residual=r_fit[fitted], at=_value_rows(trials, n_rows)[fitted])
     else:
         identification, ci95, correlation = without_intervals(len(values))
     notes = _limit_notes(trials, nlp, w) + tuple(edge_notes)
@@ -269,6 +271,9 @@ def _result(solved, layout, effects, trials, rows, n_rows, noise, covariance) ->
             "w": w,
             "lam_x": lam_x,
             "lam_g": lam_g,
+            # The fit's first-order response to its parameters, for the held-out errors of
+            # the folds (tmpopt.calibration.trajectory.held_out); a full fit's only.
+            "linearization": linearization,
         },
     )
 
@@ -318,16 +323,32 @@ def _fitted_columns(nlp, layout, trials, rows, w, lbx, ubx):
 
 def _intervals(nlp, w, p, J, bounds, fitted, columns, fit_layout, values, rss, n):
     """Identification, 95 % intervals and correlations of the reported parameters, with
-    the other variables eliminated through the active constraints (total Jacobian)."""
+    the other variables eliminated through the active constraints (total Jacobian); and
+    the fit's linearization: the total Jacobian ``G`` of the fitted residuals, the
+    dependent variables' ``sensitivity`` to the parameters, which variables those are,
+    the point, the data and the bounds (for :mod:`tmpopt.calibration.trajectory.held_out`)."""
     lbx, ubx, lbg, ubg = bounds
     g, A = nlp.constraint_jacobian(w, p)
     g = np.asarray(g).ravel()
     active = np.flatnonzero((np.abs(g - lbg) < 1e-7) | (np.abs(g - ubg) < 1e-7))
     dependent = np.setdiff1d(np.flatnonzero(lbx < ubx), columns)
-    G = total_jacobian(
-        as_scipy_sparse(J)[np.flatnonzero(fitted)], as_scipy_sparse(A)[active], columns, dependent
-    )
-    return assess(G, values, fit_layout.lower, fit_layout.upper, rss, n)
+    G, sensitivity = total_jacobian(
+        as_scipy_sparse(J)[np.flatnonzero(fitted)], as_scipy_sparse(A)[active], columns,
+        dependent, with_sensitivity=True,
+    )  # fmt: skip
+    linearization = {
+        "G": G, "sensitivity": sensitivity, "columns": np.asarray(columns), "dependent": dependent,
+        "w": w, "p": np.asarray(p).ravel(), "bounds": bounds, "active": active,
+    }  # fmt: skip
+    return (*assess(G, values, fit_layout.lower, fit_layout.upper, rss, n), linearization)
+
+
+def _value_rows(trials, n_rows) -> np.ndarray:
+    """The entry of the file's values (y1 rows, then y2 rows) that each residual of the
+    NLP is (its order: per trial, y1 then y2 up to the landing)."""
+    return np.concatenate([
+        np.concatenate([t.index[: t.end], n_rows + t.index[: t.end]]) for t in trials
+    ])  # fmt: skip
 
 
 def _limit_notes(trials, nlp, w) -> tuple[str, ...]:
