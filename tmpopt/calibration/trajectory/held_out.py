@@ -122,7 +122,7 @@ def fold_steps(problem, data, full, folds) -> list[tuple[np.ndarray, dict]] | No
             "same_active": _same_active(g, lbg, ubg, lin["active"]),
             "defect": float(np.max(np.maximum(lbg - g, g - ubg), initial=0.0)),
             "prediction_miss": math.sqrt(np.mean((residual - predicted) ** 2))
-            / math.sqrt(np.mean(predicted**2)),
+            / max(math.sqrt(np.mean(predicted**2)), np.finfo(float).tiny),
         }
         out.append((residual[rows], checks))
     return out
