@@ -44,6 +44,7 @@ import numpy as np
 
 from tmpopt.calibration.trajectory.solve import trajectory_nlp
 from tmpopt.calibration.trajectory.trials import tracking_noise
+from tmpopt.numerics.estimation import BOUND_TOLERANCE
 
 #: The largest constraint defect at the linearized fold's point, in tracking noises.
 DEFECT_NOISES = 3.0
@@ -135,12 +136,13 @@ def _fitted_entries(nlp, p) -> np.ndarray:
 
 def _inside(moved, lbx, ubx, nlp, w) -> bool:
     """Whether the linearized fold's point lies inside the variables' bounds, with no
-    release time newly at the end of its frame interval."""
+    release time newly at an end of its frame interval (within what the fit's event moves
+    call the edge, :meth:`~tmpopt.calibration.trajectory.shooting.ShootingNLP.moved_events`)."""
     if not (np.all(moved >= lbx) and np.all(moved <= ubx)):
         return False
     for block, trial in zip(nlp.blocks, nlp.trials, strict=True):
         index = block["release"]
-        edge = 1e-6 * float(np.min(np.diff(trial.times)))
+        edge = BOUND_TOLERANCE * float(np.min(np.diff(trial.times)))
         at_end = min(moved[index] - lbx[index], ubx[index] - moved[index]) <= edge
         was = min(w[index] - lbx[index], ubx[index] - w[index]) <= edge
         if at_end and not was:
