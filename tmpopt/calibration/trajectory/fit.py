@@ -227,7 +227,8 @@ def _result(solved, layout, effects, trials, rows, n_rows, noise, covariance) ->
     # sparse took 1.2 s of a 300-frame video's 12.5 s of fits (measured in one process).
     r_fit, J = nlp.residual_fn(w, p)
     r_fit = np.asarray(r_fit).ravel()
-    residual, fitted, measured_by_row = _by_row(r_fit, trials, rows, n_rows)
+    at = _value_rows(trials, n_rows)
+    residual, fitted, measured_by_row = _by_row(r_fit, at, trials, rows, n_rows)
     columns, fit_layout = _fitted_columns(nlp, layout, trials, rows, w, bounds[0], bounds[1])
     values = w[columns]
     rss = float(r_fit[fitted] @ r_fit[fitted])
@@ -237,7 +238,7 @@ def _result(solved, layout, effects, trials, rows, n_rows, noise, covariance) ->
         identification, ci95, correlation, linearization = _intervals(
             nlp, w, p, J, bounds, fitted, columns, fit_layout, values, rss, n
         )
-        linearization.update(residual=r_fit[fitted], at=_value_rows(trials, n_rows)[fitted])
+        linearization.update(residual=r_fit[fitted], at=at[fitted], fitted=fitted)
     else:
         identification, ci95, correlation = without_intervals(len(values))
     notes = _limit_notes(trials, nlp, w) + tuple(edge_notes)
@@ -271,26 +272,22 @@ def _result(solved, layout, effects, trials, rows, n_rows, noise, covariance) ->
             "w": w,
             "lam_x": lam_x,
             "lam_g": lam_g,
-            # The fit's first-order response to its parameters, for the held-out errors of
-            # the folds (tmpopt.calibration.trajectory.held_out); a full fit's only.
+            # The fit's first-order response to its parameters (_intervals), with its
+            # fitted residuals, their entries of the file's values and which of the NLP's
+            # residuals they are: for the held-out errors of the folds
+            # (tmpopt.calibration.trajectory.held_out); a full fit's only.
             "linearization": linearization,
         },
     )
 
 
-def _by_row(r_fit, trials, rows, n_rows):
+def _by_row(r_fit, at, trials, rows, n_rows):
     """The fitted residual laid out by the file's rows (y1 rows, then y2 rows; NaN after
-    each landing), which of its entries were fitted, and the measured heights likewise."""
+    each landing), which of its entries were fitted, and the measured heights likewise
+    (``at``: :func:`_value_rows`)."""
     residual = np.full(2 * n_rows, np.nan)
-    fitted_mask = []
-    position = 0
-    for trial in trials:
-        kept = trial.index[: trial.end]
-        n = kept.size
-        residual[kept] = r_fit[position : position + n]
-        residual[n_rows + kept] = r_fit[position + n : position + 2 * n]
-        fitted_mask += [rows[kept], rows[kept]]
-        position += 2 * n
+    residual[at] = r_fit
+    fitted = np.concatenate([rows, rows])[at]
     measured = np.concatenate(
         [np.concatenate([t.y1 for t in trials]), np.concatenate([t.y2 for t in trials])]
     )
@@ -298,7 +295,7 @@ def _by_row(r_fit, trials, rows, n_rows):
     measured_by_row = np.empty(2 * n_rows)
     measured_by_row[order] = measured[:n_rows]
     measured_by_row[n_rows + order] = measured[n_rows:]
-    return residual, np.concatenate(fitted_mask), measured_by_row
+    return residual, fitted, measured_by_row
 
 
 def _fitted_columns(nlp, layout, trials, rows, w, lbx, ubx):

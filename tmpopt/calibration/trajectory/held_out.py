@@ -106,7 +106,6 @@ def fold_steps(problem, data, full, folds) -> list[tuple[np.ndarray, dict]] | No
     G, r, at = lin["G"], lin["residual"], lin["at"]
     w, columns, dependent = lin["w"], lin["columns"], lin["dependent"]
     lbx, ubx, lbg, ubg = lin["bounds"]
-    fitted = _fitted_entries(nlp, lin["p"])
     out = []
     for held in folds.held_out:
         rows = np.concatenate([held, held])[at]
@@ -116,7 +115,7 @@ def fold_steps(problem, data, full, folds) -> list[tuple[np.ndarray, dict]] | No
         moved[columns] += step.x
         moved[dependent] += lin["sensitivity"] @ step.x
         predicted = r + G @ step.x
-        residual = np.asarray(nlp.residual_fn(moved, lin["p"])[0]).ravel()[fitted]
+        residual = np.asarray(nlp.residual_fn(moved, lin["p"])[0]).ravel()[lin["fitted"]]
         g = np.asarray(nlp.pointwise.oracle(moved, lin["p"])[1]).ravel()
         checks = {
             "inside": _inside(moved, lbx, ubx, nlp, w),
@@ -127,11 +126,6 @@ def fold_steps(problem, data, full, folds) -> list[tuple[np.ndarray, dict]] | No
         }
         out.append((residual[rows], checks))
     return out
-
-
-def _fitted_entries(nlp, p) -> np.ndarray:
-    """Which of the NLP's residuals the full fit fitted (weight 1)."""
-    return np.concatenate([np.r_[p[b["weight"]], p[b["weight"]]] for b in nlp.blocks]) > 0
 
 
 def _inside(moved, lbx, ubx, nlp, w) -> bool:
